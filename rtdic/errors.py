@@ -1,0 +1,95 @@
+"""Errors raised by rtdic: one base class, subclasses that carry the offending data."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class RtdicError(Exception):
+    """Base class of every error rtdic raises on purpose."""
+
+
+class UrdfError(RtdicError, ValueError):
+    """A URDF file is missing, malformed or physically invalid.
+
+    Attributes:
+        path: the file concerned.
+        reason: what is wrong with it, in words a user can act on.
+    """
+
+    def __init__(self, path: str, reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class FrameError(RtdicError, ValueError):
+    """An end-effector frame that the model does not have.
+
+    Attributes:
+        frame: the name asked for.
+        available: the frame names the model has.
+    """
+
+    def __init__(self, frame: str, available: Sequence[str]):
+        self.frame = frame
+        self.available = list(available)
+        super().__init__(
+            f"unknown end-effector frame {frame!r}; the model has: {', '.join(self.available)}"
+        )
+
+
+class TaskSpaceError(RtdicError, ValueError):
+    """A task-space specification that rtdic cannot interpret."""
+
+
+class DimensionError(RtdicError, ValueError):
+    """An array with the wrong shape.
+
+    Attributes:
+        name: the argument concerned.
+        expected: the expected shape.
+        actual: the shape received.
+    """
+
+    def __init__(self, name: str, expected: tuple[int, ...], actual: tuple[int, ...]):
+        self.name = name
+        self.expected = tuple(expected)
+        self.actual = tuple(actual)
+        super().__init__(f"{name} must have shape {self.expected}, got {self.actual}")
+
+
+class SingularityError(RtdicError, ArithmeticError):
+    """The task Jacobian is (numerically) rank deficient at the requested state.
+
+    Attributes:
+        condition: condition number of ``J M⁻¹ Jᵀ`` at that state.
+        limit: the largest condition number accepted.
+    """
+
+    def __init__(self, condition: float, limit: float):
+        self.condition = float(condition)
+        self.limit = float(limit)
+        super().__init__(
+            f"task Jacobian is singular: cond(J M^-1 J^T) = {self.condition:.3g} exceeds "
+            f"{self.limit:.3g}; the Cartesian model is undefined here (move away from the "
+            f"singular configuration or raise cond_limit)"
+        )
+
+
+class ParameterError(RtdicError, ValueError):
+    """A controller, environment or simulation parameter outside its valid range."""
+
+
+class ConfigError(RtdicError, ValueError):
+    """An experiment file with a wrong key, type, shape or value.
+
+    Attributes:
+        key: dotted path of the offending key (``controllers[0].gamma1``).
+        message: what is wrong.
+    """
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        self.message = message
+        super().__init__(f"{key}: {message}" if key else message)
