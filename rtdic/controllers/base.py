@@ -1,0 +1,125 @@
+"""What every controller shares: the driving interface, timing checks, the null-space term.
+
+A controller is built from a :class:`~rtdic.robot.Robot` (its *model* of the robot, which need
+not be the plant) and its parameters, then driven by any plant::
+
+    ctrl.reset(q, v)
+    tau = ctrl.step(t, q, v, f_e, ref)    # every ctrl.period seconds, t = t0 + k·period
+
+``f_e`` is the measured interaction force in task coordinates and ``ref`` a
+:class:`~rtdic.task_space.Reference`. A controller keeps its own history and never sees the
+plant's true state or acceleration. After each step, :attr:`Controller.signals` maps signal
+names to the values of that step (views, valid until the next step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from rtdic.controllers.gains import as_vector
+from rtdic.errors import ParameterError, RtdicError
+from rtdic.robot import Robot
+from rtdic.task_space import Reference
+
+
+@dataclass(frozen=True)
+class NullSpaceGains:
+    """Joint-space posture stiffness and damping projected into the task's null space.
+
+    Attributes:
+        stiffness: posture stiffness per joint [N·m/rad].
+        damping: joint damping per joint [N·m·s/rad].
+        posture: target posture ``(nq,)``; ``None`` holds the configuration given to ``reset``.
+    """
+
+    stiffness: np.ndarray
+    damping: np.ndarray
+    posture: np.ndarray | None = None
+
+    @classmethod
+    def create(
+        cls, robot: Robot, stiffness: object = 10.0, damping: object = 2.0,
+        posture: object | None = None,
+    ) -> NullSpaceGains:
+        """Validated gains; scalars broadcast to every joint."""
+        k = as_vector(stiffness, robot.nv, "nullspace.stiffness")
+        d = as_vector(damping, robot.nv, "nullspace.damping")
+        if np.any(k < 0) or np.any(d < 0):
+            raise ParameterError("nullspace stiffness and damping must be >= 0")
+        p = None if posture is None else as_vector(posture, robot.nq, "nullspace.posture")
+        return cls(stiffness=k, damping=d, posture=p)
+
+
+class Controller:
+    """Base class: timing, references, the null-space term and the signal dictionary.
+
+    Args:
+        robot: the controller's model of the robot.
+        period: sampling period [s].
+        nullspace: null-space gains (used only when the task is redundant); ``None`` uses
+            :meth:`NullSpaceGains.create` defaults for redundant robots.
+        name: a label for logs.
+    """
+
+    #: The ``type`` of experiment files that builds this controller.
+    type_name = "base"
+
+    def __init__(
+        self, robot: Robot, period: float, nullspace: NullSpaceGains | None = None,
+        name: str | None = None,
+    ):
+        self.robot = robot
+        self.period = float(period)
+        self.name = name or self.type_name
+        self.dim = robot.task.dim
+        self.nullspace = nullspace
+        if robot.is_redundant and nullspace is None:
+            self.nullspace = NullSpaceGains.create(robot)
+        self.signals: dict[str, np.ndarray | float] = {}
+        self._k = -1
+        self._t0 = 0.0
+        self._posture = robot.q_neutral
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Forget all history; the next :meth:`step` is sample 0."""
+        self.robot.check_state(q, v)
+        self._k = -1
+        ns = self.nullspace
+        self._posture = np.array(q, float) if ns is None or ns.posture is None else ns.posture
+
+    def step(
+        self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
+    ) -> np.ndarray:
+        """Joint torques ``τ`` [N·m] for this sample, held until the next one."""
+        raise NotImplementedError
+
+    def _tick(self, t: float) -> None:
+        """Advance the sample counter; raise when ``t`` is not on the sampling grid."""
+        if self._k < 0:
+            self._t0 = t
+        elif abs(t - (self._t0 + (self._k + 1) * self.period)) > 1e-6 * self.period + 1e-12:
+            raise RtdicError(
+                f"{self.name}: step called at t = {t:.9g} s, expected "
+                f"{self._t0 + (self._k + 1) * self.period:.9g} s (period {self.period} s); "
+                "call step once per period, without skipping samples"
+            )
+        self._k += 1
+
+    def _nullspace_torque(
+        self, q: np.ndarray, v: np.ndarray, J: np.ndarray, J_bar_T: np.ndarray | None = None
+    ) -> np.ndarray | None:
+        """Posture torque projected by ``I − Jᵀ J♯ᵀ`` (None when the task is not redundant).
+
+        ``J♯`` is the Moore–Penrose inverse ``Jᵀ(J Jᵀ)⁻¹`` (no mass matrix: TDE controllers) or,
+        when ``J_bar_T`` is given, the dynamically consistent inverse (model-based controller).
+        """
+        ns = self.nullspace
+        if ns is None or not self.robot.is_redundant:
+            return None
+        tau0 = ns.stiffness * pin.difference(self.robot.model, q, self._posture) - ns.damping * v
+        if J_bar_T is None:
+            return tau0 - J.T @ np.linalg.solve(J @ J.T, J @ tau0)
+        return tau0 - J.T @ (J_bar_T @ tau0)

@@ -1,0 +1,68 @@
+"""The TDE condition of the paper: ``Ω = ‖M_x⁻¹ M̄_x − I‖ < 1`` (eq. 30)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from rtdic.controllers.gains import as_spd_matrix
+from rtdic.robot import Robot
+
+
+@dataclass(frozen=True)
+class TdeConditionReport:
+    """``Ω`` over a set of states.
+
+    Attributes:
+        omega: ``Ω`` at each state (spectral norm).
+        max_omega: the largest ``Ω``.
+        argmax: index of the state where it occurs.
+        q_worst: that configuration.
+        satisfied: ``max_omega < 1``.
+        M_x_eigen_range: smallest and largest eigenvalue of ``M_x`` over the states.
+    """
+
+    omega: np.ndarray
+    max_omega: float
+    argmax: int
+    q_worst: np.ndarray
+    satisfied: bool
+    M_x_eigen_range: tuple[float, float]
+
+    def describe(self) -> str:
+        """One sentence for a report."""
+        verdict = "satisfied" if self.satisfied else "VIOLATED"
+        lo, hi = self.M_x_eigen_range
+        return (
+            f"TDE condition ||M_x^-1 M_bar - I|| < 1 {verdict}: max Omega = {self.max_omega:.4g} "
+            f"over {self.omega.size} states (M_x eigenvalues in [{lo:.4g}, {hi:.4g}])"
+        )
+
+
+def tde_condition(robot: Robot, m_bar: object, qs: Iterable[np.ndarray]) -> TdeConditionReport:
+    """Evaluate ``Ω = ‖M_x(q)⁻¹ M̄_x − I‖₂`` at each configuration of ``qs`` (eq. 30).
+
+    Args:
+        robot: the robot whose true Cartesian inertia matters (the plant's, when known).
+        m_bar: ``M̄_x`` as a diagonal or a matrix.
+        qs: configurations (velocity does not enter ``M_x``).
+    """
+    m = robot.task.dim
+    mb = as_spd_matrix(m_bar, m, "m_bar")
+    eye = np.eye(m)
+    omegas, eig_lo, eig_hi, q_list = [], np.inf, -np.inf, []
+    zero_v = np.zeros(robot.nv)
+    for q in qs:
+        cm = robot.cartesian_model(np.asarray(q, float), zero_v)
+        w = np.linalg.eigvalsh(cm.M_x)
+        eig_lo, eig_hi = min(eig_lo, w[0]), max(eig_hi, w[-1])
+        omegas.append(np.linalg.norm(np.linalg.solve(cm.M_x, mb) - eye, 2))
+        q_list.append(np.asarray(q, float))
+    om = np.asarray(omegas)
+    i = int(np.argmax(om))
+    return TdeConditionReport(
+        omega=om, max_omega=float(om[i]), argmax=i, q_worst=q_list[i],
+        satisfied=bool(om[i] < 1.0), M_x_eigen_range=(float(eig_lo), float(eig_hi)),
+    )

@@ -1,0 +1,222 @@
+"""Parameter objects of the controllers, validated once at construction.
+
+* :class:`TargetImpedance` — ``M_m, D_m, K_m`` of the target impedance (eq. 10), diagonal.
+* :class:`GfteGains` — ``Γ1, Γ2`` of the generalized filtered tracking error (eq. 12–14), which
+  define ``K_p = Γ1Γ2`` and ``K_d = Γ1 + Γ2``. Factoring them from an impedance needs real,
+  positive roots of ``λ² − K_d λ + K_p``; the larger root is taken as ``Γ1``.
+* :class:`Sampling` — control period and the TDE delay ``h`` as a whole number of periods.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rtdic.errors import DimensionError, ParameterError
+
+
+def as_vector(value: object, n: int, name: str, *, positive: bool = False) -> np.ndarray:
+    """A read-only float vector of length ``n`` from a scalar (broadcast) or a sequence.
+
+    Raises:
+        DimensionError: for a wrong length.
+        ParameterError: for non-finite values, or non-positive ones when ``positive``.
+    """
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"{name} must be a number or a list of numbers, got {value!r}") from e
+    if arr.ndim != 1:
+        raise DimensionError(name, (n,), arr.shape)
+    if arr.size == 1 and n != 1:
+        arr = np.full(n, arr[0])
+    if arr.shape != (n,):
+        raise DimensionError(name, (n,), arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite, got {arr.tolist()}")
+    if positive and np.any(arr <= 0):
+        raise ParameterError(f"{name} must be > 0 on every axis, got {arr.tolist()}")
+    arr.flags.writeable = False
+    return arr
+
+
+def as_spd_matrix(value: object, n: int, name: str) -> np.ndarray:
+    """A symmetric positive-definite ``n×n`` matrix from a diagonal (scalar/vector) or a matrix.
+
+    Raises:
+        DimensionError: for a wrong shape.
+        ParameterError: when the matrix is not symmetric positive definite.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim <= 1:
+        mat = np.diag(as_vector(arr, n, name, positive=True))
+    else:
+        if arr.shape != (n, n):
+            raise DimensionError(name, (n, n), arr.shape)
+        if not np.allclose(arr, arr.T, atol=1e-12 * max(1.0, float(np.abs(arr).max()))):
+            raise ParameterError(f"{name} must be symmetric")
+        eig = np.linalg.eigvalsh(arr)
+        if eig[0] <= 0:
+            raise ParameterError(
+                f"{name} must be positive definite; its eigenvalues are {eig.tolist()}"
+            )
+        mat = arr.copy()
+    mat.flags.writeable = False
+    return mat
+
+
+@dataclass(frozen=True)
+class TargetImpedance:
+    """Diagonal target impedance ``M_m(ẍ−ẍ_d) + D_m(ẋ−ẋ_d) + K_m(x−x_d) = F_e`` (eq. 10).
+
+    Attributes:
+        M_m: target inertia per task axis [kg | kg·m²].
+        D_m: target damping per task axis [N·s/m | N·m·s/rad].
+        K_m: target stiffness per task axis [N/m | N·m/rad].
+    """
+
+    M_m: np.ndarray
+    D_m: np.ndarray
+    K_m: np.ndarray
+
+    @classmethod
+    def create(cls, M_m: object, D_m: object, K_m: object, dim: int) -> TargetImpedance:
+        """Validated impedance of ``dim`` axes; scalars broadcast to every axis."""
+        return cls(
+            M_m=as_vector(M_m, dim, "M_m", positive=True),
+            D_m=as_vector(D_m, dim, "D_m", positive=True),
+            K_m=as_vector(K_m, dim, "K_m", positive=True),
+        )
+
+    @property
+    def dim(self) -> int:
+        """Number of task axes."""
+        return int(self.M_m.size)
+
+    @property
+    def K_p(self) -> np.ndarray:
+        """``M_m⁻¹ K_m`` [1/s²] (eq. 11)."""
+        return self.K_m / self.M_m
+
+    @property
+    def K_d(self) -> np.ndarray:
+        """``M_m⁻¹ D_m`` [1/s] (eq. 11)."""
+        return self.D_m / self.M_m
+
+
+@dataclass(frozen=True)
+class GfteGains:
+    """GFTE gains ``Γ1, Γ2`` [1/s], diagonal (eq. 12–14).
+
+    Attributes:
+        gamma1: ``Γ1`` per axis.
+        gamma2: ``Γ2`` per axis.
+        factored: whether they were factored from a target impedance.
+    """
+
+    gamma1: np.ndarray
+    gamma2: np.ndarray
+    factored: bool = False
+
+    @classmethod
+    def create(cls, gamma1: object, gamma2: object, dim: int) -> GfteGains:
+        """Validated explicit gains; scalars broadcast."""
+        return cls(
+            gamma1=as_vector(gamma1, dim, "gamma1", positive=True),
+            gamma2=as_vector(gamma2, dim, "gamma2", positive=True),
+        )
+
+    @classmethod
+    def from_impedance(cls, impedance: TargetImpedance) -> GfteGains:
+        """Factor ``K_p = Γ1Γ2``, ``K_d = Γ1 + Γ2``; ``Γ1`` is the larger root.
+
+        Raises:
+            ParameterError: when ``K_d² < 4 K_p`` on an axis (complex roots: the target
+                impedance is under-damped and cannot be written as two real first-order filters).
+        """
+        kp, kd = impedance.K_p, impedance.K_d
+        disc = kd**2 - 4.0 * kp
+        bad = np.flatnonzero(disc < 0)
+        if bad.size:
+            raise ParameterError(
+                "cannot factor gamma1, gamma2 from the impedance: K_d^2 < 4 K_p on axes "
+                f"{bad.tolist()} (K_p = {kp[bad].tolist()}, K_d = {kd[bad].tolist()}); "
+                "the target is under-damped, give gamma1 and gamma2 explicitly"
+            )
+    
+        root = np.sqrt(disc)
+        g1, g2 = 0.5 * (kd + root), 0.5 * (kd - root)
+        g1.flags.writeable = False
+        g2.flags.writeable = False
+        return cls(gamma1=g1, gamma2=g2, factored=True)
+
+    @property
+    def K_p(self) -> np.ndarray:
+        """``Γ1Γ2`` [1/s²]."""
+        return self.gamma1 * self.gamma2
+
+    @property
+    def K_d(self) -> np.ndarray:
+        """``Γ1 + Γ2`` [1/s]."""
+        return self.gamma1 + self.gamma2
+
+    def implied_impedance(self, M_m: np.ndarray) -> TargetImpedance:
+        """The ``K_m = M_m Γ1Γ2``, ``D_m = M_m(Γ1+Γ2)`` these gains realise for ``M_m``."""
+        return TargetImpedance(M_m=M_m, D_m=M_m * self.K_d, K_m=M_m * self.K_p)
+
+    def mismatch(self, impedance: TargetImpedance, rtol: float = 1e-6) -> str | None:
+        """A sentence describing how these gains disagree with ``impedance``, or ``None``."""
+        implied = self.implied_impedance(impedance.M_m)
+        parts = []
+        if not np.allclose(implied.K_m, impedance.K_m, rtol=rtol):
+            parts.append(f"K_m = {implied.K_m.tolist()} (impedance says {impedance.K_m.tolist()})")
+        if not np.allclose(implied.D_m, impedance.D_m, rtol=rtol):
+            parts.append(f"D_m = {implied.D_m.tolist()} (impedance says {impedance.D_m.tolist()})")
+        if not parts:
+            return None
+        return (
+            f"gamma1 = {self.gamma1.tolist()}, gamma2 = {self.gamma2.tolist()} imply "
+            + " and ".join(parts)
+            + "; the controller realises the gammas' impedance"
+        )
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """Control sampling period and TDE delay.
+
+    Attributes:
+        period: control sampling period [s].
+        delay_steps: TDE delay ``h`` in whole periods (``h = delay_steps · period``), ≥ 1.
+    """
+
+    period: float
+    delay_steps: int
+
+    @classmethod
+    def create(cls, period: float, delay: float | None = None) -> Sampling:
+        """Validated sampling; ``delay`` [s] defaults to one period.
+
+        Raises:
+            ParameterError: for a non-positive period or delay, or a delay that is not a whole
+                multiple of the period.
+        """
+        period = float(period)
+        if not (np.isfinite(period) and period > 0):
+            raise ParameterError(f"period must be > 0 s, got {period}")
+        h = period if delay is None else float(delay)
+        if not (np.isfinite(h) and h > 0):
+            raise ParameterError(f"delay must be > 0 s, got {h}")
+        k = round(h / period)
+        if k < 1 or abs(k * period - h) > 1e-9 * max(h, period):
+            raise ParameterError(
+                f"delay {h} s is not a whole multiple of the period {period} s "
+                f"(nearest: {max(k, 1) * period:g} s)"
+            )
+        return cls(period=period, delay_steps=int(k))
+
+    @property
+    def delay(self) -> float:
+        """TDE delay ``h`` [s]."""
+        return self.delay_steps * self.period

@@ -1,0 +1,168 @@
+"""Contact models and disturbances.
+
+Contact acts on the task's *position* coordinates: a model returns the force ``F_pos`` [N] on
+the end effector along those axes, given the position and velocity there. The plant applies
+``τ_ext = J_posᵀ F_pos − Jᵀ d_x`` (the issue's ``τ_ext = Jᵀ(F_e − d_x)`` with ``F_e`` the task
+force, which has zero moment components).
+
+* :class:`SpringWall` — the paper's wall ``F_e = K_e(x_e − x)`` per axis, with a moving
+  location ``x_e(t)``, optional damping, unilateral (the default: the wall fills
+  ``direction·(x − x_e) > 0`` and only pushes there, never pulls) or bilateral (the bare
+  formula, active everywhere).
+* :class:`PlaneWall` — a plane through ``p_e(t)`` with outward unit normal ``n`` (needs the three
+  world axes): ``F = n · K_e max(0, δ) (+ damping)``, ``δ = n·(p_e − p)``.
+* :class:`NoContact` — free motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rtdic.controllers.gains import as_vector
+from rtdic.errors import ParameterError
+from rtdic.trajectory import PathFunction
+
+
+class NoContact:
+    """Free motion: ``F_e = 0``."""
+
+    def __init__(self, dim: int):
+        self.dim = dim
+        self._zero = np.zeros(dim)
+
+    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Zero force [N]."""
+        return self._zero.copy()
+
+    def location_at(self, t: float) -> np.ndarray | None:
+        """No wall."""
+        return None
+
+
+@dataclass
+class SpringWall:
+    """Axis-wise spring wall ``F_e = K_e(x_e − x) − D_e ẋ_rel`` (eq. 55's environment).
+
+    Attributes:
+        stiffness: ``K_e`` per position axis [N/m].
+        location: the wall location ``x_e(t)`` (a path over the position axes).
+        damping: ``D_e`` per axis [N·s/m] on the relative velocity ``ẋ − ẋ_e``.
+        unilateral: push only where the wall is penetrated (per axis).
+        direction: per axis, +1 if the wall fills ``x > x_e``, −1 if ``x < x_e``.
+    """
+
+    stiffness: np.ndarray
+    location: PathFunction
+    damping: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    unilateral: bool = True
+    direction: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        n = self.location.dim
+        self.stiffness = as_vector(self.stiffness, n, "environment.stiffness")
+        if np.any(self.stiffness < 0):
+            raise ParameterError("environment.stiffness must be >= 0")
+        self.damping = as_vector(self.damping if self.damping.size else 0.0, n, "damping")
+        if np.any(self.damping < 0):
+            raise ParameterError("environment.damping must be >= 0")
+        d = as_vector(self.direction if self.direction.size else 1.0, n, "direction")
+        if not np.all(np.abs(d) == 1.0):
+            raise ParameterError(f"environment.direction must be +1 or -1 per axis, got {d}")
+        self.direction = d
+        self.dim = n
+
+    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Contact force along the position axes [N]."""
+        xe, xe_dot, _ = self.location.sample(t)
+        f = self.stiffness * (xe - x) - self.damping * (xdot - xe_dot)
+        if self.unilateral:
+            inside = self.direction * (x - xe) > 0.0
+            # a unilateral wall pushes out (sign −direction) and never pulls
+            f = np.where(inside, -self.direction * np.maximum(-self.direction * f, 0.0), 0.0)
+        return f
+
+    def location_at(self, t: float) -> np.ndarray:
+        """``x_e(t)`` [m]."""
+        return self.location.sample(t)[0]
+
+
+@dataclass
+class PlaneWall:
+    """A flat wall: plane through ``p_e(t)`` with outward unit normal ``n`` (3-D tasks).
+
+    Attributes:
+        normal: outward normal (normalised on construction).
+        location: a point of the plane over time (3-D path) [m].
+        stiffness: normal stiffness ``K_e`` [N/m].
+        damping: normal damping [N·s/m] (acts only while in contact).
+        unilateral: push only when penetrated (bilateral: the bare spring law everywhere).
+    """
+
+    normal: np.ndarray
+    location: PathFunction
+    stiffness: float
+    damping: float = 0.0
+    unilateral: bool = True
+
+    def __post_init__(self) -> None:
+        n = as_vector(self.normal, 3, "environment.normal")
+        norm = float(np.linalg.norm(n))
+        if norm == 0.0:
+            raise ParameterError("environment.normal must be non-zero")
+        self.normal = n / norm
+        if self.location.dim != 3:
+            raise ParameterError("a plane wall needs a 3-D location")
+        if self.stiffness < 0 or self.damping < 0:
+            raise ParameterError("environment stiffness and damping must be >= 0")
+        self.dim = 3
+
+    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Contact force in the world [N]."""
+        pe, pe_dot, _ = self.location.sample(t)
+        depth = float(self.normal @ (pe - x))
+        rate = float(self.normal @ (pe_dot - xdot))
+        mag = self.stiffness * depth + self.damping * rate
+        if self.unilateral:
+            mag = max(mag, 0.0) if depth > 0.0 else 0.0
+        return mag * self.normal
+
+    def location_at(self, t: float) -> np.ndarray:
+        """A point of the plane at ``t`` [m]."""
+        return self.location.sample(t)[0]
+
+
+Environment = NoContact | SpringWall | PlaneWall
+
+
+class Disturbance:
+    """A task-space disturbance ``d_x(t)`` [N | N·m]: ``sine``, ``constant`` or ``none``.
+
+    Args:
+        kind: ``"sine"`` (``A sin(ω t + φ)``), ``"constant"`` or ``"none"``.
+        dim: number of task coordinates.
+        amplitude: ``A`` per axis (or the constant value).
+        omega: ``ω`` [rad/s].
+        phase: ``φ`` [rad].
+    """
+
+    def __init__(
+        self, kind: str, dim: int, amplitude: object = 0.0, omega: object = 0.0,
+        phase: object = 0.0,
+    ):
+        if kind not in ("sine", "constant", "none"):
+            raise ParameterError(f"unknown disturbance {kind!r}: use sine, constant or none")
+        self.kind = kind
+        self.dim = dim
+        self.amplitude = as_vector(amplitude, dim, "disturbance.amplitude")
+        self.omega = as_vector(omega, dim, "disturbance.omega")
+        self.phase = as_vector(phase, dim, "disturbance.phase")
+
+    def __call__(self, t: float) -> np.ndarray:
+        """``d_x(t)``."""
+        if self.kind == "sine":
+            return self.amplitude * np.sin(self.omega * t + self.phase)
+        if self.kind == "constant":
+            return self.amplitude.copy()
+        return np.zeros(self.dim)

@@ -1,0 +1,379 @@
+"""Check a URDF before Pinocchio parses it, and say what is wrong in words a user can act on.
+
+Pinocchio hands the XML to urdfdom, which prints the real reason to stderr and leaves Pinocchio to
+raise ``ValueError: The XML stream does not contain a valid URDF model.`` Worse, urdfdom *drops*
+an ``<inertial>`` it cannot parse and Pinocchio then builds a model with the wrong masses without
+any error; it also accepts negative masses, indefinite inertia tensors and kinematic cycles (the
+links of a cycle silently vanish). :func:`validate_urdf` reports all of these as
+:class:`~rtdic.errors.UrdfError`.
+
+The checks mirror urdfdom where urdfdom is right, and go further only on physics:
+
+* structure: well-formed XML with a named ``<robot>`` root and at least one ``<link>``; every link
+  and joint named, names unique; joint ``type`` one of :data:`JOINT_TYPES`; ``<parent link>`` and
+  ``<child link>`` present and naming defined links;
+* numbers: written as urdfdom parses them (a decimal literal, no surrounding blanks, no
+  ``inf``/``nan``); ``xyz``/``rpy``/axis vectors have three components;
+* limits, as urdfdom requires: ``revolute`` and ``prismatic`` joints need ``<limit>`` with
+  ``effort`` and ``velocity``; ``lower``/``upper`` are optional (default 0), and ``lower > upper``
+  is accepted as Pinocchio does; ``effort`` and ``velocity`` must not be negative (Pinocchio
+  rejects a negative effort with an obscure message);
+* the axis of a moving joint is not the zero vector (Pinocchio would build a joint that moves
+  nothing);
+* tree: no link has two parents; exactly one root link; every link is reachable from it (no
+  cycle);
+* inertia: ``<mass value>`` and all six ``<inertia>`` attributes present as numbers; and, unless
+  ``physics=False``, mass > 0 and the tensor physically realisable (see :func:`check_inertia`).
+
+Two allowances exist because real robots need them (see the tests for the list):
+
+* an ``<inertial>`` with mass exactly 0 and an all-zero tensor is a massless frame, the same as no
+  ``<inertial>`` (ur3/ur5/ur10 ``base``, ``ee_link``, ``tool0``; panda ``panda_link8``,
+  ``panda_hand_tcp``; kinova ``base``, ``j2s6s200_end_effector``; asr_twodof ``Tip``);
+* a singular tensor is accepted when it satisfies the triangle inequality: the all-zero tensor (a
+  point mass: rtdic's ``two_link.urdf``, talos_arm ``wrist_left_ft_link``) and a thin rod with
+  principal moments ``(0, a, a)`` (finger_edu ``finger_lower_link``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable
+
+import numpy as np
+
+from rtdic.errors import UrdfError
+
+JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed", "floating", "planar"})
+"""The joint types urdfdom (hence Pinocchio) knows; names are case-sensitive."""
+
+INERTIA_RTOL = 1e-3
+"""Relative tolerance of the inertia checks, as a fraction of the largest principal moment."""
+
+_LIMITED_TYPES = frozenset({"revolute", "prismatic"})
+_AXIS_TYPES = frozenset({"revolute", "continuous", "prismatic", "planar"})
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+# What urdfdom's strToDouble accepts: a decimal literal, no blanks around it, no inf/nan.
+_FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def validate_urdf(path: str | os.PathLike[str], *, physics: bool = True) -> None:
+    """Check that a URDF file exists and describes a valid, physically consistent robot.
+
+    Args:
+        path: the URDF file.
+        physics: also check that masses are positive and inertia tensors physically realisable.
+            Turn off only for a URDF whose inertias are known to be wrong but harmless (some
+            example-robot-data models have dummy links with indefinite tensors).
+
+    Raises:
+        UrdfError: the file is missing, is not a regular file, cannot be read, or fails one of the
+            checks listed in the module docstring; the message names the link or joint.
+    """
+    path_str = os.fspath(path)
+    if not os.path.exists(path_str):
+        raise UrdfError(path_str, "no such file")
+    if not os.path.isfile(path_str):
+        raise UrdfError(path_str, "not a regular file (a directory?); expected a .urdf file")
+    try:
+        with open(path_str, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise UrdfError(path_str, f"cannot read the file: {e.strerror or e}") from e
+    # Bytes, so that the parser honours the encoding declared in the XML prolog.
+    validate_urdf_string(data, path_str, physics=physics)
+
+
+def validate_urdf_string(
+    xml: str | bytes, path_for_messages: str = "<string>", *, physics: bool = True
+) -> None:
+    """Check URDF text; see the module docstring for the list of checks.
+
+    Args:
+        xml: the URDF document.
+        path_for_messages: the name error messages give the document (its file, if any).
+        physics: also check masses and inertia tensors, as in :func:`validate_urdf`.
+
+    Raises:
+        UrdfError: the first problem found, with a message that names the link or joint.
+    """
+    root = parse_urdf_xml(xml, path_for_messages)
+    _Checker(root, path_for_messages, physics=physics).run()
+
+
+def parse_urdf_xml(xml: str | bytes, path_for_messages: str = "<string>") -> ET.Element:
+    """Parse URDF text into an ElementTree root, keeping comments, and check the root tag.
+
+    Args:
+        xml: the URDF document.
+        path_for_messages: the name error messages give the document.
+
+    Returns:
+        The ``<robot>`` element.
+
+    Raises:
+        UrdfError: the XML is malformed (with the parser's reason and line) or its root element
+            is not ``<robot>``.
+    """
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    try:
+        root = ET.fromstring(xml, parser=parser)
+    except ET.ParseError as e:
+        line, column = e.position
+        reason = str(e).split(":", 1)[0]
+        raise UrdfError(
+            path_for_messages, f"malformed XML at line {line}, column {column + 1}: {reason}"
+        ) from e
+    if _local(root.tag) != "robot":
+        raise UrdfError(
+            path_for_messages,
+            f"root element is <{_local(root.tag)}>, expected <robot> (is this a URDF? "
+            "xacro files must be expanded first)",
+        )
+    return root
+
+
+def check_inertia(
+    tensor: np.ndarray, where: str, path_for_messages: str = "<string>"
+) -> np.ndarray:
+    """Check that an inertia tensor about the centre of mass is physically realisable.
+
+    A tensor is realisable when its principal moments ``a <= b <= c`` are non-negative and satisfy
+    the triangle inequality ``a + b >= c`` (then all three permutations hold). Both are checked
+    with the tolerance :data:`INERTIA_RTOL` times ``c``, so rounded URDF values pass. Such a tensor
+    is positive definite except in two degenerate limits, which are accepted: the all-zero tensor
+    (a point mass) and ``(0, a, a)`` (a thin rod).
+
+    Args:
+        tensor: the symmetric 3x3 inertia tensor in [kg m^2].
+        where: what to call it in messages (``"link 'wrist'"``).
+        path_for_messages: the name error messages give the document.
+
+    Returns:
+        The principal moments in [kg m^2], ascending.
+
+    Raises:
+        UrdfError: a principal moment is negative, or the triangle inequality fails.
+    """
+    moments = np.linalg.eigvalsh(np.asarray(tensor, dtype=float))
+    if not moments.any():
+        return moments
+    a, b, c = moments
+    tol = INERTIA_RTOL * abs(c)
+    shown = ", ".join(f"{x:.6g}" for x in moments)
+    if a < -tol:
+        raise UrdfError(
+            path_for_messages,
+            f"{where}: inertia tensor is not positive definite: principal moments "
+            f"[{shown}] kg m^2 (a negative moment is impossible; check the signs of the "
+            "products of inertia ixy, ixz, iyz)",
+        )
+    if a + b < c - tol:
+        raise UrdfError(
+            path_for_messages,
+            f"{where}: inertia tensor violates the triangle inequality: principal moments "
+            f"[{shown}] kg m^2, but the two smallest sum to {a + b:.6g} < {c:.6g} (no rigid "
+            "body has these moments; was the tensor taken about the wrong point?)",
+        )
+    return moments
+
+
+def _local(tag: object) -> str:
+    """Return an element tag without its ``{namespace}``; comments have non-string tags."""
+    return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
+
+
+def _children(element: ET.Element, tag: str) -> Iterable[ET.Element]:
+    """Yield the direct children of ``element`` called ``tag`` (urdfdom looks no deeper)."""
+    return (child for child in element if _local(child.tag) == tag)
+
+
+def _child(element: ET.Element, tag: str) -> ET.Element | None:
+    """Return the first direct child called ``tag``, as urdfdom does, or None."""
+    return next(iter(_children(element, tag)), None)
+
+
+class _Checker:
+    """One pass over a parsed URDF; raises at the first problem."""
+
+    def __init__(self, root: ET.Element, path: str, *, physics: bool):
+        self.root = root
+        self.path = path
+        self.physics = physics
+
+    def fail(self, reason: str) -> UrdfError:
+        return UrdfError(self.path, reason)
+
+    def number(self, text: str | None, what: str) -> float:
+        """Parse a scalar the way urdfdom does."""
+        if text is None:
+            raise self.fail(f"{what} is missing")
+        if not _FLOAT_RE.fullmatch(text):
+            raise self.fail(f"{what} is {text!r}, not a number")
+        return float(text)
+
+    def vector3(self, element: ET.Element | None, attribute: str, what: str) -> None:
+        """Check an optional ``xyz``/``rpy`` attribute: three numbers separated by blanks."""
+        if element is None or attribute not in element.attrib:
+            return
+        text = element.attrib[attribute]
+        parts = text.split()
+        if len(parts) != 3 or not all(_FLOAT_RE.fullmatch(p) for p in parts):
+            raise self.fail(f"{what} {attribute}={text!r} must be three numbers")
+
+    def run(self) -> None:
+        if self.root.get("name") is None:  # urdfdom accepts name=""
+            raise self.fail("<robot> has no name attribute (urdfdom requires one)")
+        links = self.check_names("link")
+        joints = self.check_names("joint")
+        if not links:
+            raise self.fail("the robot has no <link>")
+        for name, link in links.items():
+            self.check_link(name, link)
+        parent_of: dict[str, tuple[str, str]] = {}
+        for name, joint in joints.items():
+            parent, child = self.check_joint(name, joint, links)
+            if child in parent_of:
+                raise self.fail(
+                    f"link {child!r} has more than one parent: joint {parent_of[child][0]!r} "
+                    f"(parent {parent_of[child][1]!r}) and joint {name!r} (parent {parent!r}); "
+                    "a URDF must be a tree"
+                )
+            parent_of[child] = (name, parent)
+        self.check_tree(list(links), {c: p for c, (_, p) in parent_of.items()})
+
+    def check_names(self, tag: str) -> dict[str, ET.Element]:
+        found: dict[str, ET.Element] = {}
+        for index, element in enumerate(_children(self.root, tag)):
+            name = element.get("name")
+            if not name:
+                before = f" (after {tag} {list(found)[-1]!r})" if found else " (the first one)"
+                raise self.fail(f"<{tag}> number {index + 1}{before} has no name attribute")
+            if name in found:
+                raise self.fail(f"duplicate {tag} name {name!r}: {tag} names must be unique")
+            found[name] = element
+        return found
+
+    def check_link(self, name: str, link: ET.Element) -> None:
+        inertial = _child(link, "inertial")
+        if inertial is None:
+            return  # massless, which urdfdom and Pinocchio accept
+        where = f"link {name!r}"
+        origin = _child(inertial, "origin")
+        self.vector3(origin, "xyz", f"{where}: inertial <origin>")
+        self.vector3(origin, "rpy", f"{where}: inertial <origin>")
+        mass_el = _child(inertial, "mass")
+        if mass_el is None:
+            raise self.fail(f"{where}: <inertial> has no <mass value=...> element")
+        mass = self.number(mass_el.get("value"), f"{where}: <mass value>")
+        inertia_el = _child(inertial, "inertia")
+        if inertia_el is None:
+            raise self.fail(
+                f"{where}: <inertial> has no <inertia ixx=... iyz=...> element "
+                "(write zeros for a point mass)"
+            )
+        ixx, ixy, ixz, iyy, iyz, izz = (
+            self.number(inertia_el.get(k), f"{where}: <inertia {k}>") for k in _INERTIA_KEYS
+        )
+        tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        if not self.physics:
+            return
+        if mass == 0.0 and not tensor.any():
+            return  # a massless frame written out explicitly
+        if mass <= 0.0:
+            raise self.fail(
+                f"{where}: mass is {mass:g} kg; it must be > 0 (or 0 with an all-zero inertia "
+                "tensor for a massless frame)"
+            )
+        check_inertia(tensor, where, self.path)
+
+    def check_joint(
+        self, name: str, joint: ET.Element, links: dict[str, ET.Element]
+    ) -> tuple[str, str]:
+        where = f"joint {name!r}"
+        jtype = joint.get("type")
+        if jtype is None:
+            raise self.fail(f"{where} has no type attribute")
+        if jtype not in JOINT_TYPES:
+            raise self.fail(
+                f"{where} has unknown type {jtype!r}; known types: {', '.join(sorted(JOINT_TYPES))}"
+            )
+        ends = []
+        for tag in ("parent", "child"):
+            element = _child(joint, tag)
+            link = element.get("link") if element is not None else None
+            if not link:
+                raise self.fail(f"{where} has no <{tag} link=...> element")
+            if link not in links:
+                raise self.fail(
+                    f"{where}: {tag} link {link!r} is not defined; the links are: "
+                    f"{', '.join(links)}"
+                )
+            ends.append(link)
+        origin = _child(joint, "origin")
+        self.vector3(origin, "xyz", f"{where}: <origin>")
+        self.vector3(origin, "rpy", f"{where}: <origin>")
+        axis = _child(joint, "axis")
+        self.vector3(axis, "xyz", f"{where}: <axis>")
+        if jtype in _AXIS_TYPES and axis is not None and "xyz" in axis.attrib:
+            if not any(float(x) for x in axis.attrib["xyz"].split()):
+                raise self.fail(f"{where}: <axis xyz> is the zero vector")
+        self.check_limit(where, jtype, _child(joint, "limit"))
+        return ends[0], ends[1]
+
+    def check_limit(self, where: str, jtype: str, limit: ET.Element | None) -> None:
+        if limit is None:
+            if jtype in _LIMITED_TYPES:
+                raise self.fail(
+                    f"{where} is {jtype} but has no <limit effort=... velocity=...> "
+                    "(urdfdom requires one; use type continuous for an unbounded revolute joint)"
+                )
+            return
+        for key in ("lower", "upper"):
+            if key in limit.attrib:
+                self.number(limit.get(key), f"{where}: <limit {key}>")
+        for key in ("effort", "velocity"):
+            if key not in limit.attrib:
+                raise self.fail(f"{where}: <limit> has no {key} attribute (urdfdom requires it)")
+            value = self.number(limit.get(key), f"{where}: <limit {key}>")
+            if value < 0.0:
+                raise self.fail(f"{where}: <limit {key}> is {value:g}; it must be >= 0")
+
+    def check_tree(self, links: list[str], parent: dict[str, str]) -> None:
+        roots = [link for link in links if link not in parent]
+        if len(roots) > 1:
+            raise self.fail(
+                f"{len(roots)} root links (links without a parent joint): {', '.join(roots)}; "
+                "a URDF must be a single tree, connect them with joints"
+            )
+        children: dict[str, list[str]] = {}
+        for child, par in parent.items():
+            children.setdefault(par, []).append(child)
+        reached = set(roots)
+        stack = list(roots)
+        while stack:
+            for child in children.get(stack.pop(), []):
+                reached.add(child)
+                stack.append(child)
+        lost = [link for link in links if link not in reached]
+        if lost:
+            cycle = self.find_cycle(lost[0], parent)
+            raise self.fail(
+                ("no root link: " if not roots else "")
+                + "the joints form a cycle: "
+                + " -> ".join(cycle)
+                + "; a URDF must be a tree (closed chains are not supported)"
+            )
+
+    @staticmethod
+    def find_cycle(start: str, parent: dict[str, str]) -> list[str]:
+        """Follow parents from a link that is not reachable from the root until one repeats."""
+        seen: list[str] = []
+        link = start
+        while link not in seen:
+            seen.append(link)
+            link = parent[link]
+        cycle = seen[seen.index(link) :]
+        return [*reversed(cycle), cycle[-1]]
