@@ -32,7 +32,15 @@ class NoContact:
         self.dim = dim
         self._zero = np.zeros(dim)
 
+    location = None
+
     def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Zero force [N]."""
+        return self._zero.copy()
+
+    def force_from(
+        self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray | None, xe_dot: np.ndarray | None
+    ) -> np.ndarray:
         """Zero force [N]."""
         return self._zero.copy()
 
@@ -72,15 +80,25 @@ class SpringWall:
             raise ParameterError(f"environment.direction must be +1 or -1 per axis, got {d}")
         self.direction = d
         self.dim = n
+        self._damped = bool(np.any(self.damping > 0))
 
     def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """Contact force along the position axes [N]."""
+        """Contact force along the position axes [N] at time ``t``."""
         xe, xe_dot, _ = self.location.sample(t)
-        f = self.stiffness * (xe - x) - self.damping * (xdot - xe_dot)
+        return self.force_from(x, xdot, xe, xe_dot)
+
+    def force_from(
+        self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray
+    ) -> np.ndarray:
+        """Contact force [N] for the wall at ``xe`` moving with ``xe_dot``."""
+        gap = xe - x
+        f = self.stiffness * gap
+        if self._damped:
+            f -= self.damping * (xdot - xe_dot)
         if self.unilateral:
-            inside = self.direction * (x - xe) > 0.0
-            # a unilateral wall pushes out (sign −direction) and never pulls
-            f = np.where(inside, -self.direction * np.maximum(-self.direction * f, 0.0), 0.0)
+            # active where penetrated (direction·gap < 0) and pushing out (direction·f < 0):
+            # a unilateral wall never pulls
+            f *= (self.direction * gap < 0.0) & (self.direction * f < 0.0)
         return f
 
     def location_at(self, t: float) -> np.ndarray:
@@ -119,8 +137,14 @@ class PlaneWall:
         self.dim = 3
 
     def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """Contact force in the world [N]."""
+        """Contact force in the world [N] at time ``t``."""
         pe, pe_dot, _ = self.location.sample(t)
+        return self.force_from(x, xdot, pe, pe_dot)
+
+    def force_from(
+        self, x: np.ndarray, xdot: np.ndarray, pe: np.ndarray, pe_dot: np.ndarray
+    ) -> np.ndarray:
+        """Contact force [N] for the plane through ``pe`` moving with ``pe_dot``."""
         depth = float(self.normal @ (pe - x))
         rate = float(self.normal @ (pe_dot - xdot))
         mag = self.stiffness * depth + self.damping * rate
@@ -158,6 +182,15 @@ class Disturbance:
         self.amplitude = as_vector(amplitude, dim, "disturbance.amplitude")
         self.omega = as_vector(omega, dim, "disturbance.omega")
         self.phase = as_vector(phase, dim, "disturbance.phase")
+
+    def many(self, ts: np.ndarray) -> np.ndarray:
+        """``d_x`` at each time of ``ts``, shape ``(len(ts), dim)``."""
+        ts = np.asarray(ts, dtype=float)[:, None]
+        if self.kind == "sine":
+            return self.amplitude * np.sin(self.omega * ts + self.phase)
+        if self.kind == "constant":
+            return np.tile(self.amplitude, (ts.shape[0], 1))
+        return np.zeros((ts.shape[0], self.dim))
 
     def __call__(self, t: float) -> np.ndarray:
         """``d_x(t)``."""

@@ -102,6 +102,18 @@ LOG_FIELDS = {
 }
 
 
+@dataclass(frozen=True)
+class Exogenous:
+    """Wall location and disturbance on the half-step grid ``t + j dt/2`` of one interval.
+
+    Computed once per control interval (vectorised) instead of at every integrator stage.
+    """
+
+    xe: np.ndarray | None
+    xe_dot: np.ndarray | None
+    d_x: np.ndarray
+
+
 class Plant:
     """The simulated robot: its own model (may differ from the controller's) and integrator.
 
@@ -127,50 +139,65 @@ class Plant:
         self._npos = robot.task.n_position
         self._m = robot.task.dim
 
-    def contact(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Task-space contact force and the task Jacobian at ``(q, v)``."""
+    def exogenous(self, t: float, n: int) -> Exogenous:
+        """Wall and disturbance samples at ``t + j dt/2``, ``j = 0 … 2n``."""
+        ts = t + 0.5 * self.settings.dt * np.arange(2 * n + 1)
+        loc = self.environment.location
+        if loc is None:
+            return Exogenous(None, None, self.disturbance.many(ts))
+        xe, xe_dot, _ = loc.sample_many(ts)
+        return Exogenous(xe, xe_dot, self.disturbance.many(ts))
+
+    def contact(
+        self, t: float, q: np.ndarray, v: np.ndarray, exo: Exogenous | None = None, j: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Task-space contact force and task Jacobian at ``(q, v)`` (time ``t`` or grid ``j``)."""
         J = pin.computeFrameJacobian(
             self._model, self._data, q, self._fid, pin.LOCAL_WORLD_ALIGNED
         )[self._rows]
         p = self._data.oMf[self._fid].translation[self._pos_rows]
-        f_pos = self.environment.force(t, p, J[: self._npos] @ v)
+        pdot = J[: self._npos] @ v
+        env = self.environment
+        if exo is None:
+            f_pos = env.force(t, p, pdot)
+        elif exo.xe is None:
+            f_pos = env.force_from(p, pdot, None, None)  # type: ignore[arg-type]
+        else:
+            f_pos = env.force_from(p, pdot, exo.xe[j], exo.xe_dot[j])  # type: ignore[index]
         F = np.zeros(self._m)
         F[: self._npos] = f_pos
         return F, J
 
-    def external_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``τ_ext = Jᵀ(F_e − d_x)`` at ``(t, q, v)``."""
-        F, J = self.contact(t, q, v)
-        return J.T @ (F - self.disturbance(t))
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, exo: Exogenous, j: int
+    ) -> np.ndarray:
+        """Forward dynamics ``q̈`` under ``τ + Jᵀ(F_e − d_x)`` at grid point ``j`` of ``exo``."""
+        F, J = self.contact(0.0, q, v, exo, j)
+        return pin.aba(self._model, self._data, q, v, tau + J.T @ (F - exo.d_x[j]))
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics ``q̈`` under ``τ + τ_ext``."""
-        return pin.aba(self._model, self._data, q, v, tau + self.external_torque(t, q, v))
-
-    def advance(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int):
+    def advance(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int, exo: Exogenous
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Integrate ``n`` steps of ``dt`` with ``τ`` held; returns the new ``(q, v)``."""
-        dt, model, kind = self.settings.dt, self._model, self.settings.integrator
-
-        def f(ti: float, qi: np.ndarray, vi: np.ndarray) -> np.ndarray:
-            return self.acceleration(ti, qi, vi, tau)
-
+        dt, model, kind, f = self.settings.dt, self._model, self.settings.integrator, None
+        f = self.acceleration
         for i in range(n):
-            ti = t + i * dt
+            j = 2 * i
             if kind == "rk4":
-                a1 = f(ti, q, v)
+                a1 = f(q, v, tau, exo, j)
                 q2, v2 = pin.integrate(model, q, 0.5 * dt * v), v + 0.5 * dt * a1
-                a2 = f(ti + 0.5 * dt, q2, v2)
+                a2 = f(q2, v2, tau, exo, j + 1)
                 q3, v3 = pin.integrate(model, q, 0.5 * dt * v2), v + 0.5 * dt * a2
-                a3 = f(ti + 0.5 * dt, q3, v3)
+                a3 = f(q3, v3, tau, exo, j + 1)
                 q4, v4 = pin.integrate(model, q, dt * v3), v + dt * a3
-                a4 = f(ti + dt, q4, v4)
+                a4 = f(q4, v4, tau, exo, j + 2)
                 q = pin.integrate(model, q, dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4))
                 v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             elif kind == "semi_implicit_euler":
-                v = v + dt * f(ti, q, v)
+                v = v + dt * f(q, v, tau, exo, j)
                 q = pin.integrate(model, q, dt * v)
             else:
-                a = f(ti, q, v)
+                a = f(q, v, tau, exo, j)
                 q, v = pin.integrate(model, q, dt * v), v + dt * a
         return q, v
 
@@ -179,38 +206,41 @@ class IdealImpedance:
     """The target impedance (eq. 10) with the wall, as an ODE in the task error.
 
     ``ë = −K_d ė − K_p e − M_m⁻¹ F_e(x_d − e, ẋ_d − ė, t)`` on the position axes; on orientation
-    axes (no contact moment) ``ë = −K_d ė − K_p e``. Integrated by RK4 with step ``dt``.
+    axes (no contact moment) ``ë = −K_d ė − K_p e``. Integrated by RK4 on the plant's grid.
     """
 
     def __init__(
         self, impedance: TargetImpedance, trajectory: TaskTrajectory, environment: Environment,
-        n_position: int,
+        n_position: int, dt: float,
     ):
         self.kp, self.kd, self.inv_mm = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
         self.trajectory = trajectory
         self.environment = environment
         self.npos = n_position
+        self.dt = dt
 
-    def force(self, t: float, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
-        """Contact force in task coordinates at the ideal state."""
-        ref = self.trajectory.path.sample(t)
-        n = self.npos
-        F = np.zeros_like(e)
-        F[:n] = self.environment.force(t, ref[0] - e[:n], ref[1] - e_dot[:n])
-        return F
+    def advance(
+        self, t: float, e: np.ndarray, ed: np.ndarray, n: int, exo: Exogenous
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` RK4 steps of ``dt`` from ``t``; returns ``(e, ė)``."""
+        dt, npos, env = self.dt, self.npos, self.environment
+        ts = t + 0.5 * dt * np.arange(2 * n + 1)
+        xd, xd_dot, _ = self.trajectory.path.sample_many(ts)
 
-    def _rhs(self, t: float, e: np.ndarray, ed: np.ndarray) -> np.ndarray:
-        return -self.kd * ed - self.kp * e - self.inv_mm * self.force(t, e, ed)
+        def rhs(j: int, e: np.ndarray, ed: np.ndarray) -> np.ndarray:
+            acc = -self.kd * ed - self.kp * e
+            if exo.xe is not None:
+                f = env.force_from(xd[j] - e[:npos], xd_dot[j] - ed[:npos], exo.xe[j],
+                                   exo.xe_dot[j])  # type: ignore[index]
+                acc[:npos] -= self.inv_mm[:npos] * f
+            return acc
 
-    def advance(self, t: float, e: np.ndarray, ed: np.ndarray, dt: float, n: int):
-        """``n`` RK4 steps of ``dt``; returns ``(e, ė)``."""
-        f = self._rhs
         for i in range(n):
-            ti = t + i * dt
-            a1 = f(ti, e, ed)
-            a2 = f(ti + 0.5 * dt, e + 0.5 * dt * ed, ed + 0.5 * dt * a1)
-            a3 = f(ti + 0.5 * dt, e + 0.5 * dt * (ed + 0.5 * dt * a1), ed + 0.5 * dt * a2)
-            a4 = f(ti + dt, e + dt * (ed + 0.5 * dt * a2), ed + dt * a3)
+            j = 2 * i
+            a1 = rhs(j, e, ed)
+            a2 = rhs(j + 1, e + 0.5 * dt * ed, ed + 0.5 * dt * a1)
+            a3 = rhs(j + 1, e + 0.5 * dt * (ed + 0.5 * dt * a1), ed + 0.5 * dt * a2)
+            a4 = rhs(j + 2, e + dt * (ed + 0.5 * dt * a2), ed + dt * a3)
             e = e + dt * ed + dt * dt / 6.0 * (a1 + a2 + a3)
             ed = ed + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
         return e, ed
@@ -259,7 +289,7 @@ def simulate(
     arrays = {k: np.full((n_samples, *s), np.nan) for k, s in shapes.items()}
     rng = np.random.default_rng(plant.settings.seed)
     noise = plant.settings.force_noise_std
-    ideal = IdealImpedance(impedance, trajectory, plant.environment, npos)
+    ideal = IdealImpedance(impedance, trajectory, plant.environment, npos, dt)
     kp, kd, inv_mm = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
 
     q, v = np.array(q0, float), np.array(v0, float)
@@ -315,8 +345,9 @@ def simulate(
             progress(k / n_samples)
         if k == n_samples - 1:
             break
-        q, v = plant.advance(t, q, v, tau, n_sub)
-        e_id, ed_id = ideal.advance(t, e_id, ed_id, dt, n_sub)
+        exo = plant.exogenous(t, n_sub)
+        q, v = plant.advance(q, v, tau, n_sub, exo)
+        e_id, ed_id = ideal.advance(t, e_id, ed_id, n_sub, exo)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             diverged, reason = True, f"t = {t + T:.4f} s: state became NaN"
             break

@@ -27,6 +27,10 @@ class PathFunction(Protocol):
         """Value, first and second time derivative at ``t`` [s]."""
         ...
 
+    def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample` at each time of ``ts``; arrays of shape ``(len(ts), dim)``."""
+        ...
+
 
 @dataclass(frozen=True)
 class Cosine:
@@ -71,6 +75,10 @@ class Cosine:
             -self.amplitude * self.omega**2 * c,
         )
 
+    def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample` at each time of ``ts``; arrays of shape ``(len(ts), dim)``."""
+        return self.sample(np.asarray(ts, dtype=float)[:, None])  # type: ignore[arg-type]
+
 
 @dataclass(frozen=True)
 class Constant:
@@ -91,6 +99,11 @@ class Constant:
         """The point, zero velocity, zero acceleration."""
         z = np.zeros_like(self.value)
         return self.value.copy(), z, z.copy()
+
+    def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample` at each time of ``ts``; arrays of shape ``(len(ts), dim)``."""
+        x = np.tile(self.value, (len(ts), 1))
+        return x, np.zeros_like(x), np.zeros_like(x)
 
 
 class TaskTrajectory:

@@ -44,7 +44,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from rtdic.errors import UrdfError
+from rtdic.errors import DimensionError, UrdfError
 
 JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed", "floating", "planar"})
 """The joint types urdfdom (hence Pinocchio) knows; names are case-sensitive."""
@@ -156,8 +156,12 @@ def check_inertia(
 
     Raises:
         UrdfError: a principal moment is negative, or the triangle inequality fails.
+        DimensionError: ``tensor`` is not 3x3.
     """
-    moments = np.linalg.eigvalsh(np.asarray(tensor, dtype=float))
+    tensor = np.asarray(tensor, dtype=float)
+    if tensor.shape != (3, 3):
+        raise DimensionError("tensor", (3, 3), tensor.shape)
+    moments = np.linalg.eigvalsh(tensor)
     if not moments.any():
         return moments
     a, b, c = moments
