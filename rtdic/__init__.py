@@ -11,6 +11,8 @@ from rtdic.errors import (
     TaskSpaceError,
     UrdfError,
 )
+from rtdic.experiment import Experiment, load_experiment
+from rtdic.results import Results, RunFolder, load_run
 from rtdic.robot import Robot, TaskKinematics
 from rtdic.task_space import Reference, TaskSpace
 
@@ -20,11 +22,14 @@ __all__ = [
     "CartesianModel",
     "ConfigError",
     "DimensionError",
+    "Experiment",
     "FrameError",
     "ParameterError",
     "Reference",
+    "Results",
     "Robot",
     "RtdicError",
+    "RunFolder",
     "SingularityError",
     "TaskKinematics",
     "TaskSpace",
@@ -32,4 +37,6 @@ __all__ = [
     "UrdfError",
     "__version__",
     "cartesian_model",
+    "load_experiment",
+    "load_run",
 ]

@@ -61,6 +61,7 @@ class _Source:
     package_dirs: list[str] = field(default_factory=list)
     locked_joints: tuple[str, ...] = ()
     example: str | None = None
+    q_reference: np.ndarray | None = None
 
 
 class Robot:
@@ -157,10 +158,9 @@ class Robot:
             path=str(path),
             package_dirs=[str(p) for p in (package_dirs or [path.parent])],
             locked_joints=tuple(lock_joints),
+            q_reference=None if q_neutral is None else np.asarray(q_neutral, dtype=float),
         )
-        return cls.from_source(
-            source, ee_frame, task, gravity=gravity, q_neutral=q_neutral, cond_limit=cond_limit
-        )
+        return cls.from_source(source, ee_frame, task, gravity=gravity, cond_limit=cond_limit)
 
     @classmethod
     def from_source(
@@ -181,6 +181,8 @@ class Robot:
             if g.shape != (3,):
                 raise DimensionError("gravity", (3,), g.shape)
             full.gravity.linear = g
+        if q_neutral is None:
+            q_neutral = source.q_reference
         q_full = pin.neutral(full) if q_neutral is None else np.asarray(q_neutral, dtype=float)
         if q_full.shape != (full.nq,):
             raise DimensionError("q_neutral", (full.nq,), q_full.shape)
@@ -247,10 +249,12 @@ class Robot:
             package_dirs=[os.path.normpath(os.path.join(loader.model_path, "../.."))],
             locked_joints=tuple(default_lock if lock_joints is None else lock_joints),
             example=name,
+            q_reference=np.asarray(
+                getattr(loader.robot, "q0", pin.neutral(loader.robot.model)), float
+            ),
         )
-        q_ref = np.asarray(getattr(loader.robot, "q0", pin.neutral(loader.robot.model)), float)
         return cls.from_source(
-            source, ee_frame or default_frame, task, gravity=gravity, q_neutral=q_ref,  # type: ignore[arg-type]
+            source, ee_frame or default_frame, task, gravity=gravity,  # type: ignore[arg-type]
             cond_limit=cond_limit,
         )
 

@@ -1,0 +1,163 @@
+"""The ``rtdic`` command: ``run``, ``check`` and ``view`` experiments."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from rtdic.errors import RtdicError
+
+
+class _Progress:
+    """A one-line text progress bar on stderr (no dependency, safe when not a terminal)."""
+
+    def __init__(self, names: Sequence[str], stream=sys.stderr):  # noqa: ANN001
+        self.names = list(names)
+        self.stream = stream
+        self.start = time.perf_counter()
+        self._last = -4
+        self._tty = bool(getattr(stream, "isatty", lambda: False)())
+
+    def __call__(self, name: str, fraction: float) -> None:
+        pct = int(100 * fraction)
+        if fraction < 1.0 and (pct // 4 == self._last // 4 or not self._tty):
+            return
+        self._last = pct
+        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+        i = self.names.index(name) + 1 if name in self.names else 0
+        elapsed = time.perf_counter() - self.start
+        end = "\n" if fraction >= 1.0 else ""
+        self.stream.write(
+            f"\r[{i}/{len(self.names)}] {name:<14} [{bar}] {pct:3d}%  {elapsed:6.1f} s{end}"
+        )
+        self.stream.flush()
+        if fraction >= 1.0:
+            self._last = -4
+
+
+def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
+    print(f"experiment {exp.name!r}: {exp.source}")
+    print(f"  robot: {exp.robot!r}; plant: {exp.plant.robot!r}")
+    print(f"  duration {exp.duration} s, plant dt {exp.plant.settings.dt} s "
+          f"({exp.plant.settings.integrator}), metrics from t = {exp.steady_from} s")
+    print(f"  q0 = {exp.q0.round(4).tolist()}")
+    for name, info in exp.controller_info.items():
+        print(f"  controller {name} ({info['type']}): period {info['period']} s", end="")
+        if info["type"] != "impedance":
+            print(f", delay {info['delay']} s ({info['delay_steps']} periods), "
+                  f"gamma1 {info['gamma1']}, gamma2 {info['gamma2']} ({info['gains_source']})")
+            print(f"      implied K_m = {info['implied_K_m']}, D_m = {info['implied_D_m']}; "
+                  f"estimator {info['estimator']}")
+            if name in tde:
+                print(f"      {tde[name]['describe']}")
+        else:
+            print()
+    for note in exp.notes:
+        print(f"  NOTE {note}")
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from rtdic.experiment import load_experiment
+
+    exp = load_experiment(args.config, args.set or ())
+    tde = exp.tde_check()
+    _print_check(exp, tde)
+    print("config OK")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from rtdic.experiment import load_experiment
+
+    exp = load_experiment(args.config, args.set or ())
+    names = args.controller or list(exp.controllers)
+    unknown = [n for n in names if n not in exp.controllers]
+    if unknown:
+        raise RtdicError(f"unknown controller(s) {unknown}; the file has {list(exp.controllers)}")
+    tde = exp.tde_check()
+    _print_check(exp, tde)
+    progress = None if args.quiet else _Progress(names)
+    results = exp.run(names, progress=progress)
+    out = Path(args.out) if args.out else Path("runs") / exp.name
+    results.save(out, figures=not args.no_plots, tde_check=tde)
+    summary = json.loads((out / "summary.json").read_text())
+    print(f"run folder: {out}")
+    axes = summary["task_axes"]
+    print(f"  metrics over t >= {exp.steady_from} s (per axis {axes}):")
+    for name, c in summary["controllers"].items():
+        flag = "  DIVERGED: " + c["reason"] if c["diverged"] else ""
+        fmt = ", ".join(f"{v:.4g}" for v in c["rms_eta"])
+        fme = ", ".join(f"{v:.4g}" for v in c["rms_e"])
+        fmi = ", ".join(f"{v:.4g}" for v in c["rms_x_minus_ideal"])
+        print(f"  {name:<12} rms eta [{fmt}]  rms e [{fme}] m  rms(x - x_ideal) [{fmi}] "
+              f"({c['wall_time_s']:.1f} s){flag}")
+    if args.html:
+        from rtdic.viz import write_html_replay
+
+        html = out / "replay.html"
+        write_html_replay(out, html)
+        print(f"  replay: {html}")
+    return 1 if any(c["diverged"] for c in summary["controllers"].values()) and args.strict else 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from rtdic.viz import serve_replay, write_html_replay
+
+    if args.html:
+        write_html_replay(args.run_dir, args.html, controller=args.controller)
+        print(f"wrote {args.html}")
+        return 0
+    serve_replay(args.run_dir, controller=args.controller, zmq_url=args.zmq_url,
+                 loops=args.loops)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``rtdic``."""
+    p = argparse.ArgumentParser(
+        prog="rtdic", description="Robust TDE impedance control experiments (YAML in, runs out)."
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run every controller of an experiment file")
+    run.add_argument("config", help="YAML experiment file")
+    run.add_argument("--out", help="run folder (default runs/<name>)")
+    run.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                     help="override a config value, e.g. controllers.proposed.period=0.001")
+    run.add_argument("--controller", action="append", help="run only this controller")
+    run.add_argument("--html", action="store_true", help="also write replay.html (meshcat)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--strict", action="store_true", help="exit 1 if a controller diverged")
+    run.set_defaults(func=_cmd_run)
+    chk = sub.add_parser("check", help="validate an experiment without running it")
+    chk.add_argument("config")
+    chk.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
+    chk.set_defaults(func=_cmd_check)
+    view = sub.add_parser("view", help="replay a run folder in meshcat")
+    view.add_argument("run_dir")
+    view.add_argument("--controller", help="which controller (default: the first)")
+    view.add_argument("--zmq-url", help="connect to a running meshcat server")
+    view.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay instead")
+    view.add_argument("--loops", type=int, default=1, help="times to play the motion")
+    view.set_defaults(func=_cmd_view)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rtdic`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except RtdicError as e:
+        print(f"rtdic: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

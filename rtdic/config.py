@@ -1,0 +1,275 @@
+"""YAML experiment files: strict reading into plain, validated sections.
+
+Every section is read with :class:`Section`, which knows the keys it accepts; an unknown key is
+an error naming the closest valid key, a wrong type or vector length names the key path
+(``controllers[1].gamma1``). Paths resolve relative to the config file. ``--set`` overrides
+(``controllers.proposed.period=0.001``) are applied to the raw document before validation.
+
+The result is a fully resolved document (:attr:`ExperimentConfig.resolved`: every default made
+explicit), which is what a run writes to ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rtdic.errors import ConfigError
+
+_MISSING = object()
+
+
+def _type_name(value: object) -> str:
+    return "null" if value is None else type(value).__name__
+
+
+class Section:
+    """Reader of one mapping of the document; every key must be consumed or is an error.
+
+    Args:
+        data: the mapping (``None`` reads as empty).
+        path: dotted path of the mapping, for messages.
+        allowed: every key this section accepts (for "did you mean").
+    """
+
+    def __init__(self, data: object, path: str, allowed: Sequence[str]):
+        if data is None:
+            data = {}
+        if not isinstance(data, Mapping):
+            raise ConfigError(path, f"must be a mapping, got {_type_name(data)} {data!r}")
+        self.data = dict(data)
+        self.path = path
+        self.allowed = tuple(allowed)
+        self.resolved: dict[str, Any] = {}
+        for key in self.data:
+            if not isinstance(key, str) or key not in self.allowed:
+                near = difflib.get_close_matches(str(key), self.allowed, n=1, cutoff=0.5)
+                hint = f"; did you mean {near[0]!r}?" if near else ""
+                raise ConfigError(
+                    self._key(str(key)),
+                    f"unknown key{hint} (valid keys: {', '.join(self.allowed)})",
+                )
+
+    def _key(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def has(self, key: str) -> bool:
+        """Whether ``key`` is present."""
+        return key in self.data
+
+    def raw(self, key: str, default: object = _MISSING) -> Any:
+        """The value as written (no check); records it in :attr:`resolved`."""
+        if key not in self.data:
+            if default is _MISSING:
+                raise ConfigError(self._key(key), "is required")
+            value = default
+        else:
+            value = self.data[key]
+        self.resolved[key] = value
+        return value
+
+    def number(
+        self, key: str, default: object = _MISSING, *, positive: bool = False,
+        nonneg: bool = False,
+    ) -> float:
+        """A real number (YAML ints accepted, booleans and strings refused)."""
+        value = self.raw(key, default)
+        return check_number(value, self._key(key), positive=positive, nonneg=nonneg)
+
+    def integer(self, key: str, default: object = _MISSING) -> int:
+        """An integer."""
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(self._key(key), f"must be an integer, got {_type_name(value)}")
+        return value
+
+    def boolean(self, key: str, default: object = _MISSING) -> bool:
+        """``true`` or ``false``."""
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(self._key(key), f"must be true or false, got {value!r}")
+        return value
+
+    def string(self, key: str, default: object = _MISSING, choices: Sequence[str] = ()) -> str:
+        """A string, optionally one of ``choices``."""
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise ConfigError(self._key(key), f"must be a string, got {_type_name(value)}")
+        if choices and value not in choices:
+            near = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise ConfigError(
+                self._key(key), f"{value!r} is not one of {', '.join(choices)}{hint}"
+            )
+        return value
+
+    def vector(
+        self, key: str, n: int, default: object = _MISSING, *, positive: bool = False,
+        nonneg: bool = False,
+    ) -> list[float]:
+        """A list of ``n`` numbers; a scalar broadcasts to every entry."""
+        value = self.raw(key, default)
+        out = check_vector(value, n, self._key(key), positive=positive, nonneg=nonneg)
+        self.resolved[key] = out
+        return out
+
+    def matrix_or_vector(self, key: str, n: int, default: object = _MISSING) -> object:
+        """A diagonal (scalar or ``n`` numbers) or an ``n×n`` nested list."""
+        value = self.raw(key, default)
+        if isinstance(value, list) and value and all(isinstance(r, list) for r in value):
+            if len(value) != n:
+                raise ConfigError(self._key(key), f"must be {n}×{n}, got {len(value)} rows")
+            rows = [check_vector(r, n, f"{self._key(key)}[{i}]") for i, r in enumerate(value)]
+            return rows
+        return self.vector(key, n, positive=True)
+
+    def section(self, key: str, allowed: Sequence[str], default: object = _MISSING) -> Section:
+        """A nested mapping."""
+        value = self.raw(key, default)
+        sub = Section(value, self._key(key), allowed)
+        self.resolved[key] = sub.resolved
+        return sub
+
+
+def check_number(
+    value: object, key: str, *, positive: bool = False, nonneg: bool = False
+) -> float:
+    """Validate one real number for ``key``."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(key, f"must be a number, got {_type_name(value)} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(key, f"must be finite, got {value}")
+    if positive and value <= 0:
+        raise ConfigError(key, f"must be > 0, got {value:g}")
+    if nonneg and value < 0:
+        raise ConfigError(key, f"must be >= 0, got {value:g}")
+    return value
+
+
+def check_vector(
+    value: object, n: int, key: str, *, positive: bool = False, nonneg: bool = False
+) -> list[float]:
+    """Validate a list of ``n`` numbers (a scalar broadcasts) for ``key``."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return [check_number(value, key, positive=positive, nonneg=nonneg)] * n
+    if not isinstance(value, list | tuple):
+        raise ConfigError(
+            key, f"must be a number or a list of {n} numbers, got {_type_name(value)} {value!r}"
+        )
+    if len(value) != n:
+        raise ConfigError(key, f"must have {n} entries (one per axis), got {len(value)}")
+    return [
+        check_number(v, f"{key}[{i}]", positive=positive, nonneg=nonneg)
+        for i, v in enumerate(value)
+    ]
+
+
+def resolve_path(value: str, base: Path, key: str) -> Path:
+    """A path relative to the config file's folder; must exist."""
+    p = Path(os.path.expanduser(value))
+    if not p.is_absolute():
+        p = (base / p).resolve()
+    if not p.exists():
+        raise ConfigError(key, f"file not found: {p}")
+    return p
+
+
+def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Apply ``key.path=value`` overrides (value parsed as YAML) to a raw document.
+
+    List items are addressed by index (``controllers.0.period``) or, for lists of named
+    mappings, by name (``controllers.proposed.period``).
+
+    Raises:
+        ConfigError: for a malformed override or a path that does not exist.
+    """
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError("--set", f"expected key.path=value, got {item!r}")
+        path, text = item.split("=", 1)
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise ConfigError("--set", f"cannot parse value of {path!r}: {e}") from e
+        parts = [p for p in path.strip().split(".") if p]
+        if not parts:
+            raise ConfigError("--set", f"empty key in {item!r}")
+        node: Any = doc
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            where = ".".join(parts[: i + 1])
+            if isinstance(node, list):
+                idx = _list_index(node, part, where)
+                if last:
+                    node[idx] = value
+                else:
+                    node = node[idx]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    if part not in node or node[part] is None:
+                        node[part] = {}
+                    node = node[part]
+            else:
+                raise ConfigError(where, f"cannot set a key inside a {_type_name(node)}")
+    return doc
+
+
+def _list_index(node: list[Any], part: str, where: str) -> int:
+    if part.lstrip("-").isdigit():
+        idx = int(part)
+        if not -len(node) <= idx < len(node):
+            raise ConfigError(where, f"index {idx} out of range (list of {len(node)})")
+        return idx
+    for i, item in enumerate(node):
+        if isinstance(item, dict) and item.get("name") == part:
+            return i
+    names = [it.get("name") for it in node if isinstance(it, dict)]
+    raise ConfigError(where, f"no item named {part!r}; items are {names}")
+
+
+@dataclass(frozen=True)
+class ExperimentFile:
+    """A raw experiment document and where it came from.
+
+    Attributes:
+        doc: the parsed YAML (after overrides).
+        path: the file.
+        base: the folder relative paths resolve against.
+    """
+
+    doc: dict[str, Any]
+    path: Path
+    base: Path
+
+
+def read_experiment_file(
+    path: str | os.PathLike[str], overrides: Sequence[str] = ()
+) -> ExperimentFile:
+    """Parse a YAML experiment and apply overrides.
+
+    Raises:
+        ConfigError: for a missing file, invalid YAML (with its line) or a non-mapping document.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("", f"experiment file not found: {p}")
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        raise ConfigError("", f"{p}: invalid YAML{where}: {getattr(e, 'problem', e)}") from e
+    if not isinstance(doc, dict):
+        raise ConfigError("", f"{p}: the document must be a mapping of sections")
+    doc = apply_overrides(doc, overrides)
+    return ExperimentFile(doc=doc, path=p.resolve(), base=p.resolve().parent)

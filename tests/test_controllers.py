@@ -1,0 +1,416 @@
+"""Tests of rtdic.controllers: TDE impedance law (eq. 12–23), model-based baseline, checks."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import rtdic
+from rtdic.controllers import (
+    ModelBasedImpedanceController,
+    Sampling,
+    TargetImpedance,
+    TdeImpedanceController,
+    tde_condition,
+)
+from rtdic.robust import StaGains
+
+ROOT = Path(__file__).parents[1]
+TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
+M1, M2, L1, L2, G = 0.8, 0.7, 0.6, 0.5, 9.8
+TABLE1_STA = StaGains(15.0, 0.1, 0.03, 0.03)
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -G, 0])
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return rtdic.Robot.from_example("panda", task="pose")
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return TargetImpedance.create(1.0, 35.0, 60.0, 2)
+
+
+# ----------------------------------------------------------------------------- helpers
+CENTER, RADIUS, OMEGA = np.array([0.6, 0.5]), 0.05, 2.0
+
+
+def circle(t):
+    """Reference: a circle of 5 cm radius at 2 rad/s about (0.6, 0.5) m."""
+    c, s = np.cos(OMEGA * t), np.sin(OMEGA * t)
+    return rtdic.Reference(
+        CENTER + RADIUS * np.array([c, s]),
+        RADIUS * OMEGA * np.array([-s, c]),
+        -RADIUS * OMEGA**2 * np.array([c, s]),
+    )
+
+
+def two_link_ik(p):
+    """Elbow-up inverse kinematics of the two-link arm (eq. 52)."""
+    c2 = (p @ p - L1**2 - L2**2) / (2 * L1 * L2)
+    q2 = np.arccos(c2)
+    q1 = np.arctan2(p[1], p[0]) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+    return np.array([q1, q2])
+
+
+def contact_force(t):
+    """A smooth measured interaction force [N] (task coordinates)."""
+    return np.array([2.0 * np.sin(3.0 * t), 1.5 * np.cos(2.0 * t)])
+
+
+def closed_loop(robot, ctrl, duration, period=1e-3, dt=1e-4):
+    """Two-link plant: RK4 on pin.aba at dt, torque and Jᵀ F_e held over each control period."""
+    model, data = robot.model, robot.model.createData()
+    q, v = two_link_ik(circle(0.0).x), np.zeros(2)
+    ctrl.reset(q, v)
+    n_sub = int(round(period / dt))
+    taus, errors = [], []
+    for k in range(int(round(duration / period)) + 1):
+        t = k * period
+        f_e = contact_force(t)
+        tau = ctrl.step(t, q, v, f_e, circle(t))
+        taus.append(tau.copy())
+        errors.append(ctrl.signals["e"].copy())
+        tau_total = tau + robot.kinematics(q, v).J.T @ f_e
+
+        def f(q_, v_, tau_total=tau_total):
+            return v_, pin.aba(model, data, q_, v_, tau_total)
+
+        for _ in range(n_sub):
+            k1q, k1v = f(q, v)
+            k2q, k2v = f(q + 0.5 * dt * k1q, v + 0.5 * dt * k1v)
+            k3q, k3v = f(q + 0.5 * dt * k2q, v + 0.5 * dt * k2v)
+            k4q, k4v = f(q + dt * k3q, v + dt * k3v)
+            q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return np.array(taus), np.array(errors)
+
+
+# Known smooth joint trajectory q(t) = q0 + A sin(W t) and its task kinematics (eq. 52).
+Q0, AMP, FREQ = np.array([0.4, 1.2]), np.array([0.3, 0.25]), np.array([2.0, 3.0])
+
+
+def joint_trajectory(t):
+    t = np.asarray(t, float)[..., None]
+    return Q0 + AMP * np.sin(FREQ * t), AMP * FREQ * np.cos(FREQ * t), -AMP * FREQ**2 * np.sin(FREQ * t)
+
+
+def task_trajectory(t):
+    """x, ẋ, ẍ of the two-link tip along joint_trajectory, in closed form."""
+    q, v, a = joint_trajectory(t)
+    q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
+    v1, v12 = v[..., 0], v[..., 0] + v[..., 1]
+    a1, a12 = a[..., 0], a[..., 0] + a[..., 1]
+    c1, s1, c12, s12 = np.cos(q1), np.sin(q1), np.cos(q12), np.sin(q12)
+    x = np.stack([L1 * c1 + L2 * c12, L1 * s1 + L2 * s12], -1)
+    xd = np.stack([-L1 * s1 * v1 - L2 * s12 * v12, L1 * c1 * v1 + L2 * c12 * v12], -1)
+    xdd = np.stack([
+        -L1 * (c1 * v1**2 + s1 * a1) - L2 * (c12 * v12**2 + s12 * a12),
+        L1 * (-s1 * v1**2 + c1 * a1) + L2 * (-s12 * v12**2 + c12 * a12),
+    ], -1)
+    return x, xd, xdd
+
+
+def reference_arrays(t):
+    t = np.asarray(t, float)[..., None]
+    c, s = np.cos(OMEGA * t), np.sin(OMEGA * t)
+    cs, sc = np.concatenate([c, s], -1), np.concatenate([-s, c], -1)
+    return CENTER + RADIUS * cs, RADIUS * OMEGA * sc, -RADIUS * OMEGA**2 * cs
+
+
+def drive_open_loop(ctrl, period, duration, force):
+    """Feed the controller the known trajectory (no plant); return times and per-step signals."""
+    n = int(round(duration / period))
+    tk = np.arange(n + 1) * period
+    q, v, _ = joint_trajectory(tk)
+    xr, xdr, xddr = reference_arrays(tk)
+    ctrl.reset(q[0], v[0])
+    out = {"s": [], "a": [], "e": [], "e_dot": []}
+    for k in range(n + 1):
+        ctrl.step(tk[k], q[k], v[k], force(tk[k]), rtdic.Reference(xr[k], xdr[k], xddr[k]))
+        for key in out:
+            out[key].append(np.array(ctrl.signals[key], copy=True))
+    return tk, {key: np.array(val) for key, val in out.items()}
+
+
+def integral_of_eta(gains, t_end, n_fine, force):
+    """∫₀ᵗ η dt, η = ë + K_d ė + K_p e + M_m⁻¹F_e (M_m = 1), by the trapezoidal rule on a fine grid."""
+    h = t_end / n_fine
+    tf = np.arange(n_fine + 1) * h
+    x, xd, xdd = task_trajectory(tf)
+    xr, xdr, xddr = reference_arrays(tf)
+    kp, kd = gains.gamma1 * gains.gamma2, gains.gamma1 + gains.gamma2
+    eta = (xddr - xdd) + kd * (xdr - xd) + kp * (xr - x) + force(tf)
+    integral = np.concatenate([np.zeros((1, 2)), np.cumsum(0.5 * h * (eta[1:] + eta[:-1]), 0)])
+    return tf, integral
+
+
+def contact_force_array(t):
+    t = np.asarray(t, float)
+    return np.stack([2.0 * np.sin(3.0 * t), 1.5 * np.cos(2.0 * t)], -1)
+
+
+def no_force(t):
+    return np.zeros(np.shape(t) + (2,))
+
+
+# ----------------------------------------------------------------------------- tests
+def test_zero_sta_gains_reproduce_tdic_exactly(two_link, table1):
+    """Δa ≡ 0 (all STA gains 0) and sta=None give bit-identical torques in the same closed loop."""
+    sampling = Sampling.create(1e-3, 5e-3)
+    tdic = TdeImpedanceController(two_link, table1, sampling, m_bar=0.01)
+    zero = TdeImpedanceController(
+        two_link, table1, sampling, m_bar=0.01, sta=StaGains(0.0, 0.0, 0.0, 0.0)
+    )
+    assert (tdic.type_name, zero.type_name) == ("tdic", "rtdic")
+    tau_tdic, err = closed_loop(two_link, tdic, 0.5)
+    tau_zero, _ = closed_loop(two_link, zero, 0.5)
+    assert np.all(np.isfinite(tau_tdic))
+    np.testing.assert_array_equal(tau_zero, tau_tdic)
+    assert np.abs(err[-100:]).max() < 0.05  # the loop is a sensible one (bounded error)
+
+
+def test_robust_term_changes_the_torques(two_link, table1):
+    """With the Table I STA gains the torques differ from TDIC (the robust term is active)."""
+    sampling = Sampling.create(1e-3, 5e-3)
+    tau_tdic, _ = closed_loop(two_link, TdeImpedanceController(two_link, table1, sampling, 0.01), 0.1)
+    rtdic_ctrl = TdeImpedanceController(two_link, table1, sampling, 0.01, sta=TABLE1_STA)
+    tau_rtdic, _ = closed_loop(two_link, rtdic_ctrl, 0.1)
+    assert np.abs(tau_rtdic - tau_tdic).max() > 1e-3
+
+
+@pytest.mark.parametrize(
+    ("force", "force_array", "rtol"),
+    [(lambda t: np.zeros(2), no_force, 1e-5), (contact_force, contact_force_array, 1e-3)],
+    ids=["free", "contact"],
+)
+def test_surface_equals_integral_of_eta(two_link, table1, force, force_array, rtol):
+    """s = α − α(0) + Γ2∫α equals ∫η dt (eq. 15) along a known trajectory, T = 1 ms.
+
+    The trapezoidal ∫α is second order (rtol 1e-5 without force, measured 4e-7); with a force
+    the GFTE filter sees F_e held over each period (ZOH), a first-order error (rtol 1e-3,
+    measured 1e-4). ∫η is the trapezoidal rule on a grid 10 times finer.
+    """
+    period, duration = 1e-3, 0.5
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(period), m_bar=0.01)
+    tk, sig = drive_open_loop(ctrl, period, duration, force)
+    _, integral = integral_of_eta(ctrl.gains, duration, 10 * len(tk) - 10, force_array)
+    expected = integral[::10]
+    assert np.abs(expected).max() > 1.0
+    np.testing.assert_allclose(sig["s"], expected, rtol=0, atol=rtol * np.abs(expected).max())
+
+
+def test_surface_error_shrinks_with_period(two_link, table1):
+    """The ZOH error of s with a force is first order: halving T halves it (ratio 1.8–2.2)."""
+    errs = []
+    for period in (1e-3, 5e-4):
+        ctrl = TdeImpedanceController(two_link, table1, Sampling.create(period), m_bar=0.01)
+        tk, sig = drive_open_loop(ctrl, period, 0.3, contact_force)
+        _, integral = integral_of_eta(ctrl.gains, 0.3, 10 * len(tk) - 10, contact_force_array)
+        errs.append(np.abs(sig["s"] - integral[::10]).max())
+    assert 1.8 < errs[0] / errs[1] < 2.2
+
+
+def test_acceleration_command_expands_to_impedance(two_link, table1):
+    """a = ẍ_d + Γ1ė + ė_f + Γ2α equals ẍ_d + K_d ė + K_p e + M_m⁻¹F_e (TDIC form, eq. 20)."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    tk, sig = drive_open_loop(ctrl, 1e-3, 0.2, contact_force)
+    kp, kd = ctrl.gains.K_p, ctrl.gains.K_d
+    _, _, xddr = reference_arrays(tk)
+    expected = xddr + kd * sig["e_dot"] + kp * sig["e"] + contact_force_array(tk)
+    np.testing.assert_allclose(sig["a"], expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+def test_surface_starts_at_zero(two_link, table1):
+    """s(0) = 0 whatever the initial error."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    ctrl.reset(Q0, np.zeros(2))
+    ctrl.step(0.0, Q0, np.array([0.3, -0.2]), np.ones(2), circle(0.0))
+    np.testing.assert_array_equal(ctrl.signals["s"], 0.0)
+
+
+def _array_shapes(obj, prefix="ctrl", depth=3):
+    """Shapes of every numpy array and lengths of every container reachable from obj."""
+    out = {}
+    for name, value in vars(obj).items():
+        key = f"{prefix}.{name}"
+        if isinstance(value, np.ndarray):
+            out[key] = value.shape
+        elif isinstance(value, list | tuple | set | dict):
+            out[key] = len(value)
+            if isinstance(value, dict):
+                for k, item in value.items():
+                    if isinstance(item, np.ndarray):
+                        out[f"{key}[{k}]"] = item.shape
+        elif (
+            depth > 0
+            and type(value).__module__.startswith("rtdic")
+            and not isinstance(value, rtdic.Robot)
+            and hasattr(value, "__dict__")
+        ):
+            out.update(_array_shapes(value, key, depth - 1))
+    return out
+
+
+@pytest.mark.parametrize("estimator", ["velocity_difference", "position_difference"])
+def test_no_history_grows_with_run_length(two_link, table1, estimator):
+    """Array sizes reachable from the controller are the same after 100 and after 5000 steps."""
+    ctrl = TdeImpedanceController(
+        two_link, table1, Sampling.create(1e-3, 3e-3), m_bar=0.01, sta=TABLE1_STA,
+        estimator=estimator,
+    )
+    shapes = []
+    for n in (100, 5000):
+        tk = np.arange(n) * 1e-3
+        q, v, _ = joint_trajectory(tk)
+        ctrl.reset(q[0], v[0])
+        for k in range(n):
+            ctrl.step(tk[k], q[k], v[k], np.zeros(2), circle(tk[k]))
+        shapes.append(_array_shapes(ctrl))
+    assert any("estimator._u._data" in key for key in shapes[0])
+    assert any(key.startswith("ctrl.robust.") for key in shapes[0])
+    assert shapes[0] == shapes[1]
+
+
+def _pose_reference(robot, q, offset):
+    placement = robot.placement(q)
+    x = np.concatenate([placement.translation + offset, pin.log3(placement.rotation)])
+    return rtdic.Reference(x, np.zeros(6), np.zeros(6), placement.rotation.copy())
+
+
+def test_tde_null_space_torque_is_invisible_to_task(panda):
+    """Panda pose (redundant): the posture torque satisfies pinv(J)ᵀ τ_null = 0 (Moore–Penrose)."""
+    imp = TargetImpedance.create(1.0, 35.0, 60.0, 6)
+    ctrl = TdeImpedanceController(panda, imp, Sampling.create(1e-3), m_bar=0.01, sta=TABLE1_STA)
+    assert ctrl.nullspace is not None
+    q0 = panda.q_neutral.copy()
+    q = q0 + np.array([0.2, -0.1, 0.3, 0.1, -0.2, 0.15, 0.1])
+    ctrl.reset(q0, np.zeros(7))  # the posture held is q0
+    tau = ctrl.step(0.0, q, np.zeros(7), np.zeros(6), _pose_reference(panda, q, [0.01, 0, 0]))
+    J = panda.kinematics(q, np.zeros(7)).J
+    tau_null = tau - J.T @ ctrl.signals["F_u"]
+    assert np.linalg.norm(tau_null) > 1e-2
+    np.testing.assert_allclose(np.linalg.pinv(J).T @ tau_null, 0.0, atol=1e-10)
+
+
+def test_model_based_null_space_torque_is_dynamically_consistent(panda):
+    """Panda pose: the model-based posture torque satisfies J̄ᵀ τ_null = 0 (J̄ = M⁻¹JᵀM_x)."""
+    imp = TargetImpedance.create(1.0, 35.0, 60.0, 6)
+    ctrl = ModelBasedImpedanceController(panda, imp, Sampling.create(1e-3))
+    q0 = panda.q_neutral.copy()
+    q = q0 + np.array([0.2, -0.1, 0.3, 0.1, -0.2, 0.15, 0.1])
+    ctrl.reset(q0, np.zeros(7))
+    tau = ctrl.step(0.0, q, np.zeros(7), np.zeros(6), _pose_reference(panda, q, [0.01, 0, 0]))
+    cm = panda.cartesian_model(q, np.zeros(7))
+    tau_null = tau - cm.J.T @ ctrl.signals["F_u"]
+    assert np.linalg.norm(tau_null) > 1e-2
+    np.testing.assert_allclose(cm.J_bar.T @ tau_null, 0.0, atol=1e-10)
+
+
+def test_square_task_has_no_null_space_term(two_link, table1):
+    """For the two-link arm (square J) τ = Jᵀ F_u exactly."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    assert ctrl.nullspace is None
+    q = two_link_ik(circle(0.0).x)
+    ctrl.reset(q, np.zeros(2))
+    tau = ctrl.step(0.0, q, np.array([0.1, 0.2]), np.ones(2), circle(0.0))
+    J = two_link.kinematics(q, np.zeros(2)).J
+    np.testing.assert_array_equal(tau, J.T @ ctrl.signals["F_u"])
+
+
+@pytest.mark.parametrize("robot_name", ["two_link", "panda"])
+def test_model_based_control_realises_target_acceleration(robot_name, two_link, panda):
+    """With the exact model, the plant's task acceleration equals the commanded a (eq. 10–11)."""
+    robot = two_link if robot_name == "two_link" else panda
+    m = robot.task.dim
+    ctrl = ModelBasedImpedanceController(
+        robot, TargetImpedance.create(1.0, 35.0, 60.0, m), Sampling.create(1e-3)
+    )
+    rng = np.random.default_rng(5)
+    if robot_name == "two_link":
+        q = np.array([0.3, 1.4])
+        ref = circle(0.0)
+    else:
+        q = robot.q_neutral + rng.uniform(-0.2, 0.2, robot.nv)
+        ref = _pose_reference(robot, q, [0.02, -0.01, 0.03])
+    v = rng.uniform(-0.5, 0.5, robot.nv)
+    f_e = rng.uniform(-3.0, 3.0, m)
+    ctrl.reset(q, v)
+    tau = ctrl.step(0.0, q, v, f_e, ref)
+    cm = robot.cartesian_model(q, v)
+    qdd = pin.aba(robot.model, robot.model.createData(), q, v, tau + cm.J.T @ f_e)
+    xdd = cm.J @ qdd + cm.Jdot @ v
+    a = ctrl.signals["a"]
+    np.testing.assert_allclose(xdd, a, rtol=0, atol=1e-8 * max(1.0, np.abs(a).max()))
+
+
+def _closed_form_inverse_task_inertia(q):
+    """J M⁻¹ Jᵀ of the two-link arm from eq. 52 (closed-form M and J)."""
+    c2 = np.cos(q[1])
+    M = np.array([
+        [(M1 + M2) * L1**2 + M2 * L2**2 + 2 * M2 * L1 * L2 * c2, M2 * L2**2 + M2 * L1 * L2 * c2],
+        [M2 * L2**2 + M2 * L1 * L2 * c2, M2 * L2**2],
+    ])
+    s1, c1, s12, c12 = np.sin(q[0]), np.cos(q[0]), np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
+    J = np.array([[-L1 * s1 - L2 * s12, -L2 * s12], [L1 * c1 + L2 * c12, L2 * c12]])
+    return J @ np.linalg.solve(M, J.T)
+
+
+TDE_CONFIGS = [np.array([q1, q2]) for q1 in (-1.0, 0.0, 1.0) for q2 in (0.5, 1.0, 2.0, 2.8)]
+
+
+def test_tde_condition_small_m_bar(two_link):
+    """M̄ = 0.01 I: Ω = 1 − 0.01 λmin(M_x⁻¹) at each configuration, in (0.9, 1): satisfied."""
+    report = tde_condition(two_link, 0.01, TDE_CONFIGS)
+    expected = [
+        np.linalg.norm(0.01 * _closed_form_inverse_task_inertia(q) - np.eye(2), 2)
+        for q in TDE_CONFIGS
+    ]
+    np.testing.assert_allclose(report.omega, expected, rtol=1e-10)
+    lam_min = [np.linalg.eigvalsh(_closed_form_inverse_task_inertia(q))[0] for q in TDE_CONFIGS]
+    np.testing.assert_allclose(report.omega, 1 - 0.01 * np.array(lam_min), rtol=1e-10)
+    assert 0.9 < report.max_omega < 1.0
+    assert report.satisfied
+    np.testing.assert_array_equal(report.q_worst, TDE_CONFIGS[report.argmax])
+    assert "satisfied" in report.describe()
+
+
+def test_tde_condition_large_m_bar_violated(two_link):
+    """M̄ = 10 I exceeds twice the smallest task inertia: Ω > 1, reported as violated."""
+    report = tde_condition(two_link, 10.0, TDE_CONFIGS)
+    assert report.max_omega > 1.0
+    assert not report.satisfied
+    assert report.describe().startswith("TDE condition ||M_x^-1 M_bar - I|| < 1 VIOLATED")
+
+
+@pytest.mark.parametrize("t_bad", [0.0015, 0.002, 0.0])
+def test_step_off_sampling_grid_raises(two_link, table1, t_bad):
+    """Calling step at a time other than t0 + k·T (late, skipped, repeated) raises RtdicError."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    q = two_link_ik(circle(0.0).x)
+    ctrl.reset(q, np.zeros(2))
+    ctrl.step(0.0, q, np.zeros(2), np.zeros(2), circle(0.0))
+    msg = (
+        f"tdic: step called at t = {t_bad:.9g} s, expected 0.001 s (period 0.001 s); "
+        "call step once per period, without skipping samples"
+    )
+    with pytest.raises(rtdic.RtdicError, match=f"^{re.escape(msg)}$"):
+        ctrl.step(t_bad, q, np.zeros(2), np.zeros(2), circle(t_bad))
+
+
+def test_step_on_grid_with_offset_start(two_link, table1):
+    """A grid starting at t0 = 2.5 s is accepted, and reset starts a new grid."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    q = two_link_ik(circle(0.0).x)
+    ctrl.reset(q, np.zeros(2))
+    for k in range(5):
+        ctrl.step(2.5 + k * 1e-3, q, np.zeros(2), np.zeros(2), circle(0.0))
+    ctrl.reset(q, np.zeros(2))
+    ctrl.step(0.0, q, np.zeros(2), np.zeros(2), circle(0.0))

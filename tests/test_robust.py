@@ -1,0 +1,136 @@
+"""Tests of rtdic.robust: the super-twisting term (eq. 21–22) and its gains."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+import rtdic
+from rtdic.robust import StaGains, SuperTwisting
+
+# Scalar test loop ṡ = −Δa + σ with σ = 0.5 sin 3t, so |σ̇| ≤ L = 1.5. With γ1i = 0 the gains
+# are λ1 = 2γ01 = 6 and λ2 = 2γ02 = 4; the usual STA conditions (Moreno & Osorio) are
+# λ2 > L (4 > 1.5) and λ1² > 4L(λ2 + L)/(λ2 − L) (36 > 13.2): s = 0 is reached in finite time.
+SIGMA_AMP, SIGMA_FREQ = 0.5, 3.0
+LOOP_GAINS = StaGains(gamma01=3.0, gamma02=2.0, gamma11=0.0, gamma12=0.0)
+
+
+def scalar_loop(period, gains, duration=3.0, s0=1.0):
+    """Run ṡ = −Δa + σ sampled at ``period`` (Δa held, σ integrated exactly); return t, s, y."""
+    sta = SuperTwisting(gains, dim=1, period=period)
+    s = np.array([s0])
+    n = int(round(duration / period))
+    t_end = np.arange(1, n + 1) * period
+    s_hist, y_hist = np.empty(n), np.empty(n)
+    for k in range(n):
+        t = k * period
+        delta_a = sta.step(s, 0.0)
+        sigma_integral = SIGMA_AMP * (math.cos(SIGMA_FREQ * t) - math.cos(SIGMA_FREQ * (t + period)))
+        s = s - period * delta_a + sigma_integral / SIGMA_FREQ
+        s_hist[k], y_hist[k] = s[0], sta.y[0]
+    return t_end, s_hist, y_hist
+
+
+@pytest.mark.parametrize("period", [1e-3, 2e-4])
+def test_sta_reaches_and_keeps_sliding_surface(period):
+    """From s = 1, |s| < 1e-3 holds for good after t < 0.6 s, then |s| < 20 T² (2nd-order sliding)."""
+    t, s, _ = scalar_loop(period, LOOP_GAINS)
+    outside = np.flatnonzero(np.abs(s) >= 1e-3)
+    settled_at = t[outside[-1] + 1]
+    assert settled_at < 0.6
+    assert np.abs(s[t > 1.0]).max() < 20 * period**2
+
+
+def test_sta_integral_term_cancels_disturbance():
+    """On the sliding surface the integral state y equals −σ (the equivalent control) to O(T)."""
+    period = 1e-3
+    t, _, y = scalar_loop(period, LOOP_GAINS)
+    late = t > 1.0
+    sigma = SIGMA_AMP * np.sin(SIGMA_FREQ * t[late])
+    assert np.abs(y[late] + sigma).max() < 20 * period
+
+
+def test_without_robust_term_surface_does_not_converge():
+    """With all STA gains zero (Δa ≡ 0) the surface drifts with ∫σ and never approaches 0."""
+    t, s, _ = scalar_loop(1e-3, StaGains(0.0, 0.0, 0.0, 0.0))
+    assert np.abs(s[t > 1.0]).min() > 0.99
+    expected = 1.0 + SIGMA_AMP * (1.0 - np.cos(SIGMA_FREQ * t)) / SIGMA_FREQ
+    np.testing.assert_allclose(s, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("s", [np.zeros(2), np.array([1e-300, 0.0]), np.array([5e-324, -5e-324])])
+def test_zero_surface_gives_finite_output(s):
+    """At s = 0 (and at subnormal s) Δa and y are finite: no 0/0 in s/‖s‖^½ or s/‖s‖."""
+    sta = SuperTwisting(StaGains(15.0, 0.1, 0.03, 0.03), dim=2, period=1e-3)
+    delta_a = sta.step(s, theta_norm=0.5)
+    assert np.all(np.isfinite(delta_a))
+    assert np.all(np.isfinite(sta.y))
+    assert np.abs(delta_a).max() < 1e-100
+    assert np.abs(sta.y).max() < 1e-100
+
+
+def test_one_step_matches_equations():
+    """Δa = λ1 s/‖s‖^½ − y, then y ← y − T λ2 s/‖s‖, with λi = 2(γ0i + γ1i‖Θ‖) (eq. 21–22)."""
+    gains = StaGains(15.0, 0.1, 0.03, 0.05)
+    period = 1e-3
+    sta = SuperTwisting(gains, dim=2, period=period)
+    sta.y[:] = [0.2, -0.1]
+    s = np.array([0.3, -0.4])  # ‖s‖ = 0.5
+    theta = 2.0
+    lam1, lam2 = 2 * (15.0 + 0.03 * theta), 2 * (0.1 + 0.05 * theta)
+    delta_a = sta.step(s, theta).copy()
+    assert sta.lambda1 == pytest.approx(lam1, rel=1e-15)
+    assert sta.lambda2 == pytest.approx(lam2, rel=1e-15)
+    np.testing.assert_allclose(delta_a, lam1 * s / math.sqrt(0.5) - [0.2, -0.1], rtol=1e-14)
+    np.testing.assert_allclose(sta.y, [0.2, -0.1] - period * lam2 * s / 0.5, rtol=1e-14)
+
+
+def test_unit_vector_is_linear_inside_epsilon_ball():
+    """For ‖s‖ < ε the y update uses s/ε (documented regularisation), not s/‖s‖."""
+    sta = SuperTwisting(StaGains(1.0, 1.0, 0.0, 0.0, epsilon=1e-6), dim=1, period=1e-3)
+    sta.step(np.array([1e-8]), 0.0)
+    np.testing.assert_allclose(sta.y, [-1e-3 * 2.0 * 1e-8 / 1e-6], rtol=1e-14)
+
+
+def test_reset_clears_state():
+    """reset sets y and Δa back to zero."""
+    sta = SuperTwisting(LOOP_GAINS, dim=3, period=1e-3)
+    for _ in range(5):
+        sta.step(np.array([0.1, -0.2, 0.3]), 1.0)
+    assert np.abs(sta.y).max() > 0
+    sta.reset()
+    np.testing.assert_array_equal(sta.y, 0.0)
+    np.testing.assert_array_equal(sta.delta_a, 0.0)
+
+
+def test_zero_gains_give_zero_delta_a():
+    """All-zero gains give Δa ≡ 0 and y ≡ 0 whatever s (the TDIC special case)."""
+    sta = SuperTwisting(StaGains(0.0, 0.0, 0.0, 0.0), dim=2, period=1e-3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        np.testing.assert_array_equal(sta.step(rng.standard_normal(2), 3.0), 0.0)
+    np.testing.assert_array_equal(sta.y, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"gamma01": -1.0}, "sta.gamma01 must be a number >= 0 (eq. 22), got -1.0"),
+        ({"gamma12": float("nan")}, "sta.gamma12 must be a number >= 0 (eq. 22), got nan"),
+        ({"gamma02": float("inf")}, "sta.gamma02 must be a number >= 0 (eq. 22), got inf"),
+        ({"gamma11": "0.1"}, "sta.gamma11 must be a number >= 0 (eq. 22), got '0.1'"),
+        ({"epsilon": 0.0}, "sta.epsilon must be > 0, got 0.0"),
+    ],
+)
+def test_gains_validated(kwargs, message):
+    """Negative, non-finite or non-numeric gains and ε ≤ 0 raise ParameterError."""
+    params = {"gamma01": 15.0, "gamma02": 0.1, "gamma11": 0.03, "gamma12": 0.03, **kwargs}
+    with pytest.raises(rtdic.ParameterError, match=f"^{re.escape(message)}$"):
+        StaGains(**params)
+
+
+def test_gains_accept_integers():
+    """Integer gains (as YAML gives them) are accepted."""
+    gains = StaGains(15, 0, 0, 0)
+    assert gains.gamma01 == 15
