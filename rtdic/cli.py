@@ -116,6 +116,18 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from rtdic.sweep import format_table, parse_vary, sweep, write_table
+
+    axes = [parse_vary(v) for v in args.vary]
+    rows = sweep(args.config, axes, args.set or (), jobs=args.jobs)
+    out = Path(args.out) if args.out else Path("runs") / (Path(args.config).stem + "_sweep")
+    write_table(rows, out)
+    print(format_table(rows, axes))
+    print(f"table: {out / 'sweep.csv'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rtdic``."""
     p = argparse.ArgumentParser(
@@ -144,6 +156,14 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay instead")
     view.add_argument("--loops", type=int, default=1, help="times to play the motion")
     view.set_defaults(func=_cmd_view)
+    swp = sub.add_parser("sweep", help="run a grid of overrides and tabulate the metrics")
+    swp.add_argument("config")
+    swp.add_argument("--vary", action="append", required=True, metavar="KEYS=V1,V2,...",
+                     help="keys (comma-separated, '*' for every controller) and their values")
+    swp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
+    swp.add_argument("--out", help="folder of sweep.json / sweep.csv")
+    swp.add_argument("--jobs", type=int, help="parallel processes (default: CPU count)")
+    swp.set_defaults(func=_cmd_sweep)
     return p
 
 

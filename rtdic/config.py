@@ -185,8 +185,8 @@ def resolve_path(value: str, base: Path, key: str) -> Path:
 def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """Apply ``key.path=value`` overrides (value parsed as YAML) to a raw document.
 
-    List items are addressed by index (``controllers.0.period``) or, for lists of named
-    mappings, by name (``controllers.proposed.period``).
+    List items are addressed by index (``controllers.0.period``), for lists of named mappings
+    by name (``controllers.proposed.period``), or all at once with ``*``.
 
     Raises:
         ConfigError: for a malformed override or a path that does not exist.
@@ -202,26 +202,30 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
         parts = [p for p in path.strip().split(".") if p]
         if not parts:
             raise ConfigError("--set", f"empty key in {item!r}")
-        node: Any = doc
-        for i, part in enumerate(parts):
-            last = i == len(parts) - 1
-            where = ".".join(parts[: i + 1])
-            if isinstance(node, list):
-                idx = _list_index(node, part, where)
-                if last:
-                    node[idx] = value
-                else:
-                    node = node[idx]
-            elif isinstance(node, dict):
-                if last:
-                    node[part] = value
-                else:
-                    if part not in node or node[part] is None:
-                        node[part] = {}
-                    node = node[part]
-            else:
-                raise ConfigError(where, f"cannot set a key inside a {_type_name(node)}")
+        _set_path(doc, parts, value, 0)
     return doc
+
+
+def _set_path(node: Any, parts: list[str], value: Any, i: int) -> None:
+    """Set ``parts[i:]`` below ``node``; ``*`` addresses every item of a list."""
+    part, last = parts[i], i == len(parts) - 1
+    where = ".".join(parts[: i + 1])
+    if isinstance(node, list):
+        idxs = range(len(node)) if part == "*" else [_list_index(node, part, where)]
+        for idx in idxs:
+            if last:
+                node[idx] = value
+            else:
+                _set_path(node[idx], parts, value, i + 1)
+    elif isinstance(node, dict):
+        if last:
+            node[part] = value
+            return
+        if part not in node or node[part] is None:
+            node[part] = {}
+        _set_path(node[part], parts, value, i + 1)
+    else:
+        raise ConfigError(where, f"cannot set a key inside a {_type_name(node)}")
 
 
 def _list_index(node: list[Any], part: str, where: str) -> int:

@@ -83,7 +83,9 @@ class AccelerationEstimator:
         cutoff_hz: float | None = None,
     ):
         if kind not in ESTIMATORS:
-            raise ParameterError(f"unknown acceleration estimator {kind!r}; use one of {ESTIMATORS}")
+            raise ParameterError(
+                f"unknown acceleration estimator {kind!r}; use one of {ESTIMATORS}"
+            )
         if cutoff_hz is not None and not cutoff_hz > 0:
             raise ParameterError(f"estimator cutoff must be > 0 Hz, got {cutoff_hz}")
         self.kind = kind

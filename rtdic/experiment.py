@@ -164,7 +164,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
 
     robot = _robot(top.section("robot", ROBOT_KEYS), ef.base)
     task = robot.task
-    m, npos = task.dim, task.n_position
+    m = task.dim
 
     init = top.section("initial", ("q", "v"), {})
     q_spec = init.raw("q", "auto")
@@ -487,7 +487,7 @@ def _controller(
         "K_p": gains.K_p.tolist(), "K_d": gains.K_d.tolist(),
         "implied_K_m": implied.K_m.tolist(), "implied_D_m": implied.D_m.tolist(),
         "gain_mismatch": gains.mismatch(impedance),
-        "m_bar": np.asarray(ctrl.m_bar).tolist(),  # type: ignore[attr-defined]
+        "m_bar": np.asarray(ctrl.m_bar).tolist(),
         "estimator": est_kind, "estimator_cutoff_hz": cutoff,
         "integrators": {
             "e_f": "exact ZOH (F_e held over the period)",

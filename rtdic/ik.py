@@ -38,7 +38,7 @@ def solve_ik(
             return q
         J = kin.J
         step = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(task.dim), e)
-        scale = min(1.0, 0.5 / max(np.linalg.norm(step), 1e-12))
+        scale = min(1.0, 0.5 / max(float(np.linalg.norm(step)), 1e-12))
         q = pin.integrate(robot.model, q, scale * step)
     raise RtdicError(
         f"inverse kinematics did not reach x_d(0) = {ref.x.tolist()} (residual {err:.3g}); "

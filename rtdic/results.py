@@ -1,8 +1,10 @@
-"""Results of an experiment and the run folder (contract)::
+"""Results of an experiment and the run folder (contract).
 
-    DIR/summary.json        experiment name, resolved config, per-controller metrics, notes
-    DIR/NAME/log.npz        t, q, v, tau, x, x_d, e, e_dot, eta, F_e, s (+ more), time on axis 0
-    DIR/*.png               figures (rtdic.plots)
+Layout::
+
+DIR/summary.json        experiment name, resolved config, per-controller metrics, notes
+DIR/NAME/log.npz        t, q, v, tau, x, x_d, e, e_dot, eta, F_e, s (+ more), time on axis 0
+DIR/*.png               figures (rtdic.plots)
 """
 
 from __future__ import annotations
@@ -111,7 +113,7 @@ class Results:
         for name, log in self.logs.items():
             d = out / name
             d.mkdir(exist_ok=True)
-            np.savez_compressed(d / "log.npz", **log.arrays)
+            np.savez_compressed(d / "log.npz", **log.arrays)  # type: ignore[arg-type]
         if figures:
             from rtdic.plots import save_figures
 

@@ -346,7 +346,7 @@ def default_ee_frame(model: pin.Model) -> str:
     is_chain = all(p == i for i, p in enumerate(parents))
     if not is_chain or model.njoints < 2:
         raise FrameError(
-            "<none given>: this model is not a serial chain, pass ee_frame explicitly", 
+            "<none given>: this model is not a serial chain, pass ee_frame explicitly",
             [f.name for f in model.frames],
         )
     last = model.njoints - 1

@@ -21,7 +21,10 @@ from rtdic.task_space import Reference, TaskSpace
 class PathFunction(Protocol):
     """A smooth vector function of time with its first two derivatives."""
 
-    dim: int
+    @property
+    def dim(self) -> int:
+        """Number of axes."""
+        ...
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Value, first and second time derivative at ``t`` [s]."""

@@ -99,7 +99,8 @@ Q0, AMP, FREQ = np.array([0.4, 1.2]), np.array([0.3, 0.25]), np.array([2.0, 3.0]
 
 def joint_trajectory(t):
     t = np.asarray(t, float)[..., None]
-    return Q0 + AMP * np.sin(FREQ * t), AMP * FREQ * np.cos(FREQ * t), -AMP * FREQ**2 * np.sin(FREQ * t)
+    phase = FREQ * t
+    return Q0 + AMP * np.sin(phase), AMP * FREQ * np.cos(phase), -AMP * FREQ**2 * np.sin(phase)
 
 
 def task_trajectory(t):
@@ -141,7 +142,7 @@ def drive_open_loop(ctrl, period, duration, force):
 
 
 def integral_of_eta(gains, t_end, n_fine, force):
-    """∫₀ᵗ η dt, η = ë + K_d ė + K_p e + M_m⁻¹F_e (M_m = 1), by the trapezoidal rule on a fine grid."""
+    """∫₀ᵗ η dt with η = ë + K_d ė + K_p e + M_m⁻¹F_e (M_m = 1): trapezoidal rule, fine grid."""
     h = t_end / n_fine
     tf = np.arange(n_fine + 1) * h
     x, xd, xdd = task_trajectory(tf)
@@ -165,22 +166,24 @@ def no_force(t):
 def test_zero_sta_gains_reproduce_tdic_exactly(two_link, table1):
     """Δa ≡ 0 (all STA gains 0) and sta=None give bit-identical torques in the same closed loop."""
     sampling = Sampling.create(1e-3, 5e-3)
-    tdic = TdeImpedanceController(two_link, table1, sampling, m_bar=0.01)
+    tdic = TdeImpedanceController(two_link, table1, sampling, m_bar=0.1)
     zero = TdeImpedanceController(
-        two_link, table1, sampling, m_bar=0.01, sta=StaGains(0.0, 0.0, 0.0, 0.0)
+        two_link, table1, sampling, m_bar=0.1, sta=StaGains(0.0, 0.0, 0.0, 0.0)
     )
     assert (tdic.type_name, zero.type_name) == ("tdic", "rtdic")
     tau_tdic, err = closed_loop(two_link, tdic, 0.5)
     tau_zero, _ = closed_loop(two_link, zero, 0.5)
     assert np.all(np.isfinite(tau_tdic))
     np.testing.assert_array_equal(tau_zero, tau_tdic)
-    assert np.abs(err[-100:]).max() < 0.05  # the loop is a sensible one (bounded error)
+    # a sensible loop: the error stays near the impedance offset |F_e|/K_m ≈ 0.03 m
+    assert np.abs(err[-100:]).max() < 0.05
 
 
 def test_robust_term_changes_the_torques(two_link, table1):
     """With the Table I STA gains the torques differ from TDIC (the robust term is active)."""
     sampling = Sampling.create(1e-3, 5e-3)
-    tau_tdic, _ = closed_loop(two_link, TdeImpedanceController(two_link, table1, sampling, 0.01), 0.1)
+    tdic = TdeImpedanceController(two_link, table1, sampling, 0.01)
+    tau_tdic, _ = closed_loop(two_link, tdic, 0.1)
     rtdic_ctrl = TdeImpedanceController(two_link, table1, sampling, 0.01, sta=TABLE1_STA)
     tau_rtdic, _ = closed_loop(two_link, rtdic_ctrl, 0.1)
     assert np.abs(tau_rtdic - tau_tdic).max() > 1e-3
@@ -192,7 +195,7 @@ def test_robust_term_changes_the_torques(two_link, table1):
     ids=["free", "contact"],
 )
 def test_surface_equals_integral_of_eta(two_link, table1, force, force_array, rtol):
-    """s = α − α(0) + Γ2∫α equals ∫η dt (eq. 15) along a known trajectory, T = 1 ms.
+    """Surface s = α − α(0) + Γ2∫α equals ∫η dt (eq. 15) along a known trajectory, T = 1 ms.
 
     The trapezoidal ∫α is second order (rtol 1e-5 without force, measured 4e-7); with a force
     the GFTE filter sees F_e held over each period (ZOH), a first-order error (rtol 1e-3,
@@ -219,13 +222,29 @@ def test_surface_error_shrinks_with_period(two_link, table1):
 
 
 def test_acceleration_command_expands_to_impedance(two_link, table1):
-    """a = ẍ_d + Γ1ė + ė_f + Γ2α equals ẍ_d + K_d ė + K_p e + M_m⁻¹F_e (TDIC form, eq. 20)."""
+    """Command a = ẍ_d + Γ1ė + ė_f + Γ2α equals ẍ_d + K_d ė + K_p e + M_m⁻¹F_e (eq. 20)."""
     ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
     tk, sig = drive_open_loop(ctrl, 1e-3, 0.2, contact_force)
     kp, kd = ctrl.gains.K_p, ctrl.gains.K_d
     _, _, xddr = reference_arrays(tk)
     expected = xddr + kd * sig["e_dot"] + kp * sig["e"] + contact_force_array(tk)
     np.testing.assert_allclose(sig["a"], expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+def test_gfte_filter_step_response_is_exact(two_link, table1):
+    """For a constant F_e, e_f(kT) = M_m⁻¹F_e (1 − exp(−Γ2 kT))/Γ2 exactly (eq. 13, ZOH)."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    f_e = np.array([3.0, -2.0])
+    g2 = ctrl.gains.gamma2
+    e_f = []
+    q, v, _ = joint_trajectory(np.arange(300) * 1e-3)
+    ctrl.reset(q[0], v[0])
+    for k in range(300):
+        ctrl.step(k * 1e-3, q[k], v[k], f_e, circle(k * 1e-3))
+        e_f.append(ctrl.signals["e_f"])
+    t = np.arange(300)[:, None] * 1e-3
+    expected = f_e / g2 * (1.0 - np.exp(-g2 * t))
+    np.testing.assert_allclose(np.array(e_f), expected, rtol=0, atol=1e-12)
 
 
 def test_surface_starts_at_zero(two_link, table1):

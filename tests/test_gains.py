@@ -131,7 +131,8 @@ def test_gammas_must_be_positive(g1, g2, message):
 @pytest.mark.parametrize(
     ("call", "message"),
     [
-        (lambda: TargetImpedance.create([1, 1, 1], 35, 60, 2), "M_m must have shape (2,), got (3,)"),
+        (lambda: TargetImpedance.create([1, 1, 1], 35, 60, 2),
+         "M_m must have shape (2,), got (3,)"),
         (lambda: GfteGains.create(10, [1, 2, 3], 2), "gamma2 must have shape (2,), got (3,)"),
         (lambda: as_vector(np.eye(2), 2, "K_m"), "K_m must have shape (2,), got (2, 2)"),
         (lambda: as_spd_matrix(np.eye(3), 2, "m_bar"), "m_bar must have shape (2, 2), got (3, 3)"),
@@ -195,7 +196,7 @@ def test_sampling_delay_not_whole_multiple():
 
 
 def test_sampling_delay_steps():
-    """h = 5 ms at T = 1 ms is 5 periods; the default delay is one period."""
+    """A delay h = 5 ms at T = 1 ms is 5 periods; the default delay is one period."""
     s = Sampling.create(0.001, 0.005)
     assert s.delay_steps == 5 and isinstance(s.delay_steps, int)
     assert s.delay == pytest.approx(0.005, rel=1e-12)
@@ -209,7 +210,8 @@ def test_sampling_delay_steps():
         (0.0, None, "period must be > 0 s, got 0.0"),
         (-1e-3, None, "period must be > 0 s, got -0.001"),
         (1e-3, 0.0, "delay must be > 0 s, got 0.0"),
-        (1e-3, 4e-4, "delay 0.0004 s is not a whole multiple of the period 0.001 s (nearest: 0.001 s)"),
+        (1e-3, 4e-4,
+         "delay 0.0004 s is not a whole multiple of the period 0.001 s (nearest: 0.001 s)"),
     ],
 )
 def test_sampling_rejects_bad_values(period, delay, message):

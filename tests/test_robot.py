@@ -166,7 +166,8 @@ def test_task_larger_than_robot():
 
 def test_unknown_example_robot_lists_robots():
     """Robot.from_example with an unknown name raises RtdicError listing the available robots."""
-    with pytest.raises(rtdic.RtdicError, match=r"unknown example robot 'nonexistent'; available: \[") as info:
+    msg = r"^unknown example robot 'nonexistent'; available: \["
+    with pytest.raises(rtdic.RtdicError, match=msg) as info:
         rtdic.Robot.from_example("nonexistent")
     assert "'ur5'" in str(info.value) and "'panda'" in str(info.value)
 

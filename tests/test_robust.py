@@ -26,15 +26,16 @@ def scalar_loop(period, gains, duration=3.0, s0=1.0):
     for k in range(n):
         t = k * period
         delta_a = sta.step(s, 0.0)
-        sigma_integral = SIGMA_AMP * (math.cos(SIGMA_FREQ * t) - math.cos(SIGMA_FREQ * (t + period)))
-        s = s - period * delta_a + sigma_integral / SIGMA_FREQ
+        w = SIGMA_FREQ
+        sigma_integral = SIGMA_AMP * (math.cos(w * t) - math.cos(w * (t + period))) / w
+        s = s - period * delta_a + sigma_integral
         s_hist[k], y_hist[k] = s[0], sta.y[0]
     return t_end, s_hist, y_hist
 
 
 @pytest.mark.parametrize("period", [1e-3, 2e-4])
 def test_sta_reaches_and_keeps_sliding_surface(period):
-    """From s = 1, |s| < 1e-3 holds for good after t < 0.6 s, then |s| < 20 T² (2nd-order sliding)."""
+    """From s = 1, |s| < 1e-3 holds for good after t < 0.6 s, then |s| < 20 T² (2nd order)."""
     t, s, _ = scalar_loop(period, LOOP_GAINS)
     outside = np.flatnonzero(np.abs(s) >= 1e-3)
     settled_at = t[outside[-1] + 1]
@@ -94,7 +95,7 @@ def test_unit_vector_is_linear_inside_epsilon_ball():
 
 
 def test_reset_clears_state():
-    """reset sets y and Δa back to zero."""
+    """Resetting sets y and Δa back to zero."""
     sta = SuperTwisting(LOOP_GAINS, dim=3, period=1e-3)
     for _ in range(5):
         sta.step(np.array([0.1, -0.2, 0.3]), 1.0)

@@ -144,7 +144,7 @@ class GfteGains:
                 f"{bad.tolist()} (K_p = {kp[bad].tolist()}, K_d = {kd[bad].tolist()}); "
                 "the target is under-damped, give gamma1 and gamma2 explicitly"
             )
-    
+
         root = np.sqrt(disc)
         g1, g2 = 0.5 * (kd + root), 0.5 * (kd - root)
         g1.flags.writeable = False

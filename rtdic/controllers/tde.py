@@ -27,8 +27,8 @@ import pinocchio as pin
 
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import GfteGains, Sampling, TargetImpedance, as_spd_matrix
-from rtdic.estimation import AccelerationEstimator, DelayBuffer
 from rtdic.errors import ParameterError
+from rtdic.estimation import AccelerationEstimator, DelayBuffer
 from rtdic.robot import Robot
 from rtdic.robust import StaGains, SuperTwisting
 from rtdic.task_space import Reference
