@@ -77,8 +77,14 @@ def cartesian_model(robot: Robot, q: np.ndarray, v: np.ndarray) -> CartesianMode
 
     Six Pinocchio calls: ``computeAllTerms`` (M, kinematics, joint Jacobians),
     ``computeJointJacobiansTimeVariation``, ``computeCoriolisMatrix``,
-    ``computeGeneralizedGravity``, ``computeMinverse`` and ``updateFramePlacement``; no ``pinv``.
+    ``computeGeneralizedGravity``, ``computeMinverse`` and ``updateFramePlacement``; no
+    pseudo-inverse (the only inverse is of the small, SPD ``J M⁻¹ Jᵀ``).
+
+    Raises:
+        DimensionError: for a wrong-length ``q`` or ``v``.
+        SingularityError: when ``cond(J M⁻¹ Jᵀ)`` exceeds ``robot.cond_limit``.
     """
+    robot.check_state(q, v)
     model, data, fid, rows = robot.model, robot.data, robot.frame_id, robot.task.rows
     pin.computeAllTerms(model, data, q, v)
     pin.computeJointJacobiansTimeVariation(model, data, q, v)

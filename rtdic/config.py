@@ -61,12 +61,15 @@ class Section:
         return f"{self.path}.{key}" if self.path else key
 
     def has(self, key: str) -> bool:
-        """Whether ``key`` is present."""
-        return key in self.data
+        """Whether ``key`` is present with a value (``key: null`` counts as absent)."""
+        return self.data.get(key) is not None
 
     def raw(self, key: str, default: object = _MISSING) -> Any:
-        """The value as written (no check); records it in :attr:`resolved`."""
-        if key not in self.data:
+        """The value as written (no check); records it in :attr:`resolved`.
+
+        An absent key or ``key: null`` takes ``default`` (an error when there is none).
+        """
+        if self.data.get(key) is None:
             if default is _MISSING:
                 raise ConfigError(self._key(key), "is required")
             value = default

@@ -301,7 +301,16 @@ class Robot:
         return self.data.oMf[self.frame_id].copy()
 
     def kinematics(self, q: np.ndarray, v: np.ndarray) -> TaskKinematics:
-        """Task coordinates, task velocity and task Jacobian: one Pinocchio call."""
+        """Task coordinates, task velocity and task Jacobian: one Pinocchio call.
+
+        Raises:
+            DimensionError: for a wrong-length ``q`` or ``v`` (a shape check only: this is the
+                controllers' hot path).
+        """
+        if np.shape(q) != (self.model.nq,):
+            raise DimensionError("q", (self.model.nq,), np.shape(q))
+        if np.shape(v) != (self.model.nv,):
+            raise DimensionError("v", (self.model.nv,), np.shape(v))
         J6 = pin.computeFrameJacobian(
             self.model, self.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
         )
@@ -318,7 +327,6 @@ class Robot:
         """
         from rtdic.cartesian import cartesian_model
 
-        self.check_state(q, v)
         return cartesian_model(self, q, v)
 
     def __repr__(self) -> str:

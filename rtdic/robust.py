@@ -16,6 +16,7 @@ Well-defined at ``s → 0`` (a documented choice):
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,8 +48,10 @@ class StaGains:
     def __post_init__(self) -> None:
         for name in ("gamma01", "gamma02", "gamma11", "gamma12"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            ok = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+            if not (ok and math.isfinite(value) and value >= 0):
                 raise ParameterError(f"sta.{name} must be a number >= 0 (eq. 22), got {value!r}")
+            object.__setattr__(self, name, float(value))
         if not self.epsilon > 0:
             raise ParameterError(f"sta.epsilon must be > 0, got {self.epsilon}")
 

@@ -240,11 +240,6 @@ def test_wrong_state_length_through_robot(robots, q, v, message):
         robot.cartesian_model(q, v)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rtdic.cartesian_model (public, in __all__) does not validate q, v: a wrong length "
-    "reaches Pinocchio, which raises a bare ValueError instead of DimensionError",
-)
 @pytest.mark.parametrize(
     ("q", "v", "message"),
     [
@@ -259,11 +254,6 @@ def test_wrong_state_length_through_function(robots, q, v, message):
         rtdic.cartesian_model(robot, q, v)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Robot.kinematics does not call check_state: a wrong-length q reaches Pinocchio, "
-    "which raises a bare ValueError instead of DimensionError (controllers call it in step)",
-)
 def test_wrong_state_length_through_kinematics(robots):
     """Robot.kinematics raises DimensionError for a wrong-length q."""
     robot = robots[("two_link", ("x", "y"))]
@@ -280,11 +270,6 @@ def test_no_pseudo_inverse_in_code():
     assert "lstsq" not in used
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the docstring of rtdic.cartesian.cartesian_model says 'no ``pinv``', so the literal "
-    "source check of the brief fails although the code uses no pinv (see the AST test)",
-)
 def test_no_pinv_in_source_text():
     """The literal source of rtdic.cartesian does not contain the string 'pinv'."""
     assert "pinv" not in inspect.getsource(rtdic.cartesian)

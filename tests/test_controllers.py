@@ -433,3 +433,22 @@ def test_step_on_grid_with_offset_start(two_link, table1):
         ctrl.step(2.5 + k * 1e-3, q, np.zeros(2), np.zeros(2), circle(0.0))
     ctrl.reset(q, np.zeros(2))
     ctrl.step(0.0, q, np.zeros(2), np.zeros(2), circle(0.0))
+
+
+def test_step_rejects_wrong_force_length(two_link, table1):
+    """A measured force with the wrong number of task coordinates raises DimensionError."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    q = two_link_ik(circle(0.0).x)
+    ctrl.reset(q, np.zeros(2))
+    with pytest.raises(rtdic.DimensionError, match="must have shape"):
+        ctrl.step(0.0, q, np.zeros(2), np.zeros(3), circle(0.0))
+
+
+def test_step_rejects_wrong_reference_length(two_link, table1):
+    """A reference position with the wrong number of task coordinates raises DimensionError."""
+    ctrl = TdeImpedanceController(two_link, table1, Sampling.create(1e-3), m_bar=0.01)
+    q = two_link_ik(circle(0.0).x)
+    ctrl.reset(q, np.zeros(2))
+    ref = rtdic.Reference(np.array([0.6, 0.5, 0.0]), np.zeros(2), np.zeros(2))
+    with pytest.raises(rtdic.DimensionError, match="must have shape"):
+        ctrl.step(0.0, q, np.zeros(2), np.zeros(2), ref)

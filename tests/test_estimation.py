@@ -111,25 +111,20 @@ def test_tde_recovers_N_velocity_difference(point_mass, delay_steps):
 
 
 @pytest.mark.parametrize("delay_steps", [1, 3])
-def test_tde_recovers_N_position_difference(point_mass, delay_steps):
-    """Position-difference TDE (TDIC): N̂ = 0 for d + 1 samples, then N̂ → N (1e-3 N, t ≥ 0.4 s).
+@pytest.mark.parametrize("sta", [False, True])
+def test_tde_recovers_N_position_difference(point_mass, delay_steps, sta):
+    """Position-difference TDE: N̂ = 0 for d + 1 samples, then N̂ = N exactly (with or without STA).
 
-    The central second difference averages the accelerations of periods k−d−1 and k−d, so
-    N̂ − N = (F_u[k−d] − F_u[k−d−1])/2 exactly; it vanishes as F_u settles. (With the STA
-    term, whose F_u changes every sample, this echo keeps N̂ away from N; TDIC is used here.)
+    The central second difference averages the accelerations of the hold intervals of
+    F_u[k−d−1] and F_u[k−d]; the controller pairs it with their mean, so for ZOH input on
+    M̄ ẍ + N = F_u the estimate is exact even when F_u changes every sample (STA).
     """
-    ctrl = make_controller(point_mass, MASS, delay_steps, "position_difference", sta=False)
-    n_hat, f_u, _ = run_point_mass(point_mass, ctrl, 0.5)
+    ctrl = make_controller(point_mass, MASS, delay_steps, "position_difference", sta=sta)
+    n_hat, _, _ = run_point_mass(point_mass, ctrl, 0.5)
     n_true = np.array([0.0, MASS * GRAVITY])
     np.testing.assert_array_equal(n_hat[: delay_steps + 1], 0.0)
-    assert np.abs(n_hat[delay_steps + 1] - n_true).max() > 0  # not exact: central difference
-    late = slice(int(0.4 / PERIOD), None)
-    np.testing.assert_allclose(n_hat[late], np.broadcast_to(n_true, n_hat[late].shape),
-                               rtol=0, atol=1e-3 * MASS * GRAVITY)
-    # exact for piecewise-constant acceleration: the central difference averages two periods
-    k = np.arange(delay_steps + 2, len(n_hat))
-    expected = n_true + 0.5 * (f_u[k - delay_steps] - f_u[k - delay_steps - 1])
-    np.testing.assert_allclose(n_hat[k], expected, rtol=0, atol=1e-8)
+    late = n_hat[delay_steps + 1 :]
+    np.testing.assert_allclose(late, np.broadcast_to(n_true, late.shape), rtol=0, atol=1e-8)
 
 
 @pytest.mark.parametrize("delay_steps", [1, 3])

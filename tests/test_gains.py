@@ -218,3 +218,9 @@ def test_sampling_rejects_bad_values(period, delay, message):
     """Non-positive periods or delays and delays shorter than a period raise ParameterError."""
     with pytest.raises(rtdic.ParameterError, match=f"^{re.escape(message)}$"):
         Sampling.create(period, delay)
+
+
+def test_sampling_direct_construction_is_validated():
+    """Sampling(period, delay_steps) rejects a delay_steps that is not a whole number >= 1."""
+    with pytest.raises(rtdic.ParameterError):
+        Sampling(0.001, 0.005)

@@ -147,6 +147,25 @@ def test_nan_state_rejected(two_link):
         two_link.cartesian_model(np.array([0.1, np.nan]), np.zeros(2))
 
 
+def test_repeated_task_axis():
+    """A task that names an axis twice raises TaskSpaceError."""
+    with pytest.raises(rtdic.TaskSpaceError, match=re.escape("task axes repeat: ['x', 'x']")):
+        rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "x"])
+
+
+def test_empty_frame_name(two_link):
+    """An empty end-effector frame name raises FrameError (not Pinocchio's first frame)."""
+    with pytest.raises(rtdic.FrameError, match=r"^unknown end-effector frame ''; the model has: "):
+        rtdic.Robot.from_urdf(TWO_LINK, "", ["x", "y"])
+
+
+def test_gravity_wrong_shape():
+    """A gravity vector that is not 3-D raises DimensionError with both shapes."""
+    msg = "gravity must have shape (3,), got (2,)"
+    with pytest.raises(rtdic.DimensionError, match=f"^{re.escape(msg)}$"):
+        rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -G])
+
+
 def test_missing_file(tmp_path):
     """A URDF path that does not exist raises UrdfError 'file not found' naming the path."""
     path = tmp_path / "nope.urdf"

@@ -135,3 +135,10 @@ def test_gains_accept_integers():
     """Integer gains (as YAML gives them) are accepted."""
     gains = StaGains(15, 0, 0, 0)
     assert gains.gamma01 == 15
+
+
+@pytest.mark.parametrize("value", [np.int64(15), np.float32(0.5)])
+def test_gains_accept_numpy_scalars(value):
+    """Numpy scalar gains (from arrays or configs) are accepted like Python numbers."""
+    gains = StaGains(value, 0.1, 0.03, 0.03)
+    assert gains.gamma01 == pytest.approx(float(value))

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.controllers.gains import as_vector
-from rtdic.errors import ParameterError, RtdicError
+from rtdic.errors import DimensionError, ParameterError, RtdicError
 from rtdic.robot import Robot
 from rtdic.task_space import Reference
 
@@ -95,6 +95,15 @@ class Controller:
     ) -> np.ndarray:
         """Joint torques ``τ`` [N·m] for this sample, held until the next one."""
         raise NotImplementedError
+
+    def _check_inputs(self, f_e: np.ndarray, ref: Reference) -> None:
+        """Shape checks of the measured force and the reference (cheap: the hot path)."""
+        m = self.dim
+        if np.shape(f_e) != (m,):
+            raise DimensionError("f_e", (m,), np.shape(f_e))
+        for name, a in (("ref.x", ref.x), ("ref.xdot", ref.xdot), ("ref.xddot", ref.xddot)):
+            if np.shape(a) != (m,):
+                raise DimensionError(name, (m,), np.shape(a))
 
     def _tick(self, t: float) -> None:
         """Advance the sample counter; raise when ``t`` is not on the sampling grid."""

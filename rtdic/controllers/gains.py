@@ -194,6 +194,17 @@ class Sampling:
     period: float
     delay_steps: int
 
+    def __post_init__(self) -> None:
+        if not (isinstance(self.period, float | int) and np.isfinite(self.period)
+                and self.period > 0):
+            raise ParameterError(f"period must be > 0 s, got {self.period!r}")
+        steps = self.delay_steps
+        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+            raise ParameterError(
+                f"delay_steps must be a whole number of periods >= 1, got {steps!r} "
+                "(use Sampling.create(period, delay) to give the delay in seconds)"
+            )
+
     @classmethod
     def create(cls, period: float, delay: float | None = None) -> Sampling:
         """Validated sampling; ``delay`` [s] defaults to one period.

@@ -53,6 +53,7 @@ class ModelBasedImpedanceController(Controller):
     ) -> np.ndarray:
         """Joint torques ``Jᵀ F_u`` (+ null-space term) for this sample."""
         self._tick(t)
+        self._check_inputs(f_e, ref)
         cm = self.robot.cartesian_model(q, v)
         e = self.robot.task.error(ref, cm.placement)
         e_dot = ref.xdot - cm.xdot

@@ -10,7 +10,10 @@ Discrete-time realisation at sample ``k`` (period ``T``, delay ``h = d T``):
    eq. 14, no measured acceleration), ``∫α`` by the trapezoidal rule.
 4. ``a = ẍ_d + Γ1 ė + ė_f + Γ2 α`` (eq. 20).
 5. TDE (eq. 18): ``N̂ = F_u[k−d] − M̄_x ẍ̂(t−h)``, ``ẍ̂`` from
-   :class:`~rtdic.estimation.AccelerationEstimator`. Start-up: ``N̂ = 0`` until the history
+   :class:`~rtdic.estimation.AccelerationEstimator`. With the position estimator, whose
+   central difference spans the hold intervals of ``F_u[k−d−1]`` and ``F_u[k−d]``, the input
+   paired with it is their mean (exact for ZOH input; the bare ``F_u[k−d]`` would leave an
+   echo ``(F_u[k−d] − F_u[k−d−1])/2`` in ``N̂``). Start-up: ``N̂ = 0`` until the history
    holds ``F_u[k−d]`` and the samples the estimator needs (the first ``d`` samples for the
    velocity estimator, ``d + 1`` for the position one).
 6. ``Δa`` from :class:`~rtdic.robust.SuperTwisting` (proposed) or ``0`` (TDIC).
@@ -84,7 +87,10 @@ class TdeImpedanceController(Controller):
         self._phi = np.exp(-g2 * T)
         self._ef_gain = (1.0 - self._phi) / g2
         self._inv_mm = 1.0 / impedance.M_m
-        self._fu = DelayBuffer(sampling.delay_steps, m)
+        self._fu = DelayBuffer(sampling.delay_steps + 1, m)
+        # the position estimator's central difference spans the hold intervals of F_u[k−d−1]
+        # and F_u[k−d]: pairing it with their mean keeps N̂ exact for ZOH input
+        self._fu_mean = estimator == "position_difference"
         self._alloc()
 
     def _alloc(self) -> None:
@@ -112,6 +118,7 @@ class TdeImpedanceController(Controller):
     ) -> np.ndarray:
         """Joint torques of eq. (23) for this sample."""
         self._tick(t)
+        self._check_inputs(f_e, ref)
         robot, task, g1, g2 = self.robot, self.robot.task, self.gains.gamma1, self.gains.gamma2
         kin = robot.kinematics(q, v)
         e = task.error(ref, kin.placement)
@@ -133,7 +140,10 @@ class TdeImpedanceController(Controller):
         self.estimator.push(kin.xdot, dx)
         xdd_delayed = self.estimator.estimate()
         d = self.sampling.delay_steps
-        if self.estimator.ready and self._fu.has(d - 1):
+        if self._fu_mean and self.estimator.ready and self._fu.has(d):
+            fu_delayed = 0.5 * (self._fu.ago(d - 1) + self._fu.ago(d))
+            self.N_hat = fu_delayed - self.m_bar @ xdd_delayed
+        elif not self._fu_mean and self.estimator.ready and self._fu.has(d - 1):
             self.N_hat = self._fu.ago(d - 1) - self.m_bar @ xdd_delayed
         else:
             self.N_hat = self._zero.copy()

@@ -1,0 +1,624 @@
+"""A compiled plant step: numba forward dynamics, contact and integrators for simple arms.
+
+:meth:`rtdic.simulation.Plant.advance` calls Pinocchio from Python at every integrator stage,
+which costs tens of microseconds of interpreter overhead per stage. This module does the same
+computation in one compiled call per control interval, for fixed-base kinematic trees whose
+joints are all 1-DoF revolute or prismatic (``nq == nv``, so ``integrate(q, dq) = q + dq``):
+
+* :func:`aba_ext` — Featherstone's articulated-body algorithm in Pinocchio's conventions
+  (spatial vectors ``[linear; angular]`` in each joint's local frame, armature included) with
+  an external wrench at the end-effector frame, given ``LOCAL_WORLD_ALIGNED`` (world axes, at
+  the frame origin). It also returns the frame's world position and linear velocity, which the
+  wall force needs at every stage.
+* contact forces matching :meth:`SpringWall.force_from <rtdic.environment.SpringWall.force_from>`,
+  :meth:`PlaneWall.force_from <rtdic.environment.PlaneWall.force_from>` and
+  :class:`~rtdic.environment.NoContact`, on the task's position axes.
+* :func:`fast_advance` — the RK4 / semi-implicit Euler / Euler steps of ``Plant.advance``, with
+  the same stage times (grid indices ``j, j+1, j+1, j+2`` of the half-step samples).
+
+:class:`FastPlant` bundles the three for :class:`~rtdic.simulation.Plant`; the Python path
+stays the reference implementation, and :meth:`FastPlant.maybe` returns ``None`` (the caller
+falls back to it) for anything this module does not model.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numba import njit
+
+from rtdic.environment import Environment, NoContact, PlaneWall, SpringWall
+from rtdic.errors import RtdicError
+from rtdic.robot import Robot
+from rtdic.task_space import TaskSpace
+
+if TYPE_CHECKING:
+    from rtdic.simulation import Exogenous
+
+#: Pinocchio joint short names handled here, with their joint type and fixed axis.
+_ALIGNED_JOINTS = {
+    "JointModelRX": (0, (1.0, 0.0, 0.0)),
+    "JointModelRY": (0, (0.0, 1.0, 0.0)),
+    "JointModelRZ": (0, (0.0, 0.0, 1.0)),
+    "JointModelPX": (1, (1.0, 0.0, 0.0)),
+    "JointModelPY": (1, (0.0, 1.0, 0.0)),
+    "JointModelPZ": (1, (0.0, 0.0, 1.0)),
+}
+_UNALIGNED_JOINTS = {"JointModelRevoluteUnaligned": 0, "JointModelPrismaticUnaligned": 1}
+
+#: Integrator codes of :func:`fast_advance`.
+INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
+
+_NO_CONTACT, _SPRING_WALL, _PLANE_WALL = 0, 1, 2
+
+
+class FastPlantModel(NamedTuple):
+    """Arrays of a fixed-base tree of 1-DoF joints (index 0 is the universe, unused).
+
+    Attributes:
+        parents: parent joint of each joint, shape ``(nj,)``.
+        prismatic: ``True`` for a prismatic joint, ``False`` for a revolute one, ``(nj,)``.
+        idx_v: index of each joint's velocity in ``v``, ``(nj,)``.
+        axis: joint axis (unit) in the joint frame, ``(nj, 3)``.
+        rotation: rotation of ``jointPlacements`` (joint frame in its parent's), ``(nj, 3, 3)``.
+        translation: translation of ``jointPlacements`` [m], ``(nj, 3)``.
+        inertia: spatial inertia of each body about its joint origin, ``[linear; angular]``
+            rows, built from mass [kg], lever [m] and rotational inertia [kg·m²], ``(nj, 6, 6)``.
+        armature: rotor inertia added to each joint [kg·m² | kg], ``(nv,)``.
+        gravity: gravity ``[linear; angular]`` in the world [m/s² | rad/s²], ``(6,)``.
+        ee_joint: the end-effector frame's parent joint.
+        ee_translation: the end-effector frame origin in its parent joint's frame [m], ``(3,)``.
+    """
+
+    parents: np.ndarray
+    prismatic: np.ndarray
+    idx_v: np.ndarray
+    axis: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    inertia: np.ndarray
+    armature: np.ndarray
+    gravity: np.ndarray
+    ee_joint: int
+    ee_translation: np.ndarray
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> FastPlantModel:
+        """Extract the arrays from ``robot.model`` and its end-effector frame.
+
+        Raises:
+            RtdicError: if a joint is not a 1-DoF revolute or prismatic joint.
+        """
+        model = robot.model
+        nj = model.njoints
+        prismatic = np.zeros(nj, dtype=np.bool_)
+        axis = np.zeros((nj, 3))
+        for i in range(1, nj):
+            joint = model.joints[i]
+            kind = joint.shortname()
+            if kind in _ALIGNED_JOINTS:
+                prismatic[i], axis[i] = _ALIGNED_JOINTS[kind][0], _ALIGNED_JOINTS[kind][1]
+            elif kind in _UNALIGNED_JOINTS:
+                prismatic[i] = _UNALIGNED_JOINTS[kind]
+                axis[i] = np.asarray(joint.extract().axis, dtype=float)
+            else:
+                raise RtdicError(
+                    f"{robot.name}: joint {model.names[i]!r} is a {kind} (nq = {joint.nq}, "
+                    f"nv = {joint.nv}); the fast plant handles only 1-DoF revolute or prismatic "
+                    f"joints (RX/RY/RZ, RevoluteUnaligned, PX/PY/PZ, PrismaticUnaligned)"
+                )
+        inertia = np.zeros((nj, 6, 6))
+        for i in range(1, nj):
+            inertia[i] = _spatial_inertia(
+                model.inertias[i].mass, np.asarray(model.inertias[i].lever),
+                np.asarray(model.inertias[i].inertia),
+            )
+        frame = model.frames[robot.frame_id]
+        arrays = cls(
+            parents=np.array(model.parents, dtype=np.int64),
+            prismatic=prismatic,
+            idx_v=np.array([0] + [model.joints[i].idx_v for i in range(1, nj)], dtype=np.int64),
+            axis=axis,
+            rotation=np.array([np.asarray(p.rotation) for p in model.jointPlacements]),
+            translation=np.array([np.asarray(p.translation) for p in model.jointPlacements]),
+            inertia=inertia,
+            armature=np.array(model.armature, dtype=float),
+            gravity=np.array(model.gravity.vector, dtype=float),
+            ee_joint=int(frame.parentJoint),
+            ee_translation=np.array(frame.placement.translation, dtype=float),
+        )
+        for a in arrays:
+            if isinstance(a, np.ndarray):
+                a.flags.writeable = False
+        return arrays
+
+
+class ContactParams(NamedTuple):
+    """A contact model in arrays, on the task's position axes (``p`` of them).
+
+    Attributes:
+        kind: 0 no contact, 1 spring wall, 2 plane wall.
+        axes: world axis (0, 1, 2) of each task position coordinate, ``(p,)``.
+        orientation: whether the task has three orientation rows after the position rows.
+        stiffness: spring wall ``K_e`` per axis [N/m], ``(p,)``.
+        damping: spring wall ``D_e`` per axis [N·s/m], ``(p,)``.
+        direction: spring wall side per axis (+1: the wall fills ``x > x_e``), ``(p,)``.
+        damped: whether any spring wall damping is non-zero.
+        unilateral: push only when penetrated (both wall types).
+        normal: plane wall outward unit normal in task-axis order, ``(3,)``.
+        plane_stiffness: plane wall normal stiffness [N/m].
+        plane_damping: plane wall normal damping [N·s/m].
+    """
+
+    kind: int
+    axes: np.ndarray
+    orientation: bool
+    stiffness: np.ndarray
+    damping: np.ndarray
+    direction: np.ndarray
+    damped: bool
+    unilateral: bool
+    normal: np.ndarray
+    plane_stiffness: float
+    plane_damping: float
+
+
+def environment_params(env: Environment, task: TaskSpace) -> ContactParams:
+    """The parameters of ``env`` for the compiled contact model, read once.
+
+    Only the exact classes :class:`NoContact`, :class:`SpringWall` and :class:`PlaneWall` are
+    accepted: a subclass may override ``force_from``.
+
+    Raises:
+        RtdicError: for another environment type or one whose size differs from the task's
+            position axes, so that the caller can fall back to the Python plant.
+    """
+    p = task.n_position
+    zeros = np.zeros(p)
+    common = {"axes": np.array(task.axes, dtype=np.int64), "orientation": task.orientation}
+    if type(env) is NoContact:
+        return ContactParams(_NO_CONTACT, stiffness=zeros, damping=zeros, direction=zeros,
+                             damped=False, unilateral=False, normal=np.zeros(3),
+                             plane_stiffness=0.0, plane_damping=0.0, **common)
+    if type(env) is SpringWall:
+        if env.dim != p:
+            raise RtdicError(f"a spring wall over {env.dim} axes on a task with {p} position axes")
+        damping = np.array(env.damping, dtype=float)
+        return ContactParams(_SPRING_WALL, stiffness=np.array(env.stiffness, dtype=float),
+                             damping=damping, direction=np.array(env.direction, dtype=float),
+                             damped=bool(np.any(damping > 0)), unilateral=bool(env.unilateral),
+                             normal=np.zeros(3), plane_stiffness=0.0, plane_damping=0.0,
+                             **common)
+    if type(env) is PlaneWall:
+        if p != 3:
+            raise RtdicError(f"a plane wall needs 3 task position axes, the task has {p}")
+        return ContactParams(_PLANE_WALL, stiffness=zeros, damping=zeros, direction=zeros,
+                             damped=False, unilateral=bool(env.unilateral),
+                             normal=np.array(env.normal, dtype=float),
+                             plane_stiffness=float(env.stiffness),
+                             plane_damping=float(env.damping), **common)
+    raise RtdicError(f"the fast plant has no model of environment {type(env).__name__}")
+
+
+def _spatial_inertia(mass: float, lever: np.ndarray, inertia_com: np.ndarray) -> np.ndarray:
+    """``[[m I, −m [c]×], [m [c]×, I_c − m [c]×²]]`` about the joint origin (Pinocchio's)."""
+    cx = np.array([[0.0, -lever[2], lever[1]], [lever[2], 0.0, -lever[0]],
+                   [-lever[1], lever[0], 0.0]])
+    out = np.zeros((6, 6))
+    out[:3, :3] = mass * np.eye(3)
+    out[:3, 3:] = -mass * cx
+    out[3:, :3] = mass * cx
+    out[3:, 3:] = inertia_com - mass * cx @ cx
+    return out
+
+
+# ---------------------------------------------------------------------------- compiled kernels
+class _Work(NamedTuple):
+    """Scratch arrays of one forward-dynamics call (allocated once per interval)."""
+
+    R: np.ndarray  # liMi rotation (nj, 3, 3)
+    X: np.ndarray  # motion transform parent -> joint (nj, 6, 6)
+    oR: np.ndarray  # oMi rotation (nj, 3, 3)
+    op: np.ndarray  # oMi translation (nj, 3)
+    vel: np.ndarray  # spatial velocity, local (nj, 6)
+    acc: np.ndarray  # velocity-product, then spatial acceleration, local; acc[0] = −g (nj, 6)
+    pA: np.ndarray  # articulated bias force (nj, 6)
+    Ia: np.ndarray  # articulated inertia (nj, 6, 6)
+    U: np.ndarray  # Ia S (nj, 6)
+    Dinv: np.ndarray  # 1 / (Sᵀ Ia S + armature) (nj,)
+    u: np.ndarray  # τ − Sᵀ pA (nj,)
+    mat: np.ndarray  # two 6×6 scratch matrices (2, 6, 6)
+    vec: np.ndarray  # 6-vector scratch (4, 6)
+    ee: np.ndarray  # EE world position, then world linear velocity (2, 3)
+    wrench: np.ndarray  # external wrench at the EE, LOCAL_WORLD_ALIGNED (6,)
+
+
+@njit(cache=True, error_model="numpy")
+def _work(nj: int) -> _Work:
+    """Allocate the scratch arrays for a tree of ``nj`` joints."""
+    return _Work(np.zeros((nj, 3, 3)), np.zeros((nj, 6, 6)), np.zeros((nj, 3, 3)),
+                 np.zeros((nj, 3)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)),
+                 np.zeros((nj, 6, 6)), np.zeros((nj, 6)), np.zeros(nj), np.zeros(nj),
+                 np.zeros((2, 6, 6)), np.zeros((4, 6)), np.zeros((2, 3)), np.zeros(6))
+
+
+@njit(cache=True, error_model="numpy")
+def _motion_cross(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = a × b`` for motions ``[v; ω]``: ``[ω_a × v_b + v_a × ω_b; ω_a × ω_b]``."""
+    out[0] = a[4] * b[2] - a[5] * b[1] + a[1] * b[5] - a[2] * b[4]
+    out[1] = a[5] * b[0] - a[3] * b[2] + a[2] * b[3] - a[0] * b[5]
+    out[2] = a[3] * b[1] - a[4] * b[0] + a[0] * b[4] - a[1] * b[3]
+    out[3] = a[4] * b[5] - a[5] * b[4]
+    out[4] = a[5] * b[3] - a[3] * b[5]
+    out[5] = a[3] * b[4] - a[4] * b[3]
+
+
+@njit(cache=True, error_model="numpy")
+def _force_cross(a: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
+    """``out = a ×* f`` for a motion ``[v; ω]`` and a force ``[f; n]``: ``[ω×f; ω×n + v×f]``."""
+    out[0] = a[4] * f[2] - a[5] * f[1]
+    out[1] = a[5] * f[0] - a[3] * f[2]
+    out[2] = a[3] * f[1] - a[4] * f[0]
+    out[3] = a[4] * f[5] - a[5] * f[4] + a[1] * f[2] - a[2] * f[1]
+    out[4] = a[5] * f[3] - a[3] * f[5] + a[2] * f[0] - a[0] * f[2]
+    out[5] = a[3] * f[4] - a[4] * f[3] + a[0] * f[1] - a[1] * f[0]
+
+
+@njit(cache=True, error_model="numpy")
+def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> None:
+    """ABA pass 1: placements, velocities, velocity-product accelerations, bias forces."""
+    w.oR[0] = np.eye(3)
+    w.op[0] = 0.0
+    w.vel[0] = 0.0
+    rj, p, sv, iv = w.mat[0], w.vec[0], w.vec[1], w.vec[2]
+    for i in range(1, m.parents.shape[0]):
+        par, k, ax, P = m.parents[i], m.idx_v[i], m.axis[i], m.rotation[i]
+        R, X = w.R[i], w.X[i]
+        # liMi = jointPlacement · M_joint(q): rotation R, translation p
+        if m.prismatic[i]:
+            R[:, :] = P
+            for r in range(3):
+                p[r] = m.translation[i, r] + (P[r, 0] * ax[0] + P[r, 1] * ax[1]
+                                              + P[r, 2] * ax[2]) * q[k]
+        else:
+            s, co = math.sin(q[k]), math.cos(q[k])
+            for r in range(3):
+                for c in range(3):
+                    rj[r, c] = (1.0 - co) * ax[r] * ax[c]
+                rj[r, r] += co
+            rj[0, 1] -= s * ax[2]
+            rj[0, 2] += s * ax[1]
+            rj[1, 0] += s * ax[2]
+            rj[1, 2] -= s * ax[0]
+            rj[2, 0] -= s * ax[1]
+            rj[2, 1] += s * ax[0]
+            for r in range(3):
+                for c in range(3):
+                    R[r, c] = P[r, 0] * rj[0, c] + P[r, 1] * rj[1, c] + P[r, 2] * rj[2, c]
+                p[r] = m.translation[i, r]
+        # X = [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]] maps a parent-frame motion into this joint's frame
+        for r in range(3):
+            for c in range(3):
+                X[r, c] = R[c, r]
+                X[3 + r, 3 + c] = R[c, r]
+                X[3 + r, c] = 0.0
+            X[r, 3] = R[2, r] * p[1] - R[1, r] * p[2]
+            X[r, 4] = R[0, r] * p[2] - R[2, r] * p[0]
+            X[r, 5] = R[1, r] * p[0] - R[0, r] * p[1]
+        for r in range(3):
+            w.op[i, r] = w.op[par, r]
+            for c in range(3):
+                w.oR[i, r, c] = (w.oR[par, r, 0] * R[0, c] + w.oR[par, r, 1] * R[1, c]
+                                 + w.oR[par, r, 2] * R[2, c])
+                w.op[i, r] += w.oR[par, r, c] * p[c]
+        vel = w.vel[i]
+        for r in range(6):
+            t = 0.0
+            for c in range(6):
+                t += X[r, c] * w.vel[par, c]
+            vel[r] = t
+        off = 0 if m.prismatic[i] else 3
+        sv[:] = 0.0
+        for r in range(3):
+            sv[off + r] = ax[r] * v[k]
+            vel[off + r] += sv[off + r]
+        _motion_cross(vel, sv, w.acc[i])
+        inertia = m.inertia[i]
+        w.Ia[i] = inertia
+        for r in range(6):
+            t = 0.0
+            for c in range(6):
+                t += inertia[r, c] * vel[c]
+            iv[r] = t
+        _force_cross(vel, iv, w.pA[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _ee_state(m: FastPlantModel, w: _Work) -> None:
+    """World position and linear velocity of the end-effector frame origin into ``w.ee``."""
+    j, pf = m.ee_joint, m.ee_translation
+    vel, lin = w.vel[j], w.vec[3]
+    lin[0] = vel[0] + vel[4] * pf[2] - vel[5] * pf[1]
+    lin[1] = vel[1] + vel[5] * pf[0] - vel[3] * pf[2]
+    lin[2] = vel[2] + vel[3] * pf[1] - vel[4] * pf[0]
+    for r in range(3):
+        w.ee[0, r] = w.op[j, r]
+        w.ee[1, r] = 0.0
+        for c in range(3):
+            w.ee[0, r] += w.oR[j, r, c] * pf[c]
+            w.ee[1, r] += w.oR[j, r, c] * lin[c]
+
+
+@njit(cache=True, error_model="numpy")
+def _apply_wrench(m: FastPlantModel, w: _Work) -> None:
+    """Subtract ``w.wrench`` (world axes, at the EE origin) from the EE joint's bias force."""
+    j, pf, fw = m.ee_joint, m.ee_translation, w.wrench
+    if j == 0:
+        return
+    f = w.vec[3]
+    for r in range(6):  # rotate into the joint frame: [oRᵀ F; oRᵀ M]
+        b = 3 if r >= 3 else 0
+        f[r] = (w.oR[j, 0, r - b] * fw[b] + w.oR[j, 1, r - b] * fw[b + 1]
+                + w.oR[j, 2, r - b] * fw[b + 2])
+    f[3] += pf[1] * f[2] - pf[2] * f[1]  # moment about the joint origin: + p_f × f
+    f[4] += pf[2] * f[0] - pf[0] * f[2]
+    f[5] += pf[0] * f[1] - pf[1] * f[0]
+    for r in range(6):
+        w.pA[j, r] -= f[r]
+
+
+@njit(cache=True, error_model="numpy")
+def _dynamics(m: FastPlantModel, tau: np.ndarray, w: _Work, qdd: np.ndarray) -> None:
+    """ABA passes 2 (articulated inertias, backward) and 3 (accelerations, forward)."""
+    nj = m.parents.shape[0]
+    ia_a, t6, pa = w.mat[0], w.mat[1], w.vec[0]
+    for i in range(nj - 1, 0, -1):
+        par, k, ax, off = m.parents[i], m.idx_v[i], m.axis[i], 0 if m.prismatic[i] else 3
+        Ia, U, pA, X = w.Ia[i], w.U[i], w.pA[i], w.X[i]
+        for r in range(6):
+            U[r] = Ia[r, off] * ax[0] + Ia[r, off + 1] * ax[1] + Ia[r, off + 2] * ax[2]
+        d = ax[0] * U[off] + ax[1] * U[off + 1] + ax[2] * U[off + 2] + m.armature[k]
+        w.Dinv[i] = 1.0 / d
+        w.u[i] = tau[k] - (ax[0] * pA[off] + ax[1] * pA[off + 1] + ax[2] * pA[off + 2])
+        if par == 0:
+            continue
+        ud = w.u[i] * w.Dinv[i]
+        for r in range(6):
+            for c in range(6):
+                ia_a[r, c] = Ia[r, c] - U[r] * w.Dinv[i] * U[c]
+        for r in range(6):
+            t = pA[r] + U[r] * ud
+            for c in range(6):
+                t += ia_a[r, c] * w.acc[i, c]
+            pa[r] = t
+        for r in range(6):  # t6 = Ia_a X
+            for c in range(6):
+                t = 0.0
+                for s in range(6):
+                    t += ia_a[r, s] * X[s, c]
+                t6[r, c] = t
+        for r in range(6):  # Ia_par += Xᵀ Ia_a X, pA_par += Xᵀ pa
+            for c in range(6):
+                t = 0.0
+                for s in range(6):
+                    t += X[s, r] * t6[s, c]
+                w.Ia[par, r, c] += t
+            t = 0.0
+            for s in range(6):
+                t += X[s, r] * pa[s]
+            w.pA[par, r] += t
+    for r in range(6):
+        w.acc[0, r] = -m.gravity[r]
+    for i in range(1, nj):
+        par, k, ax, off = m.parents[i], m.idx_v[i], m.axis[i], 0 if m.prismatic[i] else 3
+        a, X, U = w.acc[i], w.X[i], w.U[i]
+        for r in range(6):
+            t = a[r]
+            for c in range(6):
+                t += X[r, c] * w.acc[par, c]
+            a[r] = t
+        ua = 0.0
+        for r in range(6):
+            ua += U[r] * a[r]
+        qdd[k] = w.Dinv[i] * (w.u[i] - ua)
+        for r in range(3):
+            a[off + r] += ax[r] * qdd[k]
+
+
+@njit(cache=True, error_model="numpy")
+def aba_ext(
+    m: FastPlantModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forward dynamics with a wrench at the end-effector frame.
+
+    Equals ``pin.aba(model, data, q, v, tau + Jᵀ wrench)`` with ``J`` the frame's
+    ``LOCAL_WORLD_ALIGNED`` Jacobian.
+
+    Args:
+        m: the model arrays.
+        q: joint positions [rad | m], shape ``(nv,)``.
+        v: joint velocities [rad/s | m/s], shape ``(nv,)``.
+        tau: joint torques [N·m | N], shape ``(nv,)``.
+        wrench: ``[force [N]; moment [N·m]]`` on the end effector, world axes, at the frame
+            origin, shape ``(6,)``.
+
+    Returns:
+        ``(q̈, p_ee, ṗ_ee)``: joint accelerations, the frame's world position [m] and linear
+        velocity [m/s].
+    """
+    w = _work(m.parents.shape[0])
+    _kinematics(m, q, v, w)
+    _ee_state(m, w)
+    w.wrench[:] = wrench
+    _apply_wrench(m, w)
+    qdd = np.zeros(q.shape[0])
+    _dynamics(m, tau, w, qdd)
+    return qdd, w.ee[0].copy(), w.ee[1].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def _contact_wrench(
+    c: ContactParams, ee: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """``out = [F − d]`` in world axes at the EE: the wall force on the task position axes."""
+    npos = c.axes.shape[0]
+    out[:] = 0.0
+    if c.kind == _SPRING_WALL:
+        for k in range(npos):
+            x, xdot = ee[0, c.axes[k]], ee[1, c.axes[k]]
+            gap = xe[k] - x
+            f = c.stiffness[k] * gap
+            if c.damped:
+                f -= c.damping[k] * (xdot - xe_dot[k])
+            if c.unilateral and not (c.direction[k] * gap < 0.0 and c.direction[k] * f < 0.0):
+                f = 0.0  # a unilateral wall pushes only where penetrated, never pulls
+            out[c.axes[k]] = f
+    elif c.kind == _PLANE_WALL:
+        depth = rate = 0.0
+        for k in range(npos):
+            depth += c.normal[k] * (xe[k] - ee[0, c.axes[k]])
+            rate += c.normal[k] * (xe_dot[k] - ee[1, c.axes[k]])
+        mag = c.plane_stiffness * depth + c.plane_damping * rate
+        if c.unilateral:
+            mag = max(mag, 0.0) if depth > 0.0 else 0.0
+        for k in range(npos):
+            out[c.axes[k]] = mag * c.normal[k]
+    for k in range(npos):
+        out[c.axes[k]] -= d[k]
+    if c.orientation:
+        for r in range(3):
+            out[3 + r] = -d[npos + r]
+
+
+@njit(cache=True, error_model="numpy")
+def _stage(
+    m: FastPlantModel, c: ContactParams, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+    xe: np.ndarray, xe_dot: np.ndarray, d_x: np.ndarray, j: int, w: _Work, qdd: np.ndarray,
+) -> None:
+    """``q̈`` under ``τ + J_taskᵀ(F_e − d_x)`` at grid point ``j`` into ``qdd``."""
+    _kinematics(m, q, v, w)
+    _ee_state(m, w)
+    _contact_wrench(c, w.ee, xe[j], xe_dot[j], d_x[j], w.wrench)
+    _apply_wrench(m, w)
+    _dynamics(m, tau, w, qdd)
+
+
+@njit(cache=True, error_model="numpy")
+def fast_advance(
+    m: FastPlantModel, c: ContactParams, q0: np.ndarray, v0: np.ndarray, tau: np.ndarray,
+    n: int, dt: float, integrator: int, xe: np.ndarray, xe_dot: np.ndarray, d_x: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` plant steps of ``dt`` with ``τ`` held, as :meth:`rtdic.simulation.Plant.advance`.
+
+    Args:
+        m: the model arrays.
+        c: the contact model.
+        q0: joint positions at the start [rad | m].
+        v0: joint velocities at the start [rad/s | m/s].
+        tau: held joint torques [N·m | N].
+        n: number of steps.
+        dt: step [s].
+        integrator: a code of :data:`INTEGRATOR_CODES`.
+        xe: wall location on the half-step grid ``t + j dt/2``, ``(2n+1, p)`` [m] (unused
+            without contact).
+        xe_dot: its velocity [m/s], same shape.
+        d_x: task disturbance on the same grid, ``(2n+1, m)`` [N | N·m].
+
+    Returns:
+        ``(q, v)`` after the ``n`` steps.
+    """
+    nv = q0.shape[0]
+    w = _work(m.parents.shape[0])
+    q, v = q0.copy(), v0.copy()
+    a1, a2, a3, a4 = np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv)
+    q2, v2, q3, v3, q4, v4 = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
+                              np.zeros(nv), np.zeros(nv))
+    h2, h6 = 0.5 * dt, dt / 6.0
+    for i in range(n):
+        j = 2 * i
+        if integrator == 0:
+            _stage(m, c, q, v, tau, xe, xe_dot, d_x, j, w, a1)
+            for k in range(nv):
+                q2[k], v2[k] = q[k] + h2 * v[k], v[k] + h2 * a1[k]
+            _stage(m, c, q2, v2, tau, xe, xe_dot, d_x, j + 1, w, a2)
+            for k in range(nv):
+                q3[k], v3[k] = q[k] + h2 * v2[k], v[k] + h2 * a2[k]
+            _stage(m, c, q3, v3, tau, xe, xe_dot, d_x, j + 1, w, a3)
+            for k in range(nv):
+                q4[k], v4[k] = q[k] + dt * v3[k], v[k] + dt * a3[k]
+            _stage(m, c, q4, v4, tau, xe, xe_dot, d_x, j + 2, w, a4)
+            for k in range(nv):
+                q[k] = q[k] + h6 * (v[k] + 2.0 * v2[k] + 2.0 * v3[k] + v4[k])
+                v[k] = v[k] + h6 * (a1[k] + 2.0 * a2[k] + 2.0 * a3[k] + a4[k])
+        elif integrator == 1:
+            _stage(m, c, q, v, tau, xe, xe_dot, d_x, j, w, a1)
+            for k in range(nv):
+                v[k] = v[k] + dt * a1[k]
+                q[k] = q[k] + dt * v[k]
+        else:
+            _stage(m, c, q, v, tau, xe, xe_dot, d_x, j, w, a1)
+            for k in range(nv):
+                q[k], v[k] = q[k] + dt * v[k], v[k] + dt * a1[k]
+    return q, v
+
+
+# ------------------------------------------------------------------------------ Python facade
+class FastPlant:
+    """The compiled plant of one robot and environment (see the module docstring).
+
+    Args:
+        model: the robot's arrays.
+        contact: the environment's parameters.
+    """
+
+    def __init__(self, model: FastPlantModel, contact: ContactParams):
+        self.model = model
+        self.contact = contact
+
+    @classmethod
+    def build(cls, robot: Robot, environment: Environment) -> FastPlant:
+        """The compiled plant of ``robot`` in ``environment``.
+
+        Raises:
+            RtdicError: when the robot has a joint or the environment a type this module
+                does not model.
+        """
+        return cls(FastPlantModel.from_robot(robot), environment_params(environment, robot.task))
+
+    @classmethod
+    def maybe(cls, robot: Robot, environment: Environment) -> FastPlant | None:
+        """Like :meth:`build`, but ``None`` instead of an error (the caller falls back)."""
+        try:
+            return cls.build(robot, environment)
+        except RtdicError:
+            return None
+
+    def advance(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int, exo: Exogenous, dt: float,
+        integrator: str,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` steps of ``dt`` [s] with ``τ`` held; returns the new ``(q, v)``.
+
+        Args:
+            q: joint positions [rad | m].
+            v: joint velocities [rad/s | m/s].
+            tau: held joint torques [N·m | N].
+            n: number of steps.
+            exo: wall and disturbance samples on the half-step grid of the interval.
+            dt: step [s].
+            integrator: a name of :data:`INTEGRATOR_CODES`.
+        """
+        d_x = np.ascontiguousarray(exo.d_x, dtype=float)
+        if exo.xe is None or exo.xe_dot is None:  # no wall: placeholders, never read
+            xe = xe_dot = np.zeros((d_x.shape[0], self.contact.axes.shape[0]))
+        else:
+            xe = np.ascontiguousarray(exo.xe, dtype=float)
+            xe_dot = np.ascontiguousarray(exo.xe_dot, dtype=float)
+        return fast_advance(
+            self.model, self.contact, np.ascontiguousarray(q, dtype=float),
+            np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(tau, dtype=float), int(n),
+            float(dt), INTEGRATOR_CODES[integrator], xe, xe_dot, d_x,
+        )
