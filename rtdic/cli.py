@@ -39,6 +39,14 @@ class _Progress:
             self._last = -4
 
 
+def _fmt(values: Sequence[float]) -> str:
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+
+
+def _diag(m: Sequence[Sequence[float]]) -> list[float]:
+    return [row[i] for i, row in enumerate(m)]
+
+
 def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
     print(f"experiment {exp.name!r}: {exp.source}")
     print(f"  robot: {exp.robot!r}; plant: {exp.plant.robot!r}")
@@ -48,10 +56,11 @@ def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
     for name, info in exp.controller_info.items():
         print(f"  controller {name} ({info['type']}): period {info['period']} s", end="")
         if info["type"] != "impedance":
-            print(f", delay {info['delay']} s ({info['delay_steps']} periods), "
-                  f"gamma1 {info['gamma1']}, gamma2 {info['gamma2']} ({info['gains_source']})")
-            print(f"      implied K_m = {info['implied_K_m']}, D_m = {info['implied_D_m']}; "
-                  f"estimator {info['estimator']}")
+            print(f", delay {info['delay']:g} s ({info['delay_steps']} periods), "
+                  f"gamma1 {_fmt(info['gamma1'])}, gamma2 {_fmt(info['gamma2'])} "
+                  f"({info['gains_source']}), M_bar diag {_fmt(_diag(info['m_bar']))}")
+            print(f"      implied K_m = {_fmt(info['implied_K_m'])}, "
+                  f"D_m = {_fmt(info['implied_D_m'])}; estimator {info['estimator']}")
             if name in tde:
                 print(f"      {tde[name]['describe']}")
         else:

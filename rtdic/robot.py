@@ -236,6 +236,11 @@ class Robot:
         if name not in ROBOTS:
             raise RtdicError(f"unknown example robot {name!r}; available: {sorted(ROBOTS)}")
         loader_cls = ROBOTS[name]
+        if name == "ur3" and loader_cls.__name__ == "UR5Loader":
+            # example-robot-data registers "ur3" with the UR5 loader; take the UR3 one
+            from example_robot_data.robots_loader import UR3Loader
+
+            loader_cls = UR3Loader
         if getattr(loader_cls, "free_flyer", False):
             raise RtdicError(f"example robot {name!r} has a floating base; rtdic needs fixed base")
         if not getattr(loader_cls, "urdf_filename", ""):

@@ -25,6 +25,7 @@ from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
 from rtdic.environment import Disturbance, Environment
 from rtdic.errors import ParameterError
+from rtdic.fastplant import FastPlant
 from rtdic.robot import Robot
 from rtdic.trajectory import TaskTrajectory
 
@@ -42,6 +43,9 @@ class PlantSettings:
         seed: seed of the noise generator.
         max_velocity: a joint speed beyond which the run is declared diverged [rad/s].
         max_torque: a joint torque beyond which the run is declared diverged [N·m].
+        fast: integrate with the compiled plant of :mod:`rtdic.fastplant` where it applies
+            (1-DoF revolute or prismatic joints, a built-in environment); ``False`` keeps the
+            Python/Pinocchio reference path.
     """
 
     dt: float = 0.0005
@@ -50,6 +54,7 @@ class PlantSettings:
     seed: int = 0
     max_velocity: float = 1e3
     max_torque: float = 1e6
+    fast: bool = True
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
@@ -138,6 +143,13 @@ class Plant:
         self._pos_rows = list(robot.task.axes)
         self._npos = robot.task.n_position
         self._m = robot.task.dim
+        # None (the Python path below) for joints or environments fastplant does not model
+        self._fast = FastPlant.maybe(robot, environment) if settings.fast else None
+
+    @property
+    def fast(self) -> bool:
+        """Whether :meth:`advance` uses the compiled plant of :mod:`rtdic.fastplant`."""
+        return self._fast is not None
 
     def exogenous(self, t: float, n: int) -> Exogenous:
         """Wall and disturbance samples at ``t + j dt/2``, ``j = 0 … 2n``."""
@@ -180,6 +192,8 @@ class Plant:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Integrate ``n`` steps of ``dt`` with ``τ`` held; returns the new ``(q, v)``."""
         dt, model, kind, f = self.settings.dt, self._model, self.settings.integrator, None
+        if self._fast is not None:
+            return self._fast.advance(q, v, tau, n, exo, dt, kind)
         f = self.acceleration
         for i in range(n):
             j = 2 * i

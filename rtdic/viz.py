@@ -41,7 +41,9 @@ MAX_PATH_POINTS = 2000
 #: Root of everything rtdic draws in the meshcat tree.
 ROOT = "rtdic"
 #: Wall slab thickness [m].
-WALL_THICKNESS_M = 0.01
+WALL_THICKNESS_M = 0.015
+#: Extent of a plane task's wall along the axis the task does not use [m].
+PLANAR_WALL_HEIGHT_M = 0.05
 #: Vertical field of view of meshcat's default camera [deg].
 CAMERA_FOV_DEG = 75.0
 
@@ -60,13 +62,12 @@ def _meshcat() -> SimpleNamespace:
             import meshcat
             import meshcat.animation
             import meshcat.geometry
-            import meshcat.transformations
             from pinocchio.visualize import MeshcatVisualizer
         except ImportError as e:  # pragma: no cover - a dependency of the package
             raise RtdicError(f"meshcat is needed for replays: {e}") from e
     return SimpleNamespace(
         Visualizer=meshcat.Visualizer, geometry=meshcat.geometry,
-        Animation=meshcat.animation.Animation, tf=meshcat.transformations,
+        Animation=meshcat.animation.Animation,
         PinocchioVisualizer=MeshcatVisualizer,
     )
 
@@ -87,8 +88,7 @@ class Replay:
         ee_path: end-effector positions in the world [m], shape ``(N, 3)``.
         reference_path: the reference ``x_d`` embedded in the world [m], shape ``(N, 3)``.
         walls: box size [m] (3,) of each wall node, by meshcat path.
-        camera_target: point the camera looks at (world) [m].
-        camera_offset: camera position relative to the target (world) [m].
+        camera_position: where the camera is (world) [m]; it looks at the world origin.
     """
 
     controller: str
@@ -101,13 +101,7 @@ class Replay:
     ee_path: np.ndarray
     reference_path: np.ndarray
     walls: dict[str, np.ndarray]
-    camera_target: np.ndarray
-    camera_offset: np.ndarray
-
-    @property
-    def camera_position(self) -> np.ndarray:
-        """Camera position in the world [m]."""
-        return self.camera_target + self.camera_offset
+    camera_position: np.ndarray
 
 
 # --------------------------------------------------------------------------------- building
@@ -200,6 +194,9 @@ def _walls(
                 continue
             name = f"{ROOT}/environment/wall_{'xyz'[axis]}"
             size = np.full(3, size_m)
+            if len(axes) == 2:
+                # a plane task: a strip seen edge-on from the camera, not a sheet over the arm
+                size[[a for a in range(3) if a not in axes]] = min(size_m, PLANAR_WALL_HEIGHT_M)
             size[axis] = th
             # the wall fills direction·(x − x_e) > 0: its face is at x_e
             centers = np.tile(center, (len(x_e), 1))
@@ -217,21 +214,23 @@ def _walls(
     return sizes, poses
 
 
-def _camera(points: np.ndarray, axes: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """A target and an offset that frame ``points``: a plane task is seen from its normal."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    target = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.15)
+def _camera(points: np.ndarray, axes: list[int]) -> np.ndarray:
+    """A camera position that frames ``points`` [m]: a plane task is seen from its normal.
+
+    meshcat 0.3's orbit camera always looks at the world origin (the robot's base), so the
+    view is sized by the farthest point from there.
+    """
+    radius = max(float(np.max(np.linalg.norm(points, axis=1))), 0.15)
     missing = [a for a in range(3) if a not in axes]
     if len(missing) == 1 and len(axes) == 2:
         # look along the unused axis, tilted a little so the first task axis reads left-right
         view = np.zeros(3)
         view[missing[0]] = 1.0
-        view[axes[1]] = -0.3
+        view[axes[1]] = -0.25
     else:
         view = np.array([1.0, -0.9, 0.7])
-    dist = 1.15 * radius / np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
-    return target, dist * view / np.linalg.norm(view)
+    dist = 1.1 * radius / np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
+    return dist * view / np.linalg.norm(view)
 
 
 def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) -> Replay:
@@ -288,13 +287,12 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
     if env.get("type", "none") != "none" and x_e is not None:
         walls, wall_poses = _walls(env, x_e[ok][frames], axes, ee, max(0.4, 0.8 * span))
         poses.update(wall_poses)
-    cam_target, cam_offset = _camera(extent, axes)
     return Replay(
         controller=name, robot=robot, visual_model=geom, times=t[frames] - t[0], q=q[frames],
         poses=poses, scales={f"{_VISUALS}/{g.name}": np.asarray(g.meshScale, float).copy()
                              for g in geom.geometryObjects},
-        ee_path=ee, reference_path=reference, walls=walls, camera_target=cam_target,
-        camera_offset=cam_offset,
+        ee_path=ee, reference_path=reference, walls=walls,
+        camera_position=_camera(extent, axes),
     )
 
 
@@ -305,10 +303,9 @@ def _scaled(replay: Replay, path: str, T: np.ndarray) -> np.ndarray:
 
 
 def set_camera(vis: Any, replay: Replay) -> None:
-    """Point meshcat's default camera at the replay (its orbit centre is the target)."""
-    mc = _meshcat()
-    vis["/Cameras/default"].set_transform(mc.tf.translation_matrix(replay.camera_target))
-    dx, dy, dz = replay.camera_offset
+    """Place meshcat's default camera at ``replay.camera_position`` (it orbits the origin)."""
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    dx, dy, dz = replay.camera_position
     # the camera node is rotated +90° about x (three.js is y-up): world (x, y, z) = (x, -z, y)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [dx, dz, -dy])
 
@@ -342,7 +339,7 @@ def draw_scene(vis: Any, replay: Replay) -> None:
         vis[f"{ROOT}/{name}/path"].set_object(
             g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=color, linewidth=2))
         )
-    radius = 0.012 * max(1.0, float(np.linalg.norm(replay.camera_offset)) / 1.5)
+    radius = 0.012 * max(1.0, float(np.linalg.norm(replay.camera_position)) / 1.5)
     vis[f"{ROOT}/reference/target"].set_object(
         g.Sphere(radius), g.MeshLambertMaterial(color=_REFERENCE_COLOR)
     )
