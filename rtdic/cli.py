@@ -39,8 +39,8 @@ class _Progress:
             self._last = -4
 
 
-def _fmt(values: Sequence[float]) -> str:
-    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+def _fmt(values: Sequence[float | None]) -> str:
+    return "[" + ", ".join("-" if v is None else f"{v:.4g}" for v in values) + "]"
 
 
 def _diag(m: Sequence[Sequence[float]]) -> list[float]:
@@ -99,11 +99,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"  metrics over t >= {exp.steady_from} s (per axis {axes}):")
     for name, c in summary["controllers"].items():
         flag = "  DIVERGED: " + c["reason"] if c["diverged"] else ""
-        fmt = ", ".join(f"{v:.4g}" for v in c["rms_eta"])
-        fme = ", ".join(f"{v:.4g}" for v in c["rms_e"])
-        fmi = ", ".join(f"{v:.4g}" for v in c["rms_x_minus_ideal"])
-        print(f"  {name:<12} rms eta [{fmt}]  rms e [{fme}] m  rms(x - x_ideal) [{fmi}] "
-              f"({c['wall_time_s']:.1f} s){flag}")
+        print(f"  {name:<12} rms eta {_fmt(c['rms_eta'])}  rms e {_fmt(c['rms_e'])} m  "
+              f"rms(x - x_ideal) {_fmt(c['rms_x_minus_ideal'])} ({c['wall_time_s']:.1f} s){flag}")
     if args.html:
         from rtdic.viz import write_html_replay
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,29 @@ import yaml
 from rtdic.errors import ConfigError
 
 _MISSING = object()
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads ``5e-4`` as a float (YAML 1.2), not a string (YAML 1.1)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """Parse YAML text with :class:`_Loader`."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
 
 
 def _type_name(value: object) -> str:
@@ -115,11 +139,11 @@ class Section:
 
     def vector(
         self, key: str, n: int, default: object = _MISSING, *, positive: bool = False,
-        nonneg: bool = False,
+        nonneg: bool = False, per: str = "axis",
     ) -> list[float]:
-        """A list of ``n`` numbers; a scalar broadcasts to every entry."""
+        """A list of ``n`` numbers (one ``per`` axis or joint); a scalar broadcasts."""
         value = self.raw(key, default)
-        out = check_vector(value, n, self._key(key), positive=positive, nonneg=nonneg)
+        out = check_vector(value, n, self._key(key), positive=positive, nonneg=nonneg, per=per)
         self.resolved[key] = out
         return out
 
@@ -158,7 +182,8 @@ def check_number(
 
 
 def check_vector(
-    value: object, n: int, key: str, *, positive: bool = False, nonneg: bool = False
+    value: object, n: int, key: str, *, positive: bool = False, nonneg: bool = False,
+    per: str = "axis",
 ) -> list[float]:
     """Validate a list of ``n`` numbers (a scalar broadcasts) for ``key``."""
     if isinstance(value, int | float) and not isinstance(value, bool):
@@ -168,7 +193,7 @@ def check_vector(
             key, f"must be a number or a list of {n} numbers, got {_type_name(value)} {value!r}"
         )
     if len(value) != n:
-        raise ConfigError(key, f"must have {n} entries (one per axis), got {len(value)}")
+        raise ConfigError(key, f"must have {n} entries (one per {per}), got {len(value)}")
     return [
         check_number(v, f"{key}[{i}]", positive=positive, nonneg=nonneg)
         for i, v in enumerate(value)
@@ -199,7 +224,7 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
             raise ConfigError("--set", f"expected key.path=value, got {item!r}")
         path, text = item.split("=", 1)
         try:
-            value = yaml.safe_load(text)
+            value = load_yaml(text)
         except yaml.YAMLError as e:
             raise ConfigError("--set", f"cannot parse value of {path!r}: {e}") from e
         parts = [p for p in path.strip().split(".") if p]
@@ -271,7 +296,7 @@ def read_experiment_file(
     if not p.is_file():
         raise ConfigError("", f"experiment file not found: {p}")
     try:
-        doc = yaml.safe_load(p.read_text())
+        doc = load_yaml(p.read_text())
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""

@@ -29,7 +29,7 @@ from rtdic.controllers import (
     tde_condition,
 )
 from rtdic.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
-from rtdic.errors import RtdicError
+from rtdic.errors import FrameError, RtdicError, TaskSpaceError
 from rtdic.estimation import ESTIMATORS
 from rtdic.ik import solve_ik, task_velocity_to_joint
 from rtdic.robot import Robot
@@ -170,7 +170,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     q_spec = init.raw("q", "auto")
     q_explicit = None
     if q_spec != "auto":
-        q_explicit = np.asarray(init.vector("q", robot.nq), float)
+        q_explicit = np.asarray(init.vector("q", robot.nq, per="joint"), float)
     origin_q = q_explicit if q_explicit is not None else robot.q_neutral
     origin = robot.placement(origin_q)
 
@@ -183,6 +183,11 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
         {"type": "none"}), task, origin)
     dist_sec = top.section("disturbance", ("type", "amplitude", "omega", "phase"), {"type": "none"})
     dist_kind = dist_sec.string("type", "none", ("none", "sine", "constant"))
+    extra = [k for k in ("amplitude", "omega", "phase") if dist_sec.has(k)
+             and (dist_kind == "none" or (dist_kind == "constant" and k != "amplitude"))]
+    if extra:
+        raise ConfigError(f"disturbance.{extra[0]}",
+                          f"is not used by a disturbance of type {dist_kind!r}; remove it")
     disturbance = Disturbance(
         dist_kind, m,
         dist_sec.vector("amplitude", m, 0.0) if dist_kind != "none" else 0.0,
@@ -214,7 +219,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     elif v_spec == "zero":
         v0 = np.zeros(robot.nv)
     else:
-        v0 = np.asarray(init.vector("v", robot.nv), float)
+        v0 = np.asarray(init.vector("v", robot.nv, per="joint"), float)
 
     plant = _plant(plant_sec, robot, environment, disturbance)
 
@@ -278,6 +283,10 @@ def _robot(sec: Section, base: Path) -> Robot:
         )
     except ConfigError:
         raise
+    except FrameError as e:
+        raise ConfigError(f"{sec.path}.ee_frame", str(e)) from e
+    except TaskSpaceError as e:
+        raise ConfigError(f"{sec.path}.task", str(e)) from e
     except RtdicError as e:
         raise ConfigError(sec.path, str(e)) from e
 
@@ -318,18 +327,26 @@ def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
     kind = sec.string("type", "none", ("none", "spring_wall", "plane_wall"))
     npos = task.n_position
     if kind == "none":
+        extra = [k for k in sec.data if k != "type" and sec.data[k] is not None]
+        if extra:
+            raise ConfigError(f"{sec.path}.{extra[0]}",
+                              "is not used by environment type 'none'; remove it")
         return NoContact(npos)
     unilateral = sec.boolean("unilateral", True)
     if kind == "spring_wall":
         loc = _path(sec.section("location", ("type", "offset", "amplitude", "omega", "phase",
                                              "value", "relative")), npos,
                     origin.translation[list(task.axes)])
+        direction = sec.vector("direction", npos, 1.0)
+        if any(abs(d) != 1.0 for d in direction):
+            raise ConfigError(f"{sec.path}.direction",
+                              f"must be +1 or -1 per axis (the side the wall fills), got {direction}")
         return SpringWall(
             stiffness=np.asarray(sec.vector("stiffness", npos, nonneg=True)),
             location=loc,
             damping=np.asarray(sec.vector("damping", npos, 0.0, nonneg=True)),
             unilateral=unilateral,
-            direction=np.asarray(sec.vector("direction", npos, 1.0)),
+            direction=np.asarray(direction),
         )
     if task.axes != (0, 1, 2):
         raise ConfigError(f"{sec.path}.type", "a plane_wall needs a task with x, y and z")
@@ -421,9 +438,9 @@ def _controller(
         nsec = sec.section("nullspace", ("stiffness", "damping", "posture"))
         posture = nsec.raw("posture", "initial")
         ns = NullSpaceGains.create(
-            robot, nsec.vector("stiffness", robot.nv, 10.0, nonneg=True),
-            nsec.vector("damping", robot.nv, 2.0, nonneg=True),
-            None if posture == "initial" else nsec.vector("posture", robot.nq),
+            robot, nsec.vector("stiffness", robot.nv, 10.0, nonneg=True, per="joint"),
+            nsec.vector("damping", robot.nv, 2.0, nonneg=True, per="joint"),
+            None if posture == "initial" else nsec.vector("posture", robot.nq, per="joint"),
         )
     info: dict[str, Any] = {"type": kind, "period": period}
     try:

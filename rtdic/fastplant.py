@@ -269,17 +269,22 @@ def _force_cross(a: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
 @njit(cache=True, error_model="numpy")
 def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> None:
     """ABA pass 1: placements, velocities, velocity-product accelerations, bias forces."""
-    w.oR[0] = np.eye(3)
-    w.op[0] = 0.0
-    w.vel[0] = 0.0
+    # explicit loops throughout: numba compiles slice assignments much more slowly
+    for r in range(3):
+        w.op[0, r] = 0.0
+        for c in range(3):
+            w.oR[0, r, c] = 1.0 if r == c else 0.0
+    for r in range(6):
+        w.vel[0, r] = 0.0
     rj, p, sv, iv = w.mat[0], w.vec[0], w.vec[1], w.vec[2]
     for i in range(1, m.parents.shape[0]):
         par, k, ax, P = m.parents[i], m.idx_v[i], m.axis[i], m.rotation[i]
         R, X = w.R[i], w.X[i]
         # liMi = jointPlacement · M_joint(q): rotation R, translation p
         if m.prismatic[i]:
-            R[:, :] = P
             for r in range(3):
+                for c in range(3):
+                    R[r, c] = P[r, c]
                 p[r] = m.translation[i, r] + (P[r, 0] * ax[0] + P[r, 1] * ax[1]
                                               + P[r, 2] * ax[2]) * q[k]
         else:
@@ -320,16 +325,17 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
                 t += X[r, c] * w.vel[par, c]
             vel[r] = t
         off = 0 if m.prismatic[i] else 3
-        sv[:] = 0.0
+        for r in range(6):
+            sv[r] = 0.0
         for r in range(3):
             sv[off + r] = ax[r] * v[k]
             vel[off + r] += sv[off + r]
         _motion_cross(vel, sv, w.acc[i])
         inertia = m.inertia[i]
-        w.Ia[i] = inertia
         for r in range(6):
             t = 0.0
             for c in range(6):
+                w.Ia[i, r, c] = inertia[r, c]
                 t += inertia[r, c] * vel[c]
             iv[r] = t
         _force_cross(vel, iv, w.pA[i])
@@ -451,11 +457,15 @@ def aba_ext(
     w = _work(m.parents.shape[0])
     _kinematics(m, q, v, w)
     _ee_state(m, w)
-    w.wrench[:] = wrench
+    for r in range(6):
+        w.wrench[r] = wrench[r]
     _apply_wrench(m, w)
     qdd = np.zeros(q.shape[0])
     _dynamics(m, tau, w, qdd)
-    return qdd, w.ee[0].copy(), w.ee[1].copy()
+    p_ee, v_ee = np.zeros(3), np.zeros(3)
+    for r in range(3):
+        p_ee[r], v_ee[r] = w.ee[0, r], w.ee[1, r]
+    return qdd, p_ee, v_ee
 
 
 @njit(cache=True, error_model="numpy")
@@ -465,7 +475,8 @@ def _contact_wrench(
 ) -> None:
     """``out = [F − d]`` in world axes at the EE: the wall force on the task position axes."""
     npos = c.axes.shape[0]
-    out[:] = 0.0
+    for r in range(6):
+        out[r] = 0.0
     if c.kind == _SPRING_WALL:
         for k in range(npos):
             x, xdot = ee[0, c.axes[k]], ee[1, c.axes[k]]
@@ -532,7 +543,9 @@ def fast_advance(
     """
     nv = q0.shape[0]
     w = _work(m.parents.shape[0])
-    q, v = q0.copy(), v0.copy()
+    q, v = np.zeros(nv), np.zeros(nv)
+    for k in range(nv):
+        q[k], v[k] = q0[k], v0[k]
     a1, a2, a3, a4 = np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv)
     q2, v2, q3, v3, q4, v4 = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
                               np.zeros(nv), np.zeros(nv))

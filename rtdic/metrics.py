@@ -12,12 +12,14 @@ import numpy as np
 from rtdic.simulation import RunLog
 
 
-def _rms(a: np.ndarray) -> list[float]:
-    return np.sqrt(np.mean(a**2, axis=0)).tolist() if a.size else []
+def _rms(a: np.ndarray) -> list[float | None]:
+    """Per-column RMS; ``None`` per column for an empty window (a run that stopped early)."""
+    return np.sqrt(np.mean(a**2, axis=0)).tolist() if a.shape[0] else [None] * a.shape[1]
 
 
-def _max_abs(a: np.ndarray) -> list[float]:
-    return np.max(np.abs(a), axis=0).tolist() if a.size else []
+def _max_abs(a: np.ndarray) -> list[float | None]:
+    """Per-column max |·|; ``None`` per column for an empty window."""
+    return np.max(np.abs(a), axis=0).tolist() if a.shape[0] else [None] * a.shape[1]
 
 
 def settling_time(t: np.ndarray, signal: np.ndarray, bound: float) -> float | None:
@@ -46,7 +48,8 @@ def summarize(log: RunLog, steady_from: float, n_position: int) -> dict[str, Any
         "rms_eta": _rms(a["eta"][w]),
         "rms_e": _rms(a["e"][w]),
         "max_abs_e": _max_abs(a["e"][w]),
-        "mean_F_e": np.mean(a["F_e"][w], axis=0).tolist() if w.any() else [],
+        "mean_F_e": (np.mean(a["F_e"][w], axis=0).tolist() if w.any()
+                     else [None] * a["F_e"].shape[1]),
         "max_abs_tau": _max_abs(a["tau"][w]),
         "diverged": bool(log.diverged),
     }

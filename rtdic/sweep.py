@@ -18,8 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from rtdic.config import load_yaml
 from rtdic.errors import ConfigError
 
 
@@ -47,7 +46,7 @@ def parse_vary(spec: str) -> Axis:
         raise ConfigError("--vary", f"expected KEYS=V1,V2,..., got {spec!r}")
     keys, values = spec.split("=", 1)
     sep = ";" if ";" in values or values.strip().startswith("[") else ","
-    vals = tuple(yaml.safe_load(v) for v in values.split(sep) if v.strip())
+    vals = tuple(load_yaml(v) for v in values.split(sep) if v.strip())
     if not vals:
         raise ConfigError("--vary", f"no values in {spec!r}")
     ks = tuple(k.strip() for k in keys.split(",") if k.strip())

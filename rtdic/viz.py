@@ -42,6 +42,8 @@ MAX_PATH_POINTS = 2000
 ROOT = "rtdic"
 #: Wall slab thickness [m].
 WALL_THICKNESS_M = 0.015
+#: How long to wait for a meshcat server given by its ZMQ address to answer [s].
+ZMQ_TIMEOUT_S = 5.0
 #: Extent of a plane task's wall along the axis the task does not use [m].
 PLANAR_WALL_HEIGHT_M = 0.05
 #: Vertical field of view of meshcat's default camera [deg].
@@ -62,11 +64,13 @@ def _meshcat() -> SimpleNamespace:
             import meshcat
             import meshcat.animation
             import meshcat.geometry
+            import meshcat.visualizer
             from pinocchio.visualize import MeshcatVisualizer
         except ImportError as e:  # pragma: no cover - a dependency of the package
             raise RtdicError(f"meshcat is needed for replays: {e}") from e
     return SimpleNamespace(
-        Visualizer=meshcat.Visualizer, geometry=meshcat.geometry,
+        Visualizer=meshcat.Visualizer, ViewerWindow=meshcat.visualizer.ViewerWindow,
+        geometry=meshcat.geometry,
         Animation=meshcat.animation.Animation,
         PinocchioVisualizer=MeshcatVisualizer,
     )
@@ -159,7 +163,7 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
 
 
 def _frame_indices(t: np.ndarray) -> np.ndarray:
-    """Log rows nearest to ``t[0] + k / FPS`` (every row when the log is sparser)."""
+    """First log row at or after each ``t[0] + k / FPS`` (every row when the log is sparser)."""
     grid = np.arange(t[0], t[-1] + 0.5 / FPS, 1.0 / FPS)
     idx = np.clip(np.searchsorted(t, grid), 0, len(t) - 1)
     return np.unique(idx)
@@ -214,23 +218,59 @@ def _walls(
     return sizes, poses
 
 
-def _camera(points: np.ndarray, axes: list[int]) -> np.ndarray:
-    """A camera position that frames ``points`` [m]: a plane task is seen from its normal.
+def screen_coordinates(
+    points: np.ndarray, camera_position: np.ndarray, width: int = 800, height: int = 600
+) -> np.ndarray:
+    """Pixel coordinates ``(u, v)`` of world points in meshcat's default camera view.
 
-    meshcat 0.3's orbit camera always looks at the world origin (the robot's base), so the
-    view is sized by the farthest point from there.
+    The camera sits at ``camera_position``, looks at the world origin with the world ``z``
+    axis up, and has a vertical field of view of :data:`CAMERA_FOV_DEG`.
+
+    Args:
+        points: world points [m], shape ``(N, 3)``.
+        camera_position: camera position [m].
+        width: image width [px].
+        height: image height [px].
+
+    Returns:
+        ``(N, 2)`` pixel coordinates (``u`` right, ``v`` down, from the top-left corner).
     """
-    radius = max(float(np.max(np.linalg.norm(points, axis=1))), 0.15)
+    right, up, forward = _camera_axes(camera_position)
+    d = np.atleast_2d(points) - camera_position
+    depth = d @ forward
+    f = 1.0 / np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
+    ndc_x = f * (d @ right) / (depth * width / height)
+    ndc_y = f * (d @ up) / depth
+    return np.column_stack([(1.0 + ndc_x) * 0.5 * width, (1.0 - ndc_y) * 0.5 * height])
+
+
+def _camera_axes(camera_position: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    forward = -camera_position / np.linalg.norm(camera_position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return right, np.cross(right, forward), forward
+
+
+def _camera(points: np.ndarray, axes: list[int]) -> np.ndarray:
+    """A camera position [m] whose 4:3 view holds ``points`` within 80 % of each half-width.
+
+    meshcat 0.3's orbit camera always looks at the world origin (the robot's base). A plane
+    task is seen from its normal, tilted a little so that its second axis points up the screen.
+    """
     missing = [a for a in range(3) if a not in axes]
     if len(missing) == 1 and len(axes) == 2:
-        # look along the unused axis, tilted a little so the first task axis reads left-right
         view = np.zeros(3)
         view[missing[0]] = 1.0
         view[axes[1]] = -0.25
     else:
         view = np.array([1.0, -0.9, 0.7])
-    dist = 1.1 * radius / np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
-    return dist * view / np.linalg.norm(view)
+    view /= np.linalg.norm(view)
+    right, up, _ = _camera_axes(view)
+    tan_h = 0.8 * np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
+    # depth along the view of each point must exceed its lateral offsets over tan(half fov)
+    need = points @ view + np.maximum(np.abs(points @ right) / (tan_h * 4 / 3),
+                                      np.abs(points @ up) / tan_h)
+    return max(float(need.max()), 0.5) * view
 
 
 def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) -> Replay:
@@ -268,18 +308,18 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
     gdata = geom.createData()
     poses: dict[str, np.ndarray] = {f"{_VISUALS}/{g.name}": np.empty((len(frames), 4, 4))
                                     for g in geom.geometryObjects}
-    joints = []
+    bodies = []  # joint and visual origins over the motion, to frame the camera
     for k, row in enumerate(frames):
         pin.forwardKinematics(model, data, q[row])
         pin.updateGeometryPlacements(model, data, geom, gdata)
         for g, placement in zip(geom.geometryObjects, gdata.oMg, strict=True):
             poses[f"{_VISUALS}/{g.name}"][k] = placement.homogeneous
-        joints.extend(m.translation.copy() for m in data.oMi)
+        bodies.extend(m.translation.copy() for m in [*data.oMi, *gdata.oMg])
     target = np.tile(np.eye(4), (len(frames), 1, 1))
     target[:, :3, 3] = reference[frames]
     poses[f"{ROOT}/reference/target"] = target
 
-    extent = np.vstack([ee, reference, np.array(joints)])
+    extent = np.vstack([ee, reference, np.array(bodies)])
     span = float(np.max(extent.max(axis=0) - extent.min(axis=0)))
     env = run.summary.get("config", {}).get("environment") or {"type": "none"}
     x_e = log.get("x_e")
@@ -288,12 +328,20 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
         walls, wall_poses = _walls(env, x_e[ok][frames], axes, ee, max(0.4, 0.8 * span))
         poses.update(wall_poses)
     return Replay(
-        controller=name, robot=robot, visual_model=geom, times=t[frames] - t[0], q=q[frames],
-        poses=poses, scales={f"{_VISUALS}/{g.name}": np.asarray(g.meshScale, float).copy()
-                             for g in geom.geometryObjects},
-        ee_path=ee, reference_path=reference, walls=walls,
-        camera_position=_camera(extent, axes),
+        controller=name, robot=robot, visual_model=geom, times=_frozen(t[frames] - t[0]),
+        q=_frozen(q[frames]), poses={k: _frozen(v) for k, v in poses.items()},
+        scales={f"{_VISUALS}/{g.name}": _frozen(np.array(g.meshScale, float))
+                for g in geom.geometryObjects},
+        ee_path=_frozen(ee), reference_path=_frozen(reference),
+        walls={k: _frozen(v) for k, v in walls.items()},
+        camera_position=_frozen(_camera(extent, axes)),
     )
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
 
 
 # --------------------------------------------------------------------------------- drawing
@@ -302,12 +350,88 @@ def _scaled(replay: Replay, path: str, T: np.ndarray) -> np.ndarray:
     return T if scale is None else T @ np.diag(np.append(scale, 1.0))
 
 
-def set_camera(vis: Any, replay: Replay) -> None:
-    """Place meshcat's default camera at ``replay.camera_position`` (it orbits the origin)."""
+def set_camera(vis: Any, position: np.ndarray) -> None:
+    """Place meshcat's default camera at ``position`` [m] (world); it looks at the origin."""
     vis["/Cameras/default"].set_transform(np.eye(4))
-    dx, dy, dz = replay.camera_position
+    dx, dy, dz = np.asarray(position, float)
     # the camera node is rotated +90° about x (three.js is y-up): world (x, y, z) = (x, -z, y)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [dx, dz, -dy])
+
+
+def _material(mc: SimpleNamespace, rgba: Any) -> Any:
+    rgba = np.asarray(rgba, float)
+    color = int(np.dot(np.round(np.clip(rgba[:3], 0, 1) * 255), [65536, 256, 1]))
+    if rgba[3] < 1.0:
+        return mc.geometry.MeshPhongMaterial(color=color, transparent=True, opacity=rgba[3])
+    return mc.geometry.MeshPhongMaterial(color=color)
+
+
+def _mesh_parts(obj: pin.GeometryObject) -> list[tuple[np.ndarray, np.ndarray, Any]] | None:
+    """Triangles of a visual's mesh file in its frame, one part per colour, read by trimesh.
+
+    meshcat's own Collada loader drops parts of some files (example-robot-data's UR meshes),
+    so meshes are sent as triangles. ``None`` when trimesh cannot read the file (Collada
+    needs ``pycollada``); the caller then falls back to meshcat's loaders.
+    """
+    try:
+        import trimesh
+    except ImportError:  # pragma: no cover - trimesh comes with yourdfpy
+        return None
+    try:
+        scene = trimesh.load(obj.meshPath, force="scene", process=False)
+    except Exception:  # trimesh raises anything from its format plugins: fall back
+        return None
+    groups: dict[tuple[float, ...], list[tuple[np.ndarray, np.ndarray]]] = {}
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        mesh = scene.geometry[name]
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            continue
+        rgba = np.asarray(obj.meshColor, float)
+        visual = mesh.visual
+        if not obj.overrideMaterial and visual is not None and visual.defined:
+            material = getattr(visual, "material", None)
+            main = getattr(material, "main_color", None) if material is not None else None
+            main = getattr(visual, "main_color", None) if main is None else main
+            if main is not None:
+                rgba = np.asarray(main, float) / 255.0
+        key = tuple(np.round(rgba, 3))
+        groups.setdefault(key, []).append(
+            (trimesh.transform_points(mesh.vertices, transform), np.asarray(mesh.faces))
+        )
+    parts = []
+    for key, meshes in groups.items():
+        offsets = np.cumsum([0] + [len(v) for v, _ in meshes[:-1]])
+        parts.append((np.vstack([v for v, _ in meshes]),
+                      np.vstack([f + o for (_, f), o in zip(meshes, offsets, strict=True)]),
+                      key))
+    return parts or None
+
+
+def _draw_visual(vis: Any, mc: SimpleNamespace, loader: Any, obj: pin.GeometryObject) -> bool:
+    """Draw one visual geometry at its node; ``False`` when it cannot be drawn."""
+    node = vis[f"{_VISUALS}/{obj.name}"]
+    if obj.meshPath and Path(obj.meshPath).is_file():
+        parts = _mesh_parts(obj)
+        if parts is not None:
+            for i, (vertices, faces, rgba) in enumerate(parts):
+                node[f"part_{i}"].set_object(
+                    mc.geometry.TriangularMeshGeometry(vertices, faces), _material(mc, rgba)
+                )
+            return True
+        shape = loader.loadMeshFromFile(obj)
+    else:
+        shape = loader.loadPrimitive(obj)
+    if shape is None:
+        return False
+    if type(shape).__name__ == "DaeMeshGeometry":  # pinocchio's Collada object
+        shape.path = node.path
+        if obj.overrideMaterial:
+            shape.material = _material(mc, obj.meshColor)
+        node.window.send(shape)
+    else:
+        node.set_object(shape, _material(mc, obj.meshColor))
+    return True
 
 
 def draw_scene(vis: Any, replay: Replay) -> None:
@@ -320,26 +444,24 @@ def draw_scene(vis: Any, replay: Replay) -> None:
     mc = _meshcat()
     g = mc.geometry
     vis[ROOT].delete()
-    robot = mc.PinocchioVisualizer(replay.robot.model, None, replay.visual_model)
-    robot.initViewer(viewer=vis)
+    loader = mc.PinocchioVisualizer(replay.robot.model, None, replay.visual_model)
+    failed = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        robot.loadViewerModel(rootNodeName=f"{ROOT}/robot")
-    failed = [str(w.message).splitlines()[0] for w in caught]
+        for obj in replay.visual_model.geometryObjects:
+            if not _draw_visual(vis, mc, loader, obj):
+                failed.append(obj.name)
     if failed:
-        warnings.warn(f"{replay.robot.name}: some visuals are not drawn: {failed}",
+        notes = "; ".join(str(w.message).splitlines()[0] for w in caught)
+        warnings.warn(f"{replay.robot.name}: visuals not drawn: {failed} ({notes})",
                       UserWarning, stacklevel=2)
-    for obj in replay.visual_model.geometryObjects:
-        node = robot.getViewerNodeName(obj, pin.GeometryType.VISUAL)
-        if f"{_VISUALS}/{obj.name}" != node:  # pragma: no cover - pinocchio's naming changed
-            raise RtdicError(f"unexpected meshcat node {node!r} for visual {obj.name!r}")
     for name, path, color in (("ee", replay.ee_path, _EE_COLOR),
                               ("reference", replay.reference_path, _REFERENCE_COLOR)):
         points = _subsample(path).T.astype(np.float32)
         vis[f"{ROOT}/{name}/path"].set_object(
             g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=color, linewidth=2))
         )
-    radius = 0.012 * max(1.0, float(np.linalg.norm(replay.camera_position)) / 1.5)
+    radius = 0.01 * max(1.0, float(np.linalg.norm(replay.camera_position)))
     vis[f"{ROOT}/reference/target"].set_object(
         g.Sphere(radius), g.MeshLambertMaterial(color=_REFERENCE_COLOR)
     )
@@ -349,7 +471,7 @@ def draw_scene(vis: Any, replay: Replay) -> None:
             g.MeshLambertMaterial(color=_WALL_COLOR, opacity=0.45, transparent=True),
         )
     show_frame(vis, replay, 0)
-    set_camera(vis, replay)
+    set_camera(vis, replay.camera_position)
 
 
 def show_frame(vis: Any, replay: Replay, k: int) -> None:
@@ -383,29 +505,33 @@ def _start_server() -> Any:
             raise RtdicError(f"cannot start a meshcat server: {e}") from e
 
 
-def _connect(zmq_url: str, timeout_s: float = 5.0) -> Any:
+def _connect(zmq_url: str) -> Any:
     """A ``meshcat.Visualizer`` on the running server at ``zmq_url``.
 
     Raises:
-        RtdicError: when nothing answers there within ``timeout_s`` [s] (meshcat itself would
-            wait forever).
+        RtdicError: when nothing answers there within :data:`ZMQ_TIMEOUT_S` (meshcat itself
+            would wait forever).
     """
     import zmq
 
     mc = _meshcat()
     probe = zmq.Context.instance().socket(zmq.REQ)
     probe.setsockopt(zmq.LINGER, 0)
-    probe.setsockopt(zmq.RCVTIMEO, int(1000 * timeout_s))
+    probe.setsockopt(zmq.RCVTIMEO, int(1000 * ZMQ_TIMEOUT_S))
     try:
         probe.connect(zmq_url)
         probe.send(b"url")
-        probe.recv()
+        web_url = probe.recv().decode("utf-8")
     except zmq.ZMQError as e:
         raise RtdicError(f"no meshcat server answers at {zmq_url}: {e}") from e
     finally:
         probe.close()
-    with contextlib.redirect_stdout(io.StringIO()):
-        return mc.Visualizer(zmq_url=zmq_url)
+    # meshcat's ViewerWindow(zmq_url) opens a socket it never closes (and prints a banner):
+    # build the window on one fresh socket instead
+    window = mc.ViewerWindow.__new__(mc.ViewerWindow)
+    window.server_proc, window.zmq_url, window.web_url = None, zmq_url, web_url
+    window.connect_zmq()
+    return mc.Visualizer(window=window)
 
 
 def close_visualizer(vis: Any) -> None:

@@ -267,12 +267,6 @@ def test_robot_needs_exactly_one_source(tmp_path):
         load_with(tmp_path, lambda d: d["robot"].update(example="panda"))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ParameterError,
-    reason="bug: experiment._environment does not wrap SpringWall's ParameterError into a "
-    "ConfigError (PlaneWall's is wrapped), so load_experiment raises ParameterError",
-)
 def test_invalid_wall_direction_is_a_config_error(tmp_path):
     """environment.direction: 0.5 is a ConfigError naming the key, as load_experiment documents."""
     with pytest.raises(ConfigError) as info:
@@ -280,12 +274,6 @@ def test_invalid_wall_direction_is_a_config_error(tmp_path):
     assert info.value.key == "environment.direction"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ConfigError,
-    reason="bug: PyYAML (YAML 1.1) reads 5e-4 as the string '5e-4', and config.check_number "
-    "refuses it: 'plant.dt: must be a number, got str '5e-4''",
-)
 def test_scientific_notation_without_a_dot_is_a_number(tmp_path):
     """``dt: 5e-4`` in a file is read as 0.0005 s, like ``dt: 0.0005``."""
     text = write(tmp_path, BASE).read_text().replace("dt: 0.001", "dt: 5e-4")

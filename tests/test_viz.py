@@ -1,0 +1,409 @@
+"""Tests of rtdic.viz: meshcat replays of run folders, live and as one offline HTML file.
+
+Run folders are made here, short (0.2 s): the paper's two-link arm against its moving spring
+wall and a UR5 (example-robot-data meshes) holding a pose. The browser tests open the HTML
+replay in headless Chromium and compare its screenshot with the one of an empty meshcat scene
+seen from the same camera. Every meshcat server and browser started here is stopped.
+"""
+
+import base64
+import contextlib
+import io
+import os
+import re
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import rtdic
+from rtdic import viz
+from rtdic.cli import main
+from rtdic.errors import RtdicError
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
+SHORT = ["duration=0.2", "metrics.steady_from=0.1"]
+UR5_YAML = """\
+name: ur5-hold
+duration: 0.2
+robot: {example: ur5, task: pose}
+initial: {q: [0.0, -1.2, 1.6, -1.9, -1.57, 0.0], v: zero}
+plant: {dt: 0.001}
+trajectory: {type: constant, value: [0, 0, 0], relative: true}
+impedance: {M_m: 1, D_m: 40, K_m: 300}
+environment: {type: none}
+controllers: [{name: imp, type: impedance, period: 0.002}]
+"""
+CHROMIUM = shutil.which("chromium")
+PROFILE_PREFIX = "rtdic-viz-test-"
+WIDTH, HEIGHT = 800, 600
+_COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
+
+
+# ----------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def two_link_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("two_link") / "run"
+    rtdic.load_experiment(PAPER_CONTACT, SHORT).run().save(out, figures=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def ur5_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("ur5")
+    (d / "ur5.yaml").write_text(UR5_YAML)
+    rtdic.load_experiment(d / "ur5.yaml").run().save(d / "run", figures=False)
+    return d / "run"
+
+
+@pytest.fixture(scope="module")
+def two_link_replay(two_link_run: Path) -> viz.Replay:
+    return viz.load_replay(two_link_run)
+
+
+@pytest.fixture(scope="module")
+def ur5_replay(ur5_run: Path) -> viz.Replay:
+    return viz.load_replay(ur5_run)
+
+
+@pytest.fixture(scope="module")
+def two_link_html(two_link_run: Path) -> Path:
+    return viz.write_html_replay(two_link_run, two_link_run.parent / "replay.html")
+
+
+@pytest.fixture(scope="module")
+def ur5_html(ur5_run: Path) -> Path:
+    return viz.write_html_replay(ur5_run, ur5_run.parent / "replay.html")
+
+
+def _commands(html: str) -> list[dict]:
+    """The meshcat commands embedded in a static HTML file, decoded."""
+    import umsgpack
+
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in _COMMAND.findall(html)]
+
+
+def _meshcat_server() -> object:
+    """A meshcat Visualizer on a server subprocess started by the test."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        import meshcat
+    with contextlib.redirect_stdout(io.StringIO()):
+        return meshcat.Visualizer()
+
+
+def _processes() -> list[tuple[int, int, str, str]]:
+    """``(pid, ppid, state, command line)`` of every process, from ``ps``."""
+    out = subprocess.run(["ps", "-eo", "pid=,ppid=,stat=,args="], capture_output=True,
+                         text=True, check=True).stdout
+    rows = []
+    for line in out.splitlines():
+        pid, ppid, stat, *args = line.split(None, 3)
+        rows.append((int(pid), int(ppid), stat, args[0] if args else ""))
+    return rows
+
+
+def _alive(word: str, descendants_only: bool = True) -> list[int]:
+    """Live (not zombie) processes whose command line contains ``word`` (ours, by default)."""
+    rows = _processes()
+    ours = {os.getpid()}
+    for _ in range(len(rows)):
+        grown = ours | {pid for pid, ppid, _, _ in rows if ppid in ours}
+        if grown == ours:
+            break
+        ours = grown
+    return [pid for pid, _, stat, cmd in rows
+            if word in cmd and not stat.startswith("Z") and pid != os.getpid()
+            and (pid in ours or not descendants_only)]
+
+
+# ----------------------------------------------------------------------------- replay data
+def test_replay_frames_sample_the_log_at_fps(two_link_run: Path, two_link_replay: viz.Replay):
+    """Frames are log rows 1/FPS apart, and each visual sits where forward kinematics puts it."""
+    r = two_link_replay
+    log = rtdic.load_run(two_link_run).logs["proposed"]
+    assert r.controller == "proposed"
+    assert r.times[0] == 0.0
+    np.testing.assert_allclose(np.diff(r.times), 1.0 / viz.FPS, atol=0.005)
+    rows = np.searchsorted(log["t"], r.times + log["t"][0] - 1e-12)
+    np.testing.assert_array_equal(r.q, log["q"][rows])
+    model = r.robot.model
+    data, gdata = model.createData(), r.visual_model.createData()
+    pin.forwardKinematics(model, data, r.q[-1])
+    pin.updateGeometryPlacements(model, data, r.visual_model, gdata)
+    for obj, placement in zip(r.visual_model.geometryObjects, gdata.oMg, strict=True):
+        np.testing.assert_allclose(r.poses[f"rtdic/robot/visuals/{obj.name}"][-1],
+                                   placement.homogeneous, atol=1e-12)
+
+
+def test_paths_embed_task_coordinates_in_the_world(two_link_run: Path, two_link_replay):
+    """The paths fill the task axes (x, y) with x and x_d; z is the actual z (0 in the plane)."""
+    r = two_link_replay
+    log = rtdic.load_run(two_link_run).logs["proposed"]
+    np.testing.assert_allclose(r.ee_path[:, :2], log["x"], atol=1e-12)
+    np.testing.assert_allclose(r.reference_path[:, :2], log["x_d"], atol=1e-12)
+    np.testing.assert_allclose(r.reference_path[:, 2], r.ee_path[:, 2], atol=1e-12)
+    np.testing.assert_allclose(r.ee_path[:, 2], 0.0, atol=1e-12)
+
+
+def test_spring_wall_faces_follow_x_e(two_link_run: Path, two_link_replay: viz.Replay):
+    """Each axis' wall slab moves with x_e: its face (the side towards the arm) is at x_e."""
+    r = two_link_replay
+    log = rtdic.load_run(two_link_run).logs["proposed"]
+    rows = np.searchsorted(log["t"], r.times + log["t"][0] - 1e-12)
+    th = viz.WALL_THICKNESS_M
+    assert sorted(r.walls) == ["rtdic/environment/wall_x", "rtdic/environment/wall_y"]
+    for i, axis in enumerate("xy"):
+        path = f"rtdic/environment/wall_{axis}"
+        assert r.walls[path][i] == th
+        # direction +1: the wall fills x > x_e, so the slab's near face is at x_e
+        face = r.poses[path][:, i, 3] - 0.5 * th
+        np.testing.assert_allclose(face, log["x_e"][rows, i], atol=1e-12)
+
+
+def test_camera_frames_the_robot(two_link_replay: viz.Replay, ur5_replay: viz.Replay):
+    """Every visual origin over the motion projects inside the 800x600 view."""
+    for r in (two_link_replay, ur5_replay):
+        origins = np.concatenate([T[:, :3, 3] for T in r.poses.values()])
+        uv = viz.screen_coordinates(origins, r.camera_position, WIDTH, HEIGHT)
+        assert np.all((uv >= 0) & (uv <= [WIDTH, HEIGHT])), r.robot.name
+
+
+def test_screen_coordinates_of_the_view_axis():
+    """The origin projects to the image centre; a point up the world z axis, above it."""
+    cam = np.array([1.0, -1.0, 0.5])
+    uv = viz.screen_coordinates(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]]), cam, 800, 600)
+    np.testing.assert_allclose(uv[0], [400.0, 300.0], atol=1e-9)
+    assert uv[1, 1] < 300.0 and abs(uv[1, 0] - 400.0) < 1e-9
+
+
+def test_example_robot_with_locked_joints_has_reduced_visuals():
+    """Panda's finger visuals are kept, attached to the hand's joint after locking the fingers."""
+    robot = rtdic.Robot.from_example("panda", task="position")
+    geom = viz.visual_model(robot)
+    assert robot.nq == 7
+    parents = {g.name: robot.model.names[g.parentJoint] for g in geom.geometryObjects}
+    fingers = [n for n in parents if "finger" in n]
+    assert fingers and all(parents[n] == "panda_joint7" for n in fingers)
+    assert all(os.path.isfile(g.meshPath) for g in geom.geometryObjects)
+
+
+# ----------------------------------------------------------------------------- errors
+def test_missing_run_folder_raises(tmp_path: Path):
+    """A folder without summary.json is refused with RtdicError, no server started."""
+    with pytest.raises(RtdicError, match=r"is not a run folder \(no summary.json\)"):
+        viz.write_html_replay(tmp_path / "nothing", tmp_path / "out.html")
+    assert not (tmp_path / "out.html").exists()
+
+
+def test_unknown_controller_raises(two_link_run: Path, tmp_path: Path):
+    """An unknown controller name lists the controllers the run has."""
+    with pytest.raises(RtdicError, match=r"unknown controller 'nope'; the run has "
+                                         r"\['proposed', 'tdic', 'impedance'\]"):
+        viz.write_html_replay(two_link_run, tmp_path / "out.html", controller="nope")
+
+
+def test_unreachable_server_raises(two_link_run: Path, monkeypatch: pytest.MonkeyPatch):
+    """A --zmq-url where no meshcat server answers fails fast instead of hanging."""
+    monkeypatch.setattr(viz, "ZMQ_TIMEOUT_S", 0.3)
+    with pytest.raises(RtdicError, match="no meshcat server answers at tcp://127.0.0.1:1"):
+        viz.serve_replay(two_link_run, zmq_url="tcp://127.0.0.1:1")
+
+
+# ----------------------------------------------------------------------------- HTML replay
+def test_html_replay_is_self_contained(two_link_html: Path):
+    """The file loads no script or stylesheet from the network and embeds meshcat's viewer."""
+    html = two_link_html.read_text()
+    assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
+    assert not re.search(r"<link[^>]*\bhref\s*=\s*[\"']?https?:", html, re.IGNORECASE)
+    assert "new MeshCat.Viewer(" in html
+
+
+def test_html_replay_embeds_the_animation(two_link_html: Path, two_link_replay: viz.Replay):
+    """One looping animation with a track per moving node, keyframes at FPS, last = last pose."""
+    r = two_link_replay
+    commands = _commands(two_link_html.read_text())
+    [anim] = [c for c in commands if c["type"] == "set_animation"]
+    assert anim["options"] == {"play": True, "repetitions": float("inf")}
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    assert set(clips) == {f"/meshcat/{p}" for p in r.poses}
+    node = "rtdic/robot/visuals/link2_0"
+    clip = clips[f"/meshcat/{node}"]
+    assert clip["fps"] == viz.FPS
+    [position] = [t for t in clip["tracks"] if t["name"] == ".position"]
+    times = np.array([k["time"] for k in position["keys"]])
+    np.testing.assert_allclose(times, r.times * viz.FPS, atol=1e-9)
+    np.testing.assert_allclose(position["keys"][-1]["value"], r.poses[node][-1, :3, 3])
+    drawn = {c["path"] for c in commands if c["type"] == "set_object"}
+    for p in (*[f"/meshcat/{q}" for q in r.walls], "/meshcat/rtdic/ee/path",
+              "/meshcat/rtdic/reference/path"):
+        assert p in drawn
+
+
+def test_html_replay_draws_meshes_as_triangles(ur5_html: Path, ur5_replay: viz.Replay):
+    """Each UR5 visual (a Collada mesh) is sent as coloured triangle meshes, not as a DAE."""
+    commands = _commands(ur5_html.read_text())
+    objects = [c for c in commands if c["type"] == "set_object"]
+    for obj in ur5_replay.visual_model.geometryObjects:
+        parts = [c for c in objects if c["path"].startswith(f"/meshcat/rtdic/robot/visuals/"
+                                                             f"{obj.name}/part_")]
+        assert parts, obj.name
+        for c in parts:
+            assert c["object"]["geometries"][0]["type"] == "BufferGeometry"
+
+
+def test_cli_run_html_writes_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    """`rtdic run CONFIG --html` writes replay.html in the run folder and names it."""
+    out = tmp_path / "run"
+    args = ["run", str(PAPER_CONTACT), "--out", str(out), "--no-plots", "--quiet", "--html",
+            "--controller", "proposed"] + [a for s in SHORT for a in ("--set", s)]
+    assert main(args) == 0
+    assert f"replay: {out / 'replay.html'}" in capsys.readouterr().out
+    assert any(c["type"] == "set_animation" for c in _commands((out / "replay.html").read_text()))
+
+
+def test_cli_view_html(two_link_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    """`rtdic view RUN_DIR --html FILE --controller NAME` replays that controller."""
+    out = tmp_path / "view.html"
+    assert main(["view", str(two_link_run), "--html", str(out), "--controller", "tdic"]) == 0
+    assert capsys.readouterr().out.strip() == f"wrote {out}"
+    assert out.stat().st_size > 100_000
+
+
+# ----------------------------------------------------------------------------- live replay
+def test_serve_replay_plays_in_real_time(two_link_run: Path, capsys: pytest.CaptureFixture[str]):
+    """It prints the viewer URL, plays each loop in the log's duration and stops its server."""
+    start = time.perf_counter()
+    viz.serve_replay(two_link_run, loops=2)
+    elapsed = time.perf_counter() - start
+    out = capsys.readouterr().out
+    assert re.fullmatch(r"meshcat viewer: http://127\.0\.0\.1:\d+/static/\n", out)
+    duration = viz.load_replay(two_link_run).times[-1]
+    assert elapsed >= 2 * duration
+    assert not _alive("meshcat.servers.zmqserver")
+
+
+def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
+    """With zmq_url the scene goes to that server, which is left running."""
+    vis = _meshcat_server()
+    try:
+        viz.serve_replay(two_link_run, zmq_url=vis.window.zmq_url, loops=0)
+        assert capsys.readouterr().out == f"meshcat viewer: {vis.url()}\n"
+        assert vis.window.server_proc.poll() is None
+        paths = {c["path"] for c in _commands(vis.static_html()) if c["type"] == "set_object"}
+        assert "/meshcat/rtdic/robot/visuals/link1_0" in paths
+    finally:
+        viz.close_visualizer(vis)
+
+
+# ----------------------------------------------------------------------------- browser
+def _screenshot(html: Path, png: Path) -> None:
+    """Render ``html`` in headless Chromium and save a screenshot (its process group killed)."""
+    with tempfile.TemporaryDirectory(prefix=PROFILE_PREFIX) as profile:
+        cmd = [
+            CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run",
+            f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
+            "--virtual-time-budget=5000", f"--screenshot={png}", html.resolve().as_uri(),
+        ]
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                start_new_session=True)
+        try:
+            _, err = proc.communicate(timeout=120)
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    if not png.is_file():
+        pytest.fail(f"chromium wrote no screenshot: {err.decode(errors='replace')[-2000:]}")
+
+
+def _image(png: Path) -> np.ndarray:
+    from PIL import Image
+
+    with Image.open(png) as im:
+        return np.asarray(im.convert("RGB"), dtype=np.int16)
+
+
+@pytest.fixture(scope="module")
+def empty_scene_png(tmp_path_factory: pytest.TempPathFactory):
+    """Screenshot maker of an empty meshcat scene (background, grid) from a given camera."""
+    folder = tmp_path_factory.mktemp("empty")
+
+    def make(camera_position: np.ndarray) -> np.ndarray:
+        vis = _meshcat_server()
+        try:
+            viz.set_camera(vis, camera_position)
+            html = vis.static_html()
+        finally:
+            viz.close_visualizer(vis)
+        (folder / "empty.html").write_text(html)
+        _screenshot(folder / "empty.html", folder / "empty.png")
+        return _image(folder / "empty.png")
+
+    return make
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(CHROMIUM is None, reason="needs the chromium executable (headless browser)")
+@pytest.mark.parametrize("robot", ["two_link", "ur5"])
+def test_browser_draws_the_robot(robot: str, request: pytest.FixtureRequest, empty_scene_png):
+    """Headless Chromium shows the robot: pixels where it projects differ from an empty scene."""
+    html: Path = request.getfixturevalue(f"{robot}_html")
+    replay: viz.Replay = request.getfixturevalue(f"{robot}_replay")
+    png = html.with_suffix(".png")
+    _screenshot(html, png)
+    shot, empty = _image(png), empty_scene_png(replay.camera_position)
+    assert shot.shape == empty.shape == (HEIGHT, WIDTH, 3)
+    # the empty scene is meshcat's viewer, not a blank or error page: a sky-to-navy gradient
+    assert empty[20, :, 2].mean() - empty[-20, :, 2].mean() > 50
+    changed = np.abs(shot - empty).max(axis=2) > 40
+    # where the robot is: its links, as segments between successive joints and to the end
+    # effector, projected; a pixel counts when the screenshot differs within 2 px of it
+    u, v = np.round(viz.screen_coordinates(_skeleton(replay), replay.camera_position,
+                                           WIDTH, HEIGHT)).astype(int).T
+    keep = (u >= 2) & (u < WIDTH - 2) & (v >= 2) & (v < HEIGHT - 2)
+    near = np.zeros_like(changed)
+    for du in range(-2, 3):
+        for dv in range(-2, 3):
+            near[2:-2, 2:-2] |= changed[2 + dv:HEIGHT - 2 + dv, 2 + du:WIDTH - 2 + du]
+    on_robot = near[v[keep], u[keep]].mean()
+    overall = changed.mean()
+    print(f"{robot}: {on_robot:.1%} of the robot's pixels changed, {overall:.1%} of the image")
+    assert keep.mean() > 0.9
+    assert on_robot > 0.9
+    assert overall > 0.01
+
+
+def _skeleton(replay: viz.Replay) -> np.ndarray:
+    """Points along the robot's joint-to-joint segments (and on to the end effector) [m]."""
+    model = replay.robot.model
+    data = model.createData()
+    s = np.linspace(0.0, 1.0, 25)[:, None]
+    points = []
+    for q in replay.q:
+        pin.framesForwardKinematics(model, data, q)
+        ends = [(data.oMi[model.parents[j]].translation, data.oMi[j].translation)
+                for j in range(1, model.njoints)]
+        frame = model.frames[replay.robot.frame_id]
+        ends.append((data.oMi[frame.parentJoint].translation,
+                     data.oMf[replay.robot.frame_id].translation))
+        points.extend(a + s * (b - a) for a, b in ends)
+    return np.concatenate(points)
+
+
+def test_no_server_or_browser_left_running():
+    """No meshcat server or Chromium started by these tests is still alive (run last)."""
+    assert not _alive("meshcat.servers.zmqserver")
+    assert not _alive("chromium")
+    assert not _alive(f"--user-data-dir={tempfile.gettempdir()}/{PROFILE_PREFIX}",
+                      descendants_only=False)
