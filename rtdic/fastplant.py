@@ -215,36 +215,41 @@ def _spatial_inertia(mass: float, lever: np.ndarray, inertia_com: np.ndarray) ->
 
 
 # ---------------------------------------------------------------------------- compiled kernels
-class _Work(NamedTuple):
-    """Scratch arrays of one forward-dynamics call (allocated once per interval)."""
+# Explicit scalar loops throughout: numba compiles slice assignments slowly, and the helpers are
+# inlined into the one stage function that both public kernels share (one compilation).
+_JIT = {"cache": True, "error_model": "numpy"}  # numpy: 1/0 gives inf, as in Pinocchio
+_INLINE = {**_JIT, "inline": "always"}
 
-    R: np.ndarray  # liMi rotation (nj, 3, 3)
-    X: np.ndarray  # motion transform parent -> joint (nj, 6, 6)
+
+class _Work(NamedTuple):
+    """Scratch arrays of the forward dynamics (allocated once per call of a kernel)."""
+
+    X: np.ndarray  # motion transform parent -> joint, [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]] (nj, 6, 6)
     oR: np.ndarray  # oMi rotation (nj, 3, 3)
     op: np.ndarray  # oMi translation (nj, 3)
     vel: np.ndarray  # spatial velocity, local (nj, 6)
-    acc: np.ndarray  # velocity-product, then spatial acceleration, local; acc[0] = −g (nj, 6)
+    acc: np.ndarray  # velocity-product, then spatial acceleration; acc[0] = −g (nj, 6)
     pA: np.ndarray  # articulated bias force (nj, 6)
     Ia: np.ndarray  # articulated inertia (nj, 6, 6)
     U: np.ndarray  # Ia S (nj, 6)
     Dinv: np.ndarray  # 1 / (Sᵀ Ia S + armature) (nj,)
     u: np.ndarray  # τ − Sᵀ pA (nj,)
-    mat: np.ndarray  # two 6×6 scratch matrices (2, 6, 6)
+    mat: np.ndarray  # 6×6 scratch (3, 6, 6)
     vec: np.ndarray  # 6-vector scratch (4, 6)
     ee: np.ndarray  # EE world position, then world linear velocity (2, 3)
     wrench: np.ndarray  # external wrench at the EE, LOCAL_WORLD_ALIGNED (6,)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _work(nj: int) -> _Work:
     """Allocate the scratch arrays for a tree of ``nj`` joints."""
-    return _Work(np.zeros((nj, 3, 3)), np.zeros((nj, 6, 6)), np.zeros((nj, 3, 3)),
-                 np.zeros((nj, 3)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)),
-                 np.zeros((nj, 6, 6)), np.zeros((nj, 6)), np.zeros(nj), np.zeros(nj),
-                 np.zeros((2, 6, 6)), np.zeros((4, 6)), np.zeros((2, 3)), np.zeros(6))
+    return _Work(np.zeros((nj, 6, 6)), np.zeros((nj, 3, 3)), np.zeros((nj, 3)),
+                 np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6, 6)),
+                 np.zeros((nj, 6)), np.zeros(nj), np.zeros(nj), np.zeros((3, 6, 6)),
+                 np.zeros((4, 6)), np.zeros((2, 3)), np.zeros(6))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _motion_cross(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """``out = a × b`` for motions ``[v; ω]``: ``[ω_a × v_b + v_a × ω_b; ω_a × ω_b]``."""
     out[0] = a[4] * b[2] - a[5] * b[1] + a[1] * b[5] - a[2] * b[4]
@@ -255,7 +260,7 @@ def _motion_cross(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     out[5] = a[3] * b[4] - a[4] * b[3]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _force_cross(a: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
     """``out = a ×* f`` for a motion ``[v; ω]`` and a force ``[f; n]``: ``[ω×f; ω×n + v×f]``."""
     out[0] = a[4] * f[2] - a[5] * f[1]
@@ -266,20 +271,28 @@ def _force_cross(a: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
     out[5] = a[3] * f[4] - a[4] * f[3] + a[0] * f[1] - a[1] * f[0]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
+def _to_child(X: np.ndarray, src: np.ndarray, dst: np.ndarray) -> None:
+    """``dst += X src`` for a motion transform (its lower-left block is zero)."""
+    for r in range(6):
+        t = dst[r]
+        for c in range(0 if r < 3 else 3, 6):
+            t += X[r, c] * src[c]
+        dst[r] = t
+
+
+@njit(**_INLINE)
 def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> None:
     """ABA pass 1: placements, velocities, velocity-product accelerations, bias forces."""
-    # explicit loops throughout: numba compiles slice assignments much more slowly
     for r in range(3):
         w.op[0, r] = 0.0
         for c in range(3):
             w.oR[0, r, c] = 1.0 if r == c else 0.0
     for r in range(6):
         w.vel[0, r] = 0.0
-    rj, p, sv, iv = w.mat[0], w.vec[0], w.vec[1], w.vec[2]
+    R, rj, p, sv, iv = w.mat[0], w.mat[1], w.vec[0], w.vec[1], w.vec[2]
     for i in range(1, m.parents.shape[0]):
-        par, k, ax, P = m.parents[i], m.idx_v[i], m.axis[i], m.rotation[i]
-        R, X = w.R[i], w.X[i]
+        par, k, ax, P, X = m.parents[i], m.idx_v[i], m.axis[i], m.rotation[i], w.X[i]
         # liMi = jointPlacement · M_joint(q): rotation R, translation p
         if m.prismatic[i]:
             for r in range(3):
@@ -287,7 +300,7 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
                     R[r, c] = P[r, c]
                 p[r] = m.translation[i, r] + (P[r, 0] * ax[0] + P[r, 1] * ax[1]
                                               + P[r, 2] * ax[2]) * q[k]
-        else:
+        else:  # Rodrigues: cos I + sin [a]× + (1 − cos) a aᵀ
             s, co = math.sin(q[k]), math.cos(q[k])
             for r in range(3):
                 for c in range(3):
@@ -303,7 +316,6 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
                 for c in range(3):
                     R[r, c] = P[r, 0] * rj[0, c] + P[r, 1] * rj[1, c] + P[r, 2] * rj[2, c]
                 p[r] = m.translation[i, r]
-        # X = [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]] maps a parent-frame motion into this joint's frame
         for r in range(3):
             for c in range(3):
                 X[r, c] = R[c, r]
@@ -313,20 +325,18 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
             X[r, 4] = R[0, r] * p[2] - R[2, r] * p[0]
             X[r, 5] = R[1, r] * p[0] - R[0, r] * p[1]
         for r in range(3):
-            w.op[i, r] = w.op[par, r]
+            t = w.op[par, r]
             for c in range(3):
                 w.oR[i, r, c] = (w.oR[par, r, 0] * R[0, c] + w.oR[par, r, 1] * R[1, c]
                                  + w.oR[par, r, 2] * R[2, c])
-                w.op[i, r] += w.oR[par, r, c] * p[c]
+                t += w.oR[par, r, c] * p[c]
+            w.op[i, r] = t
         vel = w.vel[i]
         for r in range(6):
-            t = 0.0
-            for c in range(6):
-                t += X[r, c] * w.vel[par, c]
-            vel[r] = t
-        off = 0 if m.prismatic[i] else 3
-        for r in range(6):
+            vel[r] = 0.0
             sv[r] = 0.0
+        _to_child(X, w.vel[par], vel)
+        off = 0 if m.prismatic[i] else 3
         for r in range(3):
             sv[off + r] = ax[r] * v[k]
             vel[off + r] += sv[off + r]
@@ -341,7 +351,7 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
         _force_cross(vel, iv, w.pA[i])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _ee_state(m: FastPlantModel, w: _Work) -> None:
     """World position and linear velocity of the end-effector frame origin into ``w.ee``."""
     j, pf = m.ee_joint, m.ee_translation
@@ -357,13 +367,12 @@ def _ee_state(m: FastPlantModel, w: _Work) -> None:
             w.ee[1, r] += w.oR[j, r, c] * lin[c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _apply_wrench(m: FastPlantModel, w: _Work) -> None:
     """Subtract ``w.wrench`` (world axes, at the EE origin) from the EE joint's bias force."""
-    j, pf, fw = m.ee_joint, m.ee_translation, w.wrench
+    j, pf, fw, f = m.ee_joint, m.ee_translation, w.wrench, w.vec[3]
     if j == 0:
         return
-    f = w.vec[3]
     for r in range(6):  # rotate into the joint frame: [oRᵀ F; oRᵀ M]
         b = 3 if r >= 3 else 0
         f[r] = (w.oR[j, 0, r - b] * fw[b] + w.oR[j, 1, r - b] * fw[b + 1]
@@ -375,7 +384,7 @@ def _apply_wrench(m: FastPlantModel, w: _Work) -> None:
         w.pA[j, r] -= f[r]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _dynamics(m: FastPlantModel, tau: np.ndarray, w: _Work, qdd: np.ndarray) -> None:
     """ABA passes 2 (articulated inertias, backward) and 3 (accelerations, forward)."""
     nj = m.parents.shape[0]
@@ -399,32 +408,31 @@ def _dynamics(m: FastPlantModel, tau: np.ndarray, w: _Work, qdd: np.ndarray) -> 
             for c in range(6):
                 t += ia_a[r, c] * w.acc[i, c]
             pa[r] = t
-        for r in range(6):  # t6 = Ia_a X
+        for r in range(6):  # t6 = Ia_a X (X[s, c] = 0 for s >= 3 > c)
             for c in range(6):
                 t = 0.0
-                for s in range(6):
+                for s in range(3 if c < 3 else 6):
                     t += ia_a[r, s] * X[s, c]
                 t6[r, c] = t
-        for r in range(6):  # Ia_par += Xᵀ Ia_a X, pA_par += Xᵀ pa
-            for c in range(6):
+        for r in range(6):  # Ia_par += Xᵀ Ia_a X (symmetric), pA_par += Xᵀ pa
+            lo = 3 if r < 3 else 6
+            for c in range(r, 6):
                 t = 0.0
-                for s in range(6):
+                for s in range(lo):
                     t += X[s, r] * t6[s, c]
                 w.Ia[par, r, c] += t
-            t = 0.0
-            for s in range(6):
+                if c != r:
+                    w.Ia[par, c, r] += t
+            t = w.pA[par, r]
+            for s in range(lo):
                 t += X[s, r] * pa[s]
-            w.pA[par, r] += t
+            w.pA[par, r] = t
     for r in range(6):
         w.acc[0, r] = -m.gravity[r]
     for i in range(1, nj):
-        par, k, ax, off = m.parents[i], m.idx_v[i], m.axis[i], 0 if m.prismatic[i] else 3
-        a, X, U = w.acc[i], w.X[i], w.U[i]
-        for r in range(6):
-            t = a[r]
-            for c in range(6):
-                t += X[r, c] * w.acc[par, c]
-            a[r] = t
+        k, ax, off = m.idx_v[i], m.axis[i], 0 if m.prismatic[i] else 3
+        a, U = w.acc[i], w.U[i]
+        _to_child(w.X[i], w.acc[m.parents[i]], a)
         ua = 0.0
         for r in range(6):
             ua += U[r] * a[r]
@@ -433,47 +441,12 @@ def _dynamics(m: FastPlantModel, tau: np.ndarray, w: _Work, qdd: np.ndarray) -> 
             a[off + r] += ax[r] * qdd[k]
 
 
-@njit(cache=True, error_model="numpy")
-def aba_ext(
-    m: FastPlantModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Forward dynamics with a wrench at the end-effector frame.
-
-    Equals ``pin.aba(model, data, q, v, tau + Jᵀ wrench)`` with ``J`` the frame's
-    ``LOCAL_WORLD_ALIGNED`` Jacobian.
-
-    Args:
-        m: the model arrays.
-        q: joint positions [rad | m], shape ``(nv,)``.
-        v: joint velocities [rad/s | m/s], shape ``(nv,)``.
-        tau: joint torques [N·m | N], shape ``(nv,)``.
-        wrench: ``[force [N]; moment [N·m]]`` on the end effector, world axes, at the frame
-            origin, shape ``(6,)``.
-
-    Returns:
-        ``(q̈, p_ee, ṗ_ee)``: joint accelerations, the frame's world position [m] and linear
-        velocity [m/s].
-    """
-    w = _work(m.parents.shape[0])
-    _kinematics(m, q, v, w)
-    _ee_state(m, w)
-    for r in range(6):
-        w.wrench[r] = wrench[r]
-    _apply_wrench(m, w)
-    qdd = np.zeros(q.shape[0])
-    _dynamics(m, tau, w, qdd)
-    p_ee, v_ee = np.zeros(3), np.zeros(3)
-    for r in range(3):
-        p_ee[r], v_ee[r] = w.ee[0, r], w.ee[1, r]
-    return qdd, p_ee, v_ee
-
-
-@njit(cache=True, error_model="numpy")
+@njit(**_INLINE)
 def _contact_wrench(
     c: ContactParams, ee: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """``out = [F − d]`` in world axes at the EE: the wall force on the task position axes."""
+    """``out = F − d`` in world axes at the EE, ``F`` the wall force on the position axes."""
     npos = c.axes.shape[0]
     for r in range(6):
         out[r] = 0.0
@@ -504,20 +477,54 @@ def _contact_wrench(
             out[3 + r] = -d[npos + r]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_JIT)
 def _stage(
     m: FastPlantModel, c: ContactParams, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-    xe: np.ndarray, xe_dot: np.ndarray, d_x: np.ndarray, j: int, w: _Work, qdd: np.ndarray,
+    xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray, w: _Work, qdd: np.ndarray,
 ) -> None:
-    """``q̈`` under ``τ + J_taskᵀ(F_e − d_x)`` at grid point ``j`` into ``qdd``."""
+    """``q̈`` under ``τ + J_taskᵀ(F_e − d)`` into ``qdd`` (``xe``, ``xe_dot``, ``d``: one sample)."""
     _kinematics(m, q, v, w)
     _ee_state(m, w)
-    _contact_wrench(c, w.ee, xe[j], xe_dot[j], d_x[j], w.wrench)
+    _contact_wrench(c, w.ee, xe, xe_dot, d, w.wrench)
     _apply_wrench(m, w)
     _dynamics(m, tau, w, qdd)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_JIT)
+def aba_ext(
+    m: FastPlantModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, wrench: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forward dynamics with a wrench at the end-effector frame.
+
+    Equals ``pin.aba(model, data, q, v, tau + Jᵀ wrench)`` with ``J`` the frame's
+    ``LOCAL_WORLD_ALIGNED`` Jacobian.
+
+    Args:
+        m: the model arrays.
+        q: joint positions [rad | m], shape ``(nv,)``.
+        v: joint velocities [rad/s | m/s], shape ``(nv,)``.
+        tau: joint torques [N·m | N], shape ``(nv,)``.
+        wrench: ``[force [N]; moment [N·m]]`` on the end effector, world axes, at the frame
+            origin, shape ``(6,)``.
+
+    Returns:
+        ``(q̈, p_ee, ṗ_ee)``: joint accelerations, the frame's world position [m] and linear
+        velocity [m/s].
+    """
+    # the wrench enters as minus the disturbance of a pose task without contact: F − d = wrench
+    zeros = np.zeros(3)
+    pose = ContactParams(_NO_CONTACT, np.arange(3), True, zeros, zeros, zeros, False, False,
+                         zeros, 0.0, 0.0)
+    w = _work(m.parents.shape[0])
+    qdd = np.zeros(q.shape[0])
+    _stage(m, pose, q, v, tau, zeros, zeros, -wrench, w, qdd)
+    p_ee, v_ee = np.zeros(3), np.zeros(3)
+    for r in range(3):
+        p_ee[r], v_ee[r] = w.ee[0, r], w.ee[1, r]
+    return qdd, p_ee, v_ee
+
+
+@njit(**_JIT)
 def fast_advance(
     m: FastPlantModel, c: ContactParams, q0: np.ndarray, v0: np.ndarray, tau: np.ndarray,
     n: int, dt: float, integrator: int, xe: np.ndarray, xe_dot: np.ndarray, d_x: np.ndarray,
@@ -543,36 +550,34 @@ def fast_advance(
     """
     nv = q0.shape[0]
     w = _work(m.parents.shape[0])
+    s = np.zeros((10, nv))  # stage states and accelerations
     q, v = np.zeros(nv), np.zeros(nv)
     for k in range(nv):
         q[k], v[k] = q0[k], v0[k]
-    a1, a2, a3, a4 = np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv)
-    q2, v2, q3, v3, q4, v4 = (np.zeros(nv), np.zeros(nv), np.zeros(nv), np.zeros(nv),
-                              np.zeros(nv), np.zeros(nv))
+    q2, v2, q3, v3, q4, v4, a1, a2, a3, a4 = s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], \
+        s[8], s[9]
     h2, h6 = 0.5 * dt, dt / 6.0
     for i in range(n):
         j = 2 * i
-        if integrator == 0:
-            _stage(m, c, q, v, tau, xe, xe_dot, d_x, j, w, a1)
+        _stage(m, c, q, v, tau, xe[j], xe_dot[j], d_x[j], w, a1)
+        if integrator == 0:  # RK4, stages at t, t + dt/2 (twice), t + dt
             for k in range(nv):
                 q2[k], v2[k] = q[k] + h2 * v[k], v[k] + h2 * a1[k]
-            _stage(m, c, q2, v2, tau, xe, xe_dot, d_x, j + 1, w, a2)
+            _stage(m, c, q2, v2, tau, xe[j + 1], xe_dot[j + 1], d_x[j + 1], w, a2)
             for k in range(nv):
                 q3[k], v3[k] = q[k] + h2 * v2[k], v[k] + h2 * a2[k]
-            _stage(m, c, q3, v3, tau, xe, xe_dot, d_x, j + 1, w, a3)
+            _stage(m, c, q3, v3, tau, xe[j + 1], xe_dot[j + 1], d_x[j + 1], w, a3)
             for k in range(nv):
                 q4[k], v4[k] = q[k] + dt * v3[k], v[k] + dt * a3[k]
-            _stage(m, c, q4, v4, tau, xe, xe_dot, d_x, j + 2, w, a4)
+            _stage(m, c, q4, v4, tau, xe[j + 2], xe_dot[j + 2], d_x[j + 2], w, a4)
             for k in range(nv):
                 q[k] = q[k] + h6 * (v[k] + 2.0 * v2[k] + 2.0 * v3[k] + v4[k])
                 v[k] = v[k] + h6 * (a1[k] + 2.0 * a2[k] + 2.0 * a3[k] + a4[k])
-        elif integrator == 1:
-            _stage(m, c, q, v, tau, xe, xe_dot, d_x, j, w, a1)
+        elif integrator == 1:  # semi-implicit Euler
             for k in range(nv):
                 v[k] = v[k] + dt * a1[k]
                 q[k] = q[k] + dt * v[k]
-        else:
-            _stage(m, c, q, v, tau, xe, xe_dot, d_x, j, w, a1)
+        else:  # explicit Euler
             for k in range(nv):
                 q[k], v[k] = q[k] + dt * v[k], v[k] + dt * a1[k]
     return q, v
@@ -593,13 +598,22 @@ class FastPlant:
 
     @classmethod
     def build(cls, robot: Robot, environment: Environment) -> FastPlant:
-        """The compiled plant of ``robot`` in ``environment``.
+        """The compiled plant of ``robot`` in ``environment``, its kernel compiled or loaded.
+
+        Loading the kernel from numba's cache takes a second or more once per process (many
+        seconds to compile it the first time); it is paid here so that the first simulation's
+        wall time does not include it.
 
         Raises:
             RtdicError: when the robot has a joint or the environment a type this module
                 does not model.
         """
-        return cls(FastPlantModel.from_robot(robot), environment_params(environment, robot.task))
+        plant = cls(FastPlantModel.from_robot(robot), environment_params(environment, robot.task))
+        nv, p, m = robot.nv, robot.task.n_position, robot.task.dim
+        zeros = np.zeros(nv)
+        fast_advance(plant.model, plant.contact, zeros, zeros, zeros, 0, 1.0, 0,
+                     np.zeros((1, p)), np.zeros((1, p)), np.zeros((1, m)))
+        return plant
 
     @classmethod
     def maybe(cls, robot: Robot, environment: Environment) -> FastPlant | None:

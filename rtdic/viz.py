@@ -553,7 +553,7 @@ def close_visualizer(vis: Any) -> None:
 # --------------------------------------------------------------------------------- commands
 def write_html_replay(
     run_dir: str | os.PathLike[str], html_path: str | os.PathLike[str],
-    controller: str | None = None, *, loop: bool = True,
+    controller: str | None = None, *, loop: bool = False,
 ) -> Path:
     """Write one self-contained HTML file that replays a run in a browser, offline.
 
@@ -564,7 +564,8 @@ def write_html_replay(
         run_dir: the run folder.
         html_path: the file to write (parent folders are created).
         controller: which controller (default: the first of the run).
-        loop: repeat the animation forever (else play it once and hold the last frame).
+        loop: repeat the animation forever; by default it plays once and holds the last
+            frame (meshcat's Animations menu plays it again).
 
     Returns:
         The path written.

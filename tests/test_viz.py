@@ -228,11 +228,11 @@ def test_html_replay_is_self_contained(two_link_html: Path):
 
 
 def test_html_replay_embeds_the_animation(two_link_html: Path, two_link_replay: viz.Replay):
-    """One looping animation with a track per moving node, keyframes at FPS, last = last pose."""
+    """One animation, played once, a track per moving node, keyframes at FPS, last = last pose."""
     r = two_link_replay
     commands = _commands(two_link_html.read_text())
     [anim] = [c for c in commands if c["type"] == "set_animation"]
-    assert anim["options"] == {"play": True, "repetitions": float("inf")}
+    assert anim["options"] == {"play": True, "repetitions": 1}
     clips = {a["path"]: a["clip"] for a in anim["animations"]}
     assert set(clips) == {f"/meshcat/{p}" for p in r.poses}
     node = "rtdic/robot/visuals/link2_0"
@@ -355,9 +355,15 @@ def empty_scene_png(tmp_path_factory: pytest.TempPathFactory):
 
 @pytest.mark.browser
 @pytest.mark.skipif(CHROMIUM is None, reason="needs the chromium executable (headless browser)")
-@pytest.mark.parametrize("robot", ["two_link", "ur5"])
-def test_browser_draws_the_robot(robot: str, request: pytest.FixtureRequest, empty_scene_png):
-    """Headless Chromium shows the robot: pixels where it projects differ from an empty scene."""
+@pytest.mark.parametrize(("robot", "moves"), [("two_link", True), ("ur5", False)])
+def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.FixtureRequest,
+                                 empty_scene_png):
+    """Headless Chromium shows the robot in its final pose where its links project.
+
+    The screenshot is compared with one of an empty scene from the same camera: along the
+    links, nearly every pixel differs; where the two-link arm started (it moves in 0.2 s)
+    almost none does, so the animation played to its end.
+    """
     html: Path = request.getfixturevalue(f"{robot}_html")
     replay: viz.Replay = request.getfixturevalue(f"{robot}_replay")
     png = html.with_suffix(".png")
@@ -366,39 +372,48 @@ def test_browser_draws_the_robot(robot: str, request: pytest.FixtureRequest, emp
     assert shot.shape == empty.shape == (HEIGHT, WIDTH, 3)
     # the empty scene is meshcat's viewer, not a blank or error page: a sky-to-navy gradient
     assert empty[20, :, 2].mean() - empty[-20, :, 2].mean() > 50
-    changed = np.abs(shot - empty).max(axis=2) > 40
+    changed = np.abs(shot - empty).max(axis=2) > 20
     # where the robot is: its links, as segments between successive joints and to the end
     # effector, projected; a pixel counts when the screenshot differs within 2 px of it
-    u, v = np.round(viz.screen_coordinates(_skeleton(replay), replay.camera_position,
-                                           WIDTH, HEIGHT)).astype(int).T
-    keep = (u >= 2) & (u < WIDTH - 2) & (v >= 2) & (v < HEIGHT - 2)
     near = np.zeros_like(changed)
     for du in range(-2, 3):
         for dv in range(-2, 3):
             near[2:-2, 2:-2] |= changed[2 + dv:HEIGHT - 2 + dv, 2 + du:WIDTH - 2 + du]
-    on_robot = near[v[keep], u[keep]].mean()
+    last = _pixels(replay, -1)
+    first = _pixels(replay, 0)
+    # pixels of the first pose farther than 10 px from the last one: where the arm was
+    gone = first[np.min(np.linalg.norm(first[:, None] - last[None], axis=2), axis=1) > 10]
+    on_robot = near[last[:, 1], last[:, 0]].mean()
+    on_start = near[gone[:, 1], gone[:, 0]].mean() if len(gone) else 0.0
     overall = changed.mean()
-    print(f"{robot}: {on_robot:.1%} of the robot's pixels changed, {overall:.1%} of the image")
-    assert keep.mean() > 0.9
+    print(f"{robot}: changed {on_robot:.1%} of the final pose's pixels, {on_start:.1%} of the "
+          f"initial pose's ({len(gone)} px), {overall:.1%} of the image")
     assert on_robot > 0.9
     assert overall > 0.01
+    assert (len(gone) > 20) == moves
+    if moves:
+        assert on_start < 0.3
 
 
-def _skeleton(replay: viz.Replay) -> np.ndarray:
-    """Points along the robot's joint-to-joint segments (and on to the end effector) [m]."""
+def _pixels(replay: viz.Replay, k: int) -> np.ndarray:
+    """Pixels ``(u, v)`` along the robot's links at frame ``k``, inside the image.
+
+    The links are the segments between successive joints and on to the end effector.
+    """
     model = replay.robot.model
     data = model.createData()
-    s = np.linspace(0.0, 1.0, 25)[:, None]
-    points = []
-    for q in replay.q:
-        pin.framesForwardKinematics(model, data, q)
-        ends = [(data.oMi[model.parents[j]].translation, data.oMi[j].translation)
-                for j in range(1, model.njoints)]
-        frame = model.frames[replay.robot.frame_id]
-        ends.append((data.oMi[frame.parentJoint].translation,
-                     data.oMf[replay.robot.frame_id].translation))
-        points.extend(a + s * (b - a) for a, b in ends)
-    return np.concatenate(points)
+    pin.framesForwardKinematics(model, data, replay.q[k])
+    frame = model.frames[replay.robot.frame_id]
+    ends = [(data.oMi[model.parents[j]].translation, data.oMi[j].translation)
+            for j in range(1, model.njoints)]
+    ends.append((data.oMi[frame.parentJoint].translation,
+                 data.oMf[replay.robot.frame_id].translation))
+    s = np.linspace(0.0, 1.0, 40)[:, None]
+    points = np.concatenate([a + s * (b - a) for a, b in ends])
+    uv = np.round(viz.screen_coordinates(points, replay.camera_position, WIDTH, HEIGHT))
+    keep = np.all((uv >= 2) & (uv < [WIDTH - 2, HEIGHT - 2]), axis=1)
+    assert keep.mean() > 0.9, "the robot is out of the camera's view"
+    return np.unique(uv[keep].astype(int), axis=0)
 
 
 def test_no_server_or_browser_left_running():
