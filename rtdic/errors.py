@@ -27,16 +27,16 @@ class FrameError(RtdicError, ValueError):
     """An end-effector frame that the model does not have.
 
     Attributes:
-        frame: the name asked for.
+        frame: the name asked for (``""`` when none was given).
         available: the frame names the model has.
+        reason: what is wrong, when it is not simply an unknown name.
     """
 
-    def __init__(self, frame: str, available: Sequence[str]):
+    def __init__(self, frame: str, available: Sequence[str], reason: str | None = None):
         self.frame = frame
         self.available = list(available)
-        super().__init__(
-            f"unknown end-effector frame {frame!r}; the model has: {', '.join(self.available)}"
-        )
+        self.reason = reason or f"unknown end-effector frame {frame!r}"
+        super().__init__(f"{self.reason}; the model has: {', '.join(self.available)}")
 
 
 class TaskSpaceError(RtdicError, ValueError):

@@ -135,6 +135,7 @@ class Experiment:
                 rep = tde_condition(plant_robot, ctrl.m_bar, qs)
                 out[name] = {
                     "max_omega": rep.max_omega,
+                    "max_rho": rep.max_rho,
                     "satisfied": rep.satisfied,
                     "M_x_eigenvalue_range": list(rep.M_x_eigen_range),
                     "describe": rep.describe(),
@@ -339,8 +340,10 @@ def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
                     origin.translation[list(task.axes)])
         direction = sec.vector("direction", npos, 1.0)
         if any(abs(d) != 1.0 for d in direction):
-            raise ConfigError(f"{sec.path}.direction",
-                              f"must be +1 or -1 per axis (the side the wall fills), got {direction}")
+            raise ConfigError(
+                f"{sec.path}.direction",
+                f"must be +1 or -1 per axis (the side the wall fills), got {direction}",
+            )
         return SpringWall(
             stiffness=np.asarray(sec.vector("stiffness", npos, nonneg=True)),
             location=loc,

@@ -23,16 +23,62 @@ from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError
 from rtdic.task_space import TaskSpace, TaskSpec
 from rtdic.urdf_check import validate_urdf_string
 
-#: Default end-effector frame and joints to lock for example-robot-data arms whose default
-#: cannot be guessed from the kinematic tree (grippers, tool frames).
-EXAMPLE_DEFAULTS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "panda": ("panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2")),
-    "ur3": ("tool0", ()),
-    "ur5": ("tool0", ()),
-    "ur10": ("tool0", ()),
-    "ur3_limited": ("tool0", ()),
-    "ur5_limited": ("tool0", ()),
-    "ur10_limited": ("tool0", ()),
+class ExampleDefaults(NamedTuple):
+    """What rtdic assumes for one example-robot-data robot when the caller does not say.
+
+    Attributes:
+        ee_frame: end-effector frame; ``None`` lets :func:`default_ee_frame` pick the last
+            frame of a serial chain.
+        lock_joints: joints locked at the reference posture (grippers, fingers).
+        posture: reference posture of the full model (before locking, ``nq`` values) used
+            instead of the SRDF's, where the SRDF has none or a singular one [rad | m].
+        fixed_base: the URDF is a fixed-base arm although the loader attaches a free flyer.
+    """
+
+    ee_frame: str | None
+    lock_joints: tuple[str, ...] = ()
+    posture: tuple[float, ...] | None = None
+    fixed_base: bool = False
+
+
+# The UR arms' SRDF posture is all zeros (stretched out, wrist singular); this one is the elbow-up
+# posture with the tool pointing down used by configs/ur5_wall.yaml (cond(J) ~ 10).
+_UR_POSTURE = (0.0, -1.2, 1.6, -1.97, -1.57, 0.0)
+_PANDA = ExampleDefaults("panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2"))
+
+#: Defaults for example-robot-data robots whose end-effector frame, locked joints or
+#: reference posture cannot be guessed from the model (grippers, tool frames, singular SRDF
+#: postures); see ``tests/test_zoo.py`` for every loader and what it gives.
+EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
+    "panda": _PANDA,
+    "panda_collision": _PANDA._replace(  # its loader reads no SRDF posture: Panda's q_neutral
+        posture=(0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5708, 0.785398, 0.0, 0.0)
+    ),
+    "ur3": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur5": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur10": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur3_limited": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur5_limited": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur10_limited": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur3_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur5_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "kinova": ExampleDefaults("j2s6s200_end_effector"),
+    "z1": ExampleDefaults("gripperStator", ("jointGripper",)),
+    "bravo7_gripper": ExampleDefaults(
+        "grasping_poing", ("bravo_finger1_joint", "bravo_finger2_joint")  # sic, upstream name
+    ),
+    "talos_arm": ExampleDefaults("gripper_left_base_link", ("gripper_left_joint",),
+                                 posture=(0.4, 0.2, -0.3, -1.2, 0.0, 0.2, 0.0)),
+    "xarm7": ExampleDefaults("link_eef", posture=(0.0, -0.4, 0.0, 0.9, 0.0, 1.3, 0.0)),
+    # SO-100: Pinocchio cannot lock its jaw joint, which shares the name "gripper" with a link;
+    # the jaw stays a joint outside the end effector's chain (held by the null-space term)
+    "so100": ExampleDefaults("gripper", posture=(0.0, 0.8, -0.8, -0.6, 0.0, 0.0),
+                             fixed_base=True),
+    "so101": ExampleDefaults("gripper_frame_link", ("gripper",),
+                             posture=(0.0, -0.8, 0.8, 0.6, 0.0, 0.0), fixed_base=True),
+    "finger_edu": ExampleDefaults(None, posture=(0.0, 0.7, -1.4)),
+    "asr_twodof": ExampleDefaults(None, posture=(0.5, 1.2)),
+    "double_pendulum_simple": ExampleDefaults(None, posture=(0.4, 0.8)),
 }
 
 
@@ -98,10 +144,13 @@ class Robot:
         self.name = name or model.name
         self.source = source
         self.cond_limit = float(cond_limit)
-        if model.existFrame(ee_frame) and ee_frame:
-            self.frame_id = model.getFrameId(ee_frame)
-        else:
+        if not (ee_frame and model.existFrame(ee_frame)):
             raise FrameError(ee_frame, self.frame_names)
+        # a URDF may give a link and the fixed joint above it one name (Z1's gripperStator);
+        # Pinocchio then refuses an untyped lookup: take the link
+        ids = [i for i, f in enumerate(model.frames) if f.name == ee_frame]
+        bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+        self.frame_id = (bodies or ids)[0]
         self.ee_frame = ee_frame
         if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
             raise RtdicError(f"{self.name}: floating-base models are not supported (fixed base)")
@@ -194,7 +243,13 @@ class Robot:
                     names = [n for n in full.names][1:]
                     raise RtdicError(f"cannot lock unknown joint {jn!r}; joints are: {names}")
                 ids.append(full.getJointId(jn))
-            model = pin.buildReducedModel(full, ids, q_full)
+            try:
+                model = pin.buildReducedModel(full, ids, q_full)
+            except (ValueError, RuntimeError) as e:
+                raise RtdicError(
+                    f"{source.path}: Pinocchio cannot lock joints {list(source.locked_joints)}: "
+                    f"{e}"
+                ) from e
             keep = [full.getJointId(n) for n in model.names[1:]]
             q0 = np.concatenate(
                 [q_full[full.idx_qs[j] : full.idx_qs[j] + full.nqs[j]] for j in keep]
@@ -222,11 +277,11 @@ class Robot:
         Args:
             name: loader name, e.g. ``"ur5"``, ``"panda"``, ``"kinova"``.
             ee_frame: end-effector frame; ``None`` uses :data:`EXAMPLE_DEFAULTS` or, for a
-                serial chain, the last frame of the chain.
+                serial chain, the last frame of the chain (a tree raises ``FrameError``).
             task: task specification.
             gravity: world gravity ``[m/s²]``; ``None`` keeps ``[0, 0, -9.81]``.
-            lock_joints: joints to lock at the SRDF reference posture; ``None`` uses the
-                defaults (Panda's fingers).
+            lock_joints: joints to lock at the reference posture; ``None`` uses the defaults
+                of :data:`EXAMPLE_DEFAULTS` (Panda's fingers, Z1's gripper, ...).
             cond_limit: see :class:`Robot`.
         """
         try:
@@ -241,23 +296,30 @@ class Robot:
             from example_robot_data.robots_loader import UR3Loader
 
             loader_cls = UR3Loader
-        if getattr(loader_cls, "free_flyer", False):
+        defaults = EXAMPLE_DEFAULTS.get(name, ExampleDefaults(None))
+        if getattr(loader_cls, "free_flyer", False) and not defaults.fixed_base:
             raise RtdicError(f"example robot {name!r} has a floating base; rtdic needs fixed base")
         if not getattr(loader_cls, "urdf_filename", ""):
             raise RtdicError(f"example robot {name!r} has no URDF (SDF only)")
         with contextlib.redirect_stdout(io.StringIO()):
             loader = loader_cls()
-        default_frame, default_lock = EXAMPLE_DEFAULTS.get(name, (None, ()))
+        if defaults.posture is not None:
+            q_reference = np.asarray(defaults.posture, float)
+        else:
+            q_reference = np.asarray(
+                getattr(loader.robot, "q0", pin.neutral(loader.robot.model)), float
+            )
+            if defaults.fixed_base:  # drop the loader's free-flyer coordinates
+                q_reference = q_reference[7:]
         source = _Source(
             urdf_xml=Path(loader.df_path).read_text(),
             path=os.path.normpath(loader.df_path),
             package_dirs=[os.path.normpath(os.path.join(loader.model_path, "../.."))],
-            locked_joints=tuple(default_lock if lock_joints is None else lock_joints),
+            locked_joints=tuple(defaults.lock_joints if lock_joints is None else lock_joints),
             example=name,
-            q_reference=np.asarray(
-                getattr(loader.robot, "q0", pin.neutral(loader.robot.model)), float
-            ),
+            q_reference=q_reference,
         )
+        default_frame = defaults.ee_frame
         return cls.from_source(
             source, ee_frame or default_frame, task, gravity=gravity,  # type: ignore[arg-type]
             cond_limit=cond_limit,
@@ -358,9 +420,11 @@ def default_ee_frame(model: pin.Model) -> str:
     parents = list(model.parents)[1:]
     is_chain = all(p == i for i, p in enumerate(parents))
     if not is_chain or model.njoints < 2:
+        shape = "has no joints" if model.njoints < 2 else "branches (a tree, not a serial chain)"
         raise FrameError(
-            "<none given>: this model is not a serial chain, pass ee_frame explicitly",
-            [f.name for f in model.frames],
+            "", [f.name for f in model.frames],
+            reason=f"no end-effector frame given and {model.name or 'the model'} {shape}, so "
+            "none can be chosen; pass ee_frame (YAML: robot.ee_frame) naming one of its frames",
         )
     last = model.njoints - 1
     candidates = [f.name for f in model.frames if f.parentJoint == last]

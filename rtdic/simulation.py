@@ -106,6 +106,12 @@ LOG_FIELDS = {
     "s": "controller's surface, or ∫η dt for controllers without one (N, m)",
 }
 
+#: Logged only for redundant robots (task dimension < joints).
+REDUNDANT_LOG_FIELDS = {
+    "nullspace_drift": "‖(I − J⁺J) (q ⊖ q0)‖, the null-space part of the joint displacement "
+    "from the initial configuration [rad], J⁺ = Jᵀ(JJᵀ)⁻¹ (N,)",
+}
+
 
 @dataclass(frozen=True)
 class Exogenous:
@@ -300,6 +306,9 @@ def simulate(
         "e": (m,), "e_dot": (m,), "e_ideal": (m,), "xddot": (m,), "eta": (m,), "F_e": (m,),
         "F_e_measured": (m,), "d_x": (m,), "x_e": (npos,), "s": (m,),
     }
+    redundant = robot.is_redundant
+    if redundant:
+        shapes["nullspace_drift"] = ()
     arrays = {k: np.full((n_samples, *s), np.nan) for k, s in shapes.items()}
     rng = np.random.default_rng(plant.settings.seed)
     noise = plant.settings.force_noise_std
@@ -307,6 +316,7 @@ def simulate(
     kp, kd, inv_mm = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
 
     q, v = np.array(q0, float), np.array(v0, float)
+    q0_arr = q.copy()
     controller.reset(q, v)
     model, data, fid = robot.model, robot.data, robot.frame_id
     diverged, reason = False, ""
@@ -354,6 +364,11 @@ def simulate(
             arrays[key][k] = value
         xe = plant.environment.location_at(t)
         arrays["x_e"][k] = xe if xe is not None else 0.0
+        if redundant:  # elbow drift: the posture error the task cannot see
+            dq = pin.difference(model, q0_arr, q)
+            arrays["nullspace_drift"][k] = np.linalg.norm(
+                dq - J.T @ np.linalg.solve(J @ J.T, J @ dq)
+            )
         k_done = k
         if progress is not None and k % max(1, n_samples // 100) == 0:
             progress(k / n_samples)

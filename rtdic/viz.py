@@ -591,7 +591,7 @@ def write_html_replay(
 
 def serve_replay(
     run_dir: str | os.PathLike[str], controller: str | None = None,
-    zmq_url: str | None = None, loops: int = 1,
+    zmq_url: str | None = None, loops: int = 1, *, wait_for_browser: bool | None = None,
 ) -> None:
     """Show a run in a meshcat viewer and play it in real time.
 
@@ -604,6 +604,8 @@ def serve_replay(
         zmq_url: a running meshcat server (``meshcat-server``) to draw in; ``None`` starts a
             server for the duration of the call.
         loops: how many times to play the motion.
+        wait_for_browser: play only once a browser shows the viewer (it blocks until then);
+            ``None`` waits when this call starts the server, whose URL nobody has opened yet.
 
     Raises:
         RtdicError: as :func:`write_html_replay`, or when no server answers at ``zmq_url``.
@@ -616,6 +618,10 @@ def serve_replay(
         print(f"meshcat viewer: {vis.url()}", flush=True)
         draw_scene(vis, replay)
         vis.set_animation(animation(vis, replay), play=False)
+        if wait_for_browser or (wait_for_browser is None and zmq_url is None):
+            print("open it in a browser: the replay starts when one connects (Ctrl-C stops)",
+                  flush=True)
+            vis.wait()
         for _ in range(loops):
             start = time.perf_counter()
             for k, t in enumerate(replay.times):

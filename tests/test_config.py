@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from rtdic.config import Section, apply_overrides, check_vector, read_experiment_file
-from rtdic.errors import ConfigError, ParameterError, RtdicError
+from rtdic.errors import ConfigError, RtdicError
 from rtdic.experiment import TOP_KEYS, load_experiment
 
 ROOT = Path(__file__).parents[1]

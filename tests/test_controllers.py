@@ -241,7 +241,7 @@ def test_gfte_filter_step_response_is_exact(two_link, table1):
     ctrl.reset(q[0], v[0])
     for k in range(300):
         ctrl.step(k * 1e-3, q[k], v[k], f_e, circle(k * 1e-3))
-        e_f.append(ctrl.signals["e_f"])
+        e_f.append(ctrl.signals["e_f"].copy())  # signals are views
     t = np.arange(300)[:, None] * 1e-3
     expected = f_e / g2 * (1.0 - np.exp(-g2 * t))
     np.testing.assert_allclose(np.array(e_f), expected, rtol=0, atol=1e-12)

@@ -157,9 +157,10 @@ def test_continuous_joint_falls_back_to_python(robots, tmp_path):
         FastPlantModel.from_robot(robot)
     plant = Plant(robot, PlantSettings(), NoContact(2), Disturbance("none", 2))
     assert not plant.fast
-    q = pin.neutral(robot.model)
-    q1, v1 = plant.advance(q, np.zeros(1 + 1), np.zeros(2), 2, plant.exogenous(0.0, 2))
-    assert np.all(np.isfinite(q1)) and v1.shape == (2,)
+    assert (robot.nq, robot.nv) == (3, 2)
+    q, v = pin.neutral(robot.model), np.zeros(robot.nv)
+    q1, v1 = plant.advance(q, v, np.zeros(robot.nv), 2, plant.exogenous(0.0, 2))
+    assert np.all(np.isfinite(q1)) and q1.shape == (3,) and v1.shape == (2,)
 
 
 def test_unknown_environment_falls_back_to_python(robots):

@@ -13,8 +13,10 @@ import os
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -45,6 +47,7 @@ controllers: [{name: imp, type: impedance, period: 0.002}]
 CHROMIUM = shutil.which("chromium")
 PROFILE_PREFIX = "rtdic-viz-test-"
 WIDTH, HEIGHT = 800, 600
+BROWSER_TIMEOUT_S = 180
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
 
@@ -282,12 +285,39 @@ def test_cli_view_html(two_link_run: Path, tmp_path: Path, capsys: pytest.Captur
 def test_serve_replay_plays_in_real_time(two_link_run: Path, capsys: pytest.CaptureFixture[str]):
     """It prints the viewer URL, plays each loop in the log's duration and stops its server."""
     start = time.perf_counter()
-    viz.serve_replay(two_link_run, loops=2)
+    viz.serve_replay(two_link_run, loops=2, wait_for_browser=False)
     elapsed = time.perf_counter() - start
     out = capsys.readouterr().out
     assert re.fullmatch(r"meshcat viewer: http://127\.0\.0\.1:\d+/static/\n", out)
     duration = viz.load_replay(two_link_run).times[-1]
     assert elapsed >= 2 * duration
+    assert not _alive("meshcat.servers.zmqserver")
+
+
+def test_serve_replay_waits_for_a_browser(two_link_run: Path, capsys: pytest.CaptureFixture[str]):
+    """On its own server it plays only once a viewer connects (a bare websocket here)."""
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (viz.serve_replay(two_link_run), done.set()))
+    worker.start()
+    try:
+        out = ""
+        for _ in range(200):
+            out += capsys.readouterr().out
+            if "replay starts when one connects" in out:
+                break
+            time.sleep(0.05)
+        port = int(re.search(r"http://127\.0\.0\.1:(\d+)/static/", out).group(1))
+        time.sleep(0.5)
+        assert not done.is_set()
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as ws:
+            ws.sendall(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+                       b"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                       b"Sec-WebSocket-Version: 13\r\n\r\n")
+            assert ws.recv(12) == b"HTTP/1.1 101"
+            assert done.wait(timeout=20)
+    finally:
+        worker.join(timeout=30)
+    assert not worker.is_alive()
     assert not _alive("meshcat.servers.zmqserver")
 
 
@@ -317,12 +347,18 @@ def _screenshot(html: Path, png: Path) -> None:
         ]
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                 start_new_session=True)
+        timed_out = False
         try:
-            _, err = proc.communicate(timeout=120)
+            _, err = proc.communicate(timeout=BROWSER_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            timed_out = True
         finally:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+            if timed_out:
+                _, err = proc.communicate()  # reaps it and closes the pipe
+    if timed_out:
+        pytest.fail(f"chromium took more than {BROWSER_TIMEOUT_S} s")
     if not png.is_file():
         pytest.fail(f"chromium wrote no screenshot: {err.decode(errors='replace')[-2000:]}")
 

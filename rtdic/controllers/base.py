@@ -75,13 +75,19 @@ class Controller:
         self.period = float(period)
         self.name = name or self.type_name
         self.dim = robot.task.dim
+        self._mshape = (self.dim,)
         self.nullspace = nullspace
         if robot.is_redundant and nullspace is None:
             self.nullspace = NullSpaceGains.create(robot)
-        self.signals: dict[str, np.ndarray | float] = {}
+        self._signals: dict[str, np.ndarray | float] = {}
         self._k = -1
         self._t0 = 0.0
         self._posture = robot.q_neutral
+
+    @property
+    def signals(self) -> dict[str, np.ndarray | float]:
+        """Internal signals of the last step by name (views, valid until the next step)."""
+        return self._signals
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Forget all history; the next :meth:`step` is sample 0."""
@@ -98,12 +104,17 @@ class Controller:
 
     def _check_inputs(self, f_e: np.ndarray, ref: Reference) -> None:
         """Shape checks of the measured force and the reference (cheap: the hot path)."""
-        m = self.dim
-        if np.shape(f_e) != (m,):
-            raise DimensionError("f_e", (m,), np.shape(f_e))
-        for name, a in (("ref.x", ref.x), ("ref.xdot", ref.xdot), ("ref.xddot", ref.xddot)):
-            if np.shape(a) != (m,):
-                raise DimensionError(name, (m,), np.shape(a))
+        shape = self._mshape
+        try:
+            ok = f_e.shape == ref.x.shape == ref.xdot.shape == ref.xddot.shape == shape
+        except AttributeError:
+            ok = False
+        if ok:
+            return
+        for name, a in (("f_e", f_e), ("ref.x", ref.x), ("ref.xdot", ref.xdot),
+                        ("ref.xddot", ref.xddot)):
+            if np.shape(a) != shape:
+                raise DimensionError(name, shape, np.shape(a))
 
     def _tick(self, t: float) -> None:
         """Advance the sample counter; raise when ``t`` is not on the sampling grid."""

@@ -1,4 +1,13 @@
-"""The TDE condition of the paper: ``Ω = ‖M_x⁻¹ M̄_x − I‖ < 1`` (eq. 30)."""
+"""The TDE condition of the paper: ``Ω = ‖M_x⁻¹ M̄_x − I‖ < 1`` (eq. 30).
+
+Beside the paper's spectral norm ``Ω`` the report gives the spectral radius
+``ρ = max_i |1 − μ_i| ≤ Ω`` of the same matrix, ``μ_i`` the (real, positive) eigenvalues of
+``M_x⁻¹ M̄_x``, i.e. of ``M̄_x v = μ M_x v``. With slowly varying dynamics the TDE's
+acceleration error obeys ``ε[k] = (I − M_x⁻¹ M̄_x) ε[k−d]``, so ``ρ`` is its contraction factor
+per delay (in the ``M_x``-weighted norm); ``ρ < 1`` iff ``0 < M̄_x < 2 M_x``, whatever the units
+of the task coordinates. For a pose task, whose coordinates mix metres and radians, ``Ω`` can
+exceed 1 while ``ρ`` is well below it (``configs/panda_wall.yaml``: Ω = 1.36, ρ = 0.6).
+"""
 
 from __future__ import annotations
 
@@ -22,6 +31,8 @@ class TdeConditionReport:
         q_worst: that configuration.
         satisfied: ``max_omega < 1``.
         M_x_eigen_range: smallest and largest eigenvalue of ``M_x`` over the states.
+        rho: spectral radius of ``I − M_x⁻¹ M̄_x`` at each state (``≤ omega``).
+        max_rho: the largest ``ρ``.
     """
 
     omega: np.ndarray
@@ -30,6 +41,8 @@ class TdeConditionReport:
     q_worst: np.ndarray
     satisfied: bool
     M_x_eigen_range: tuple[float, float]
+    rho: np.ndarray | None = None
+    max_rho: float = float("nan")
 
     def describe(self) -> str:
         """One sentence for a report."""
@@ -37,7 +50,8 @@ class TdeConditionReport:
         lo, hi = self.M_x_eigen_range
         return (
             f"TDE condition ||M_x^-1 M_bar - I|| < 1 {verdict}: max Omega = {self.max_omega:.4g} "
-            f"over {self.omega.size} states (M_x eigenvalues in [{lo:.4g}, {hi:.4g}])"
+            f"over {self.omega.size} states (M_x eigenvalues in [{lo:.4g}, {hi:.4g}]); "
+            f"spectral radius max rho = {self.max_rho:.4g}"
         )
 
 
@@ -52,17 +66,23 @@ def tde_condition(robot: Robot, m_bar: object, qs: Iterable[np.ndarray]) -> TdeC
     m = robot.task.dim
     mb = as_spd_matrix(m_bar, m, "m_bar")
     eye = np.eye(m)
-    omegas, eig_lo, eig_hi, q_list = [], np.inf, -np.inf, []
+    omegas, rhos, eig_lo, eig_hi, q_list = [], [], np.inf, -np.inf, []
     zero_v = np.zeros(robot.nv)
     for q in qs:
         cm = robot.cartesian_model(np.asarray(q, float), zero_v)
         w = np.linalg.eigvalsh(cm.M_x)
         eig_lo, eig_hi = min(eig_lo, w[0]), max(eig_hi, w[-1])
         omegas.append(np.linalg.norm(np.linalg.solve(cm.M_x, mb) - eye, 2))
+        # μ of M̄ v = μ M_x v via the symmetric form L⁻¹ M̄ L⁻ᵀ, M_x = L Lᵀ
+        L_inv = np.linalg.inv(np.linalg.cholesky(cm.M_x))
+        mu = np.linalg.eigvalsh(L_inv @ mb @ L_inv.T)
+        rhos.append(float(np.max(np.abs(1.0 - mu))))
         q_list.append(np.asarray(q, float))
     om = np.asarray(omegas)
     i = int(np.argmax(om))
+    rho = np.asarray(rhos)
     return TdeConditionReport(
         omega=om, max_omega=float(om[i]), argmax=i, q_worst=q_list[i],
         satisfied=bool(om[i] < 1.0), M_x_eigen_range=(float(eig_lo), float(eig_hi)),
+        rho=rho, max_rho=float(rho.max()),
     )

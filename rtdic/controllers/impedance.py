@@ -63,5 +63,5 @@ class ModelBasedImpedanceController(Controller):
         tau_null = self._nullspace_torque(q, v, cm.J, cm.J_bar.T)
         if tau_null is not None:
             tau = tau + tau_null
-        self.signals = {"e": e, "e_dot": e_dot, "x": cm.x, "xdot": cm.xdot, "a": a, "F_u": F_u}
+        self._signals = {"e": e, "e_dot": e_dot, "x": cm.x, "xdot": cm.xdot, "a": a, "F_u": F_u}
         return tau

@@ -28,6 +28,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from rtdic.controllers import kernel as kn
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import GfteGains, Sampling, TargetImpedance, as_spd_matrix
 from rtdic.errors import ParameterError
@@ -51,6 +52,9 @@ class TdeImpedanceController(Controller):
         cutoff_hz: optional low-pass cutoff of the acceleration estimate [Hz].
         nullspace: null-space gains for redundant tasks.
         name: label for logs.
+        compiled: use the compiled step of :mod:`rtdic.controllers.kernel` (the default; the
+            NumPy :meth:`step_reference` is used when ``False`` or when the robot has joints
+            with ``nq ≠ nv``). Both compute the same law; a test checks they agree.
     """
 
     def __init__(
@@ -66,8 +70,10 @@ class TdeImpedanceController(Controller):
         cutoff_hz: float | None = None,
         nullspace: NullSpaceGains | None = None,
         name: str | None = None,
+        compiled: bool = True,
     ):
         super().__init__(robot, sampling.period, nullspace, name)
+        self.compiled = bool(compiled) and robot.nq == robot.nv
         m = self.dim
         if impedance.dim != m:
             raise ParameterError(f"impedance has {impedance.dim} axes, the task has {m}")
@@ -103,6 +109,64 @@ class TdeImpedanceController(Controller):
         self.F_u = np.zeros(m)
         self._zero = np.zeros(m)
         self._prev_placement: pin.SE3 | None = None
+        if self.compiled:
+            self._alloc_compiled()
+
+    def _alloc_compiled(self) -> None:
+        """Preallocated state of the compiled step (see :mod:`rtdic.controllers.kernel`)."""
+        m, d, robot = self.dim, self.sampling.delay_steps, self.robot
+        npos, nv = robot.task.n_position, robot.nv
+        blocks, total = kn.packed_sizes(m, nv, npos, d)
+        self._W = np.zeros(total)
+        views: dict[str, np.ndarray] = {}
+        o = 0
+        for name, shape in blocks:
+            size = int(np.prod(shape))
+            views[name] = self._W[o : o + size].reshape(shape)
+            o += size
+        self._I = np.zeros(kn.I_ROWS + m + npos, dtype=np.int64)
+        self._I[kn.I_ROWS : kn.I_ROWS + m] = robot.task.rows
+        self._I[kn.I_ROWS + m :] = robot.task.axes
+        self._meta = np.array([m, nv, npos, d, int(robot.task.orientation)], dtype=np.int64)
+        self._ist = self._I[kn.I_IST : kn.I_IST + 7]
+        self._st = views["st"]
+        self._fu_buf, self._u_buf = views["fu_buf"], views["u_buf"]
+        self._prm = views["prm"]
+        self._prm[:] = np.vstack([
+            self.gains.gamma1, self.gains.gamma2, self._phi, self._ef_gain, self._inv_mm
+        ])
+        views["m_bar"][:] = self.m_bar
+        sta = self.robust.gains if self.robust is not None else None
+        cfg = views["cfg"]
+        cfg[kn.PERIOD] = self.period
+        cfg[kn.DELAY] = d
+        cfg[kn.HAS_STA] = 1.0 if sta is not None else 0.0
+        cfg[kn.POSITION_EST] = 1.0 if self.estimator.kind == "position_difference" else 0.0
+        cfg[kn.BETA] = self.estimator._beta
+        if sta is not None:
+            cfg[[kn.G01, kn.G02, kn.G11, kn.G12, kn.EPS]] = [
+                sta.gamma01, sta.gamma02, sta.gamma11, sta.gamma12, sta.epsilon
+            ]
+        ns = self.nullspace
+        redundant = robot.is_redundant and ns is not None
+        cfg[kn.REDUNDANT] = 1.0 if redundant else 0.0
+        cfg[kn.FU_MEAN] = 1.0 if self._fu_mean else 0.0
+        self._cfg = cfg
+        if redundant:
+            views["ns_k"][:] = ns.stiffness  # type: ignore[union-attr]
+            views["ns_d"][:] = ns.damping  # type: ignore[union-attr]
+        self._posture_view = views["posture"]
+        self._posture_view[:] = self._posture
+        views["prev_R"][:] = np.eye(3)
+        self._eye3 = np.eye(3)
+        st = self._st
+        self._signals = {
+            "e": st[kn.E], "e_dot": st[kn.E_DOT], "x": st[kn.X], "xdot": st[kn.XDOT],
+            "alpha": st[kn.ALPHA], "s": st[kn.S], "e_f": st[kn.E_F_USED], "a": st[kn.A],
+            "delta_a": st[kn.DELTA_A], "N_hat": st[kn.N_HAT], "xddot_delayed": st[kn.XDD],
+            "F_u": st[kn.F_U], "y": st[kn.Y], "lambda1": cfg[kn.LAMBDA1 : kn.LAMBDA1 + 1],
+            "lambda2": cfg[kn.LAMBDA2 : kn.LAMBDA2 + 1],
+        }
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Zero ``e_f``, ``∫α``, ``y`` and the delay buffers."""
@@ -117,6 +181,28 @@ class TdeImpedanceController(Controller):
         self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
     ) -> np.ndarray:
         """Joint torques of eq. (23) for this sample."""
+        if not self.compiled:
+            return self.step_reference(t, q, v, f_e, ref)
+        self._tick(t)
+        self._check_inputs(f_e, ref)
+        robot = self.robot
+        if q.shape != (robot.nq,) or v.shape != (robot.nv,):
+            robot.check_state(q, v)
+        J6 = pin.computeFrameJacobian(
+            robot.model, robot.data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        tau = np.empty(robot.nv)
+        kn.tde_step_packed(
+            J6, robot.data.oMf[robot.frame_id].homogeneous, v, q, f_e, ref.x, ref.xdot,
+            ref.xddot, self._eye3 if ref.rotation is None else ref.rotation, self._W, self._I,
+            self._meta, tau,
+        )
+        return tau
+
+    def step_reference(
+        self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
+    ) -> np.ndarray:
+        """The NumPy implementation of :meth:`step` (the reference the compiled one matches)."""
         self._tick(t)
         self._check_inputs(f_e, ref)
         robot, task, g1, g2 = self.robot, self.robot.task, self.gains.gamma1, self.gains.gamma2
@@ -159,7 +245,7 @@ class TdeImpedanceController(Controller):
         if tau_null is not None:
             tau = tau + tau_null
 
-        self.signals = {
+        self._signals = {
             "e": e, "e_dot": e_dot, "x": kin.x, "xdot": kin.xdot, "alpha": alpha, "s": s,
             "e_f": e_f.copy(), "a": a, "delta_a": delta_a, "N_hat": self.N_hat,
             "xddot_delayed": xdd_delayed.copy(), "F_u": self.F_u,

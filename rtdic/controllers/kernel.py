@@ -1,0 +1,285 @@
+"""A compiled (numba) step of the TDE impedance law, numerically the same as the Python one.
+
+:class:`~rtdic.controllers.tde.TdeImpedanceController` keeps its readable NumPy ``step`` as the
+reference implementation and, by default, calls :func:`tde_step` instead: one Pinocchio call
+(``computeFrameJacobian``) and one compiled call per sample, all history in preallocated
+arrays. The arithmetic follows the reference line by line (same operations in the same order),
+so both give the same torques up to floating-point rounding; a test checks the closed loop.
+
+State layout (rows of ``st``, each of length ``m``): see the ``_ROW`` constants below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# rows of the float state array ``st``
+E_F, INT_ALPHA, ALPHA0, ALPHA_PREV, Y, N_HAT, F_U, DELTA_A, S, ALPHA, E, E_DOT, A, XDD, X, XDOT, \
+    E_F_USED, EST = range(18)
+N_ROWS = 18
+# entries of the integer state ``ist``
+K, FU_HEAD, FU_COUNT, U_HEAD, U_COUNT, FILTERED, HAS_PREV = range(7)
+# entries of the configuration ``cfg``
+PERIOD, DELAY, HAS_STA, POSITION_EST, BETA, G01, G02, G11, G12, EPS, REDUNDANT, FU_MEAN, \
+    LAMBDA1, LAMBDA2 = range(14)
+N_CFG = 14
+
+
+@njit(cache=True)
+def log3(R: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Rotation vector of ``R`` (the inverse of Rodrigues' formula), written to ``out``."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    c = 0.5 * (tr - 1.0)
+    c = min(1.0, max(-1.0, c))
+    theta = math.acos(c)
+    w0 = R[2, 1] - R[1, 2]
+    w1 = R[0, 2] - R[2, 0]
+    w2 = R[1, 0] - R[0, 1]
+    if theta < 1e-4:
+        k = 0.5 + theta * theta / 12.0
+    elif theta > math.pi - 1e-6:
+        # near π: axis from the diagonal of (R + I)/2
+        k = 0.0
+        for i in range(3):
+            out[i] = math.sqrt(max(0.0, (R[i, i] - c) / (1.0 - c))) * theta
+        if w0 < 0.0:
+            out[0] = -out[0]
+        if w1 < 0.0:
+            out[1] = -out[1]
+        if w2 < 0.0:
+            out[2] = -out[2]
+        return
+    else:
+        k = theta / (2.0 * math.sin(theta))
+    out[0] = k * w0
+    out[1] = k * w1
+    out[2] = k * w2
+
+
+@njit(cache=True)
+def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
+    J6, rows, p, R, v, q, f_e, xr, xrd, xrdd, Rd, axes, orient,
+    st, ist, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, posture, prev_p, prev_R, tau,
+):  # pragma: no cover - compiled; equivalence with the Python step is tested
+    """One sample of eq. (12)–(23); writes ``tau`` and advances the state in place."""
+    m = rows.shape[0]
+    nv = v.shape[0]
+    npos = axes.shape[0]
+    T = cfg[PERIOD]
+    d = int(cfg[DELAY])
+    k = ist[K]
+    J = np.empty((m, nv))
+    for i in range(m):
+        for j in range(nv):
+            J[i, j] = J6[rows[i], j]
+    # task coordinates, velocity, errors
+    rot = np.empty(3)
+    for i in range(npos):
+        st[X, i] = p[axes[i]]
+        st[E, i] = xr[i] - p[axes[i]]
+    if orient:
+        log3(R, rot)
+        for i in range(3):
+            st[X, npos + i] = rot[i]
+        RdRt = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for l in range(3):
+                    acc += Rd[i, l] * R[j, l]
+                RdRt[i, j] = acc
+        log3(RdRt, rot)
+        for i in range(3):
+            st[E, npos + i] = rot[i]
+    for i in range(m):
+        acc = 0.0
+        for j in range(nv):
+            acc += J[i, j] * v[j]
+        st[XDOT, i] = acc
+        st[E_DOT, i] = xrd[i] - acc
+    g1 = prm[0]
+    g2 = prm[1]
+    # GFTE, surface, auxiliary control
+    for i in range(m):
+        f_scaled = prm[4, i] * f_e[i]
+        ef = st[E_F, i]
+        ef_dot = f_scaled - g2[i] * ef
+        alpha = st[E_DOT, i] + g1[i] * st[E, i] + ef
+        if k == 0:
+            st[ALPHA0, i] = alpha
+        else:
+            st[INT_ALPHA, i] += 0.5 * T * (alpha + st[ALPHA_PREV, i])
+        st[S, i] = alpha - st[ALPHA0, i] + g2[i] * st[INT_ALPHA, i]
+        st[A, i] = xrdd[i] + g1[i] * st[E_DOT, i] + ef_dot + g2[i] * alpha
+        st[ALPHA, i] = alpha
+        st[E_F_USED, i] = ef
+        st[E_F, i] = prm[2, i] * ef + prm[3, i] * f_scaled  # next sample's e_f
+    # acceleration estimator: velocity sequence u_j
+    usize = u_buf.shape[0]
+    push = True
+    if cfg[POSITION_EST] > 0.0:
+        if ist[HAS_PREV] == 0:
+            push = False
+        else:
+            uh = (ist[U_HEAD] + 1) % usize
+            for i in range(npos):
+                u_buf[uh, i] = (p[axes[i]] - prev_p[axes[i]]) / T
+            if orient:
+                RRt = np.empty((3, 3))
+                for i in range(3):
+                    for j in range(3):
+                        acc = 0.0
+                        for l in range(3):
+                            acc += R[i, l] * prev_R[j, l]
+                        RRt[i, j] = acc
+                log3(RRt, rot)
+                for i in range(3):
+                    u_buf[uh, npos + i] = rot[i] / T
+    else:
+        uh = (ist[U_HEAD] + 1) % usize
+        for i in range(m):
+            u_buf[uh, i] = st[XDOT, i]
+    if push:
+        ist[U_HEAD] = uh
+        ist[U_COUNT] += 1
+    ready = d < min(ist[U_COUNT], usize)
+    if ready:
+        i1 = (ist[U_HEAD] - (d - 1)) % usize
+        i0 = (ist[U_HEAD] - d) % usize
+        for i in range(m):
+            raw = (u_buf[i1, i] - u_buf[i0, i]) / T
+            if ist[FILTERED] == 1:
+                st[EST, i] += cfg[BETA] * (raw - st[EST, i])
+            else:
+                st[EST, i] = raw
+        ist[FILTERED] = 1
+    for i in range(m):
+        st[XDD, i] = st[EST, i]
+    # TDE (eq. 18)
+    fsize = fu_buf.shape[0]
+    fcount = min(ist[FU_COUNT], fsize)
+    fu_mean = cfg[FU_MEAN] > 0.0
+    use = (fu_mean and ready and d < fcount) or ((not fu_mean) and ready and d - 1 < fcount)
+    for i in range(m):
+        if use:
+            acc = 0.0
+            for j in range(m):
+                acc += m_bar[i, j] * st[XDD, j]
+            fd = fu_buf[(ist[FU_HEAD] - (d - 1)) % fsize, i]
+            if fu_mean:
+                fd = 0.5 * (fd + fu_buf[(ist[FU_HEAD] - d) % fsize, i])
+            st[N_HAT, i] = fd - acc
+        else:
+            st[N_HAT, i] = 0.0
+    # super-twisting (eq. 21-22)
+    if cfg[HAS_STA] > 0.0:
+        th = 0.0
+        for i in range(m):
+            th += st[E, i] * st[E, i]
+        th2 = 0.0
+        for i in range(m):
+            th2 += st[E_DOT, i] * st[E_DOT, i]
+        theta_norm = math.sqrt(th + th2)
+        lam1 = 2.0 * (cfg[G01] + cfg[G11] * theta_norm)
+        lam2 = 2.0 * (cfg[G02] + cfg[G12] * theta_norm)
+        cfg[LAMBDA1] = lam1
+        cfg[LAMBDA2] = lam2
+        ss = 0.0
+        for i in range(m):
+            ss += st[S, i] * st[S, i]
+        norm = math.sqrt(ss)
+        coef = T * lam2 / max(norm, cfg[EPS])
+        for i in range(m):
+            half = st[S, i] / math.sqrt(norm) if norm > 0.0 else 0.0
+            st[DELTA_A, i] = lam1 * half - st[Y, i]
+            st[Y, i] -= coef * st[S, i]
+    # F_u (eq. 19) and torques (eq. 23)
+    for i in range(m):
+        acc = 0.0
+        for j in range(m):
+            acc += m_bar[i, j] * (st[A, j] + st[DELTA_A, j])
+        st[F_U, i] = acc + st[N_HAT, i]
+    for j in range(nv):
+        acc = 0.0
+        for i in range(m):
+            acc += J[i, j] * st[F_U, i]
+        tau[j] = acc
+    if cfg[REDUNDANT] > 0.0:
+        tau0 = np.empty(nv)
+        for j in range(nv):
+            tau0[j] = ns_k[j] * (posture[j] - q[j]) - ns_d[j] * v[j]
+        rhs = J @ tau0
+        lam = np.linalg.solve(J @ J.T, rhs)
+        corr = J.T @ lam
+        for j in range(nv):
+            tau[j] += tau0[j] - corr[j]
+    # history
+    fh = (ist[FU_HEAD] + 1) % fsize
+    for i in range(m):
+        fu_buf[fh, i] = st[F_U, i]
+    ist[FU_HEAD] = fh
+    ist[FU_COUNT] += 1
+    for i in range(m):
+        st[ALPHA_PREV, i] = st[ALPHA, i]
+    if cfg[POSITION_EST] > 0.0:
+        for i in range(3):
+            prev_p[i] = p[i]
+            for j in range(3):
+                prev_R[i, j] = R[i, j]
+        ist[HAS_PREV] = 1
+    ist[K] = k + 1
+
+
+# packed layout: one float buffer and one integer buffer, so a step passes few arguments
+# (numba's dispatch costs ~0.2 µs per argument)
+I_IST, I_ROWS = 0, 7
+META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
+
+
+def packed_sizes(m: int, nv: int, npos: int, d: int) -> tuple[list[tuple[str, tuple]], int]:
+    """Names, shapes and the total length of the float buffer's blocks."""
+    blocks = [
+        ("st", (N_ROWS, m)), ("fu_buf", (d + 1, m)), ("u_buf", (d + 1, m)), ("prm", (5, m)),
+        ("m_bar", (m, m)), ("cfg", (N_CFG,)), ("ns_k", (nv,)), ("ns_d", (nv,)),
+        ("posture", (nv,)), ("prev_p", (3,)), ("prev_R", (3, 3)),
+    ]
+    total = sum(int(np.prod(s)) for _, s in blocks)
+    return blocks, total
+
+
+@njit(cache=True)
+def tde_step_packed(J6, H, v, q, f_e, xr, xrd, xrdd, Rd, W, I, meta, tau):  # pragma: no cover
+    """:func:`tde_step` with its state in one float buffer ``W`` and one int buffer ``I``."""
+    m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
+    o = 0
+    st = W[o:o + N_ROWS * m].reshape((N_ROWS, m))
+    o += N_ROWS * m
+    fu_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
+    o += (d + 1) * m
+    u_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
+    o += (d + 1) * m
+    prm = W[o:o + 5 * m].reshape((5, m))
+    o += 5 * m
+    m_bar = W[o:o + m * m].reshape((m, m))
+    o += m * m
+    cfg = W[o:o + N_CFG]
+    o += N_CFG
+    ns_k = W[o:o + nv]
+    o += nv
+    ns_d = W[o:o + nv]
+    o += nv
+    posture = W[o:o + nv]
+    o += nv
+    prev_p = W[o:o + 3]
+    o += 3
+    prev_R = W[o:o + 9].reshape((3, 3))
+    ist = I[I_IST:I_IST + 7]
+    rows = I[I_ROWS:I_ROWS + m]
+    axes = I[I_ROWS + m:I_ROWS + m + npos]
+    p = H[:3, 3].copy()
+    R = H[:3, :3].copy()
+    tde_step(J6, rows, p, R, v, q, f_e, xr, xrd, xrdd, Rd, axes, meta[META_ORIENT] == 1,
+             st, ist, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, posture, prev_p, prev_R, tau)
