@@ -14,6 +14,10 @@ only when the null-space velocity ``(I − J̄ J) q̇`` is zero; ``c_x`` is exac
 
 Singularities are reported, not hidden: when ``cond(J M⁻¹ Jᵀ)`` exceeds ``robot.cond_limit``,
 :class:`~rtdic.errors.SingularityError` is raised (the inverse would be numerical garbage).
+
+:func:`cartesian_model` does the linear algebra after the Pinocchio calls in one compiled
+kernel (about twenty small NumPy operations cost more than the Pinocchio calls themselves);
+:func:`cartesian_model_reference` is the NumPy version it is tested against.
 """
 
 from __future__ import annotations
@@ -21,9 +25,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import math
+
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from rtdic.dense import spd_inverse, symmetric_eigenvalues
 from rtdic.errors import SingularityError
 
 if TYPE_CHECKING:
@@ -75,10 +83,50 @@ def _symmetric(upper: np.ndarray) -> np.ndarray:
 def cartesian_model(robot: Robot, q: np.ndarray, v: np.ndarray) -> CartesianModel:
     """Compute the Cartesian model of ``robot`` at ``(q, v)`` with one reused ``Data``.
 
+    Pinocchio gives ``M`` (``crba``), the kinematics with ``J`` and ``J̇``
+    (``computeJointJacobiansTimeVariation``), ``C``, ``g`` and ``M⁻¹``; one compiled kernel
+    does the rest. No pseudo-inverse: the only inverse is of the small, SPD ``J M⁻¹ Jᵀ``
+    (Cholesky), whose eigenvalues (Jacobi) give the condition number. Equal to
+    :func:`cartesian_model_reference` to rounding.
+
+    Raises:
+        DimensionError: for a wrong-length ``q`` or ``v``.
+        RtdicError: for NaN or infinite ``q`` or ``v``.
+        SingularityError: when ``cond(J M⁻¹ Jᵀ)`` exceeds ``robot.cond_limit``.
+    """
+    model, data, fid = robot.model, robot.data, robot.frame_id
+    if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray) and q.dtype == np.float64
+            and v.dtype == np.float64 and q.shape == (model.nq,) and v.shape == (model.nv,)):
+        robot.check_state(q, v)
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+    pin.crba(model, data, q)
+    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    placement = pin.updateFramePlacement(model, data, fid)
+    J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    Jdot6 = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    C = pin.computeCoriolisMatrix(model, data, q, v)
+    g = pin.computeGeneralizedGravity(model, data, q)
+    Minv = pin.computeMinverse(model, data, q)
+    out = _cartesian_kernel(data.M, Minv, C, g, J6, Jdot6, robot.task.rows, q, v,
+                            robot.cond_limit)
+    M, C, g, J, Jdot, M_x, J_bar, C_x, c_x, g_x, xdot, condition = out
+    if condition < 0.0:  # the kernel's flag for a non-finite state
+        robot.check_state(q, v)
+    if not condition <= robot.cond_limit:
+        raise SingularityError(condition, robot.cond_limit)
+    return CartesianModel(
+        x=robot.task.coordinates(placement), xdot=xdot, J=J, Jdot=Jdot, M_x=M_x, C_x=C_x,
+        g_x=g_x, c_x=c_x, J_bar=J_bar, M=M, C=C, g=g, condition=condition,
+        placement=placement.copy(),
+    )
+
+
+def cartesian_model_reference(robot: Robot, q: np.ndarray, v: np.ndarray) -> CartesianModel:
+    """The NumPy implementation of :func:`cartesian_model` (the reference it is tested against).
+
     Six Pinocchio calls: ``computeAllTerms`` (M, kinematics, joint Jacobians),
     ``computeJointJacobiansTimeVariation``, ``computeCoriolisMatrix``,
-    ``computeGeneralizedGravity``, ``computeMinverse`` and ``updateFramePlacement``; no
-    pseudo-inverse (the only inverse is of the small, SPD ``J M⁻¹ Jᵀ``).
+    ``computeGeneralizedGravity``, ``computeMinverse`` and ``updateFramePlacement``, then NumPy.
 
     Raises:
         DimensionError: for a wrong-length ``q`` or ``v``.
@@ -124,3 +172,107 @@ def cartesian_model(robot: Robot, q: np.ndarray, v: np.ndarray) -> CartesianMode
         condition=condition,
         placement=placement.copy(),
     )
+
+
+# ------------------------------------------------------------------------------ compiled kernel
+# Plain loops: numba's ``@`` and ``np.linalg`` need SciPy's BLAS and LAPACK (see rtdic.dense).
+_JIT = {"cache": True, "error_model": "numpy"}
+
+
+@njit(**_JIT, inline="always")
+def _matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``A B``."""
+    out = np.empty((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for k in range(A.shape[1]):
+                acc += A[i, k] * B[k, j]
+            out[i, j] = acc
+    return out
+
+
+@njit(**_JIT, inline="always")
+def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``A x``."""
+    out = np.empty(A.shape[0])
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for k in range(A.shape[1]):
+            acc += A[i, k] * x[k]
+        out[i] = acc
+    return out
+
+
+@njit(**_JIT, inline="always")
+def _from_upper(A: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """Full symmetric matrix from the upper triangle of ``A`` (as :func:`_symmetric`)."""
+    n = A.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = A[i, j]
+            out[j, i] = A[i, j]
+    return out
+
+
+@njit(**_JIT)
+def task_inertia(
+    Minv: np.ndarray, J: np.ndarray, cond_limit: float
+) -> tuple[np.ndarray, np.ndarray, float]:  # pragma: no cover - compiled
+    """``M_x = (J M⁻¹ Jᵀ)⁻¹`` (symmetrised), ``J̄ = M⁻¹ Jᵀ M_x`` and ``cond(J M⁻¹ Jᵀ)``.
+
+    Args:
+        Minv: the full symmetric ``M⁻¹`` ``(n, n)``.
+        J: the task Jacobian ``(m, n)``.
+        cond_limit: the largest accepted condition number; beyond it (or for NaN) ``M_x`` and
+            ``J̄`` are returned as NaN.
+    """
+    m, n = J.shape
+    lam_inv = _matmul(_matmul(J, Minv), J.T)
+    eig = np.empty(m)
+    symmetric_eigenvalues(lam_inv, eig)
+    condition = eig[m - 1] / eig[0] if eig[0] > 0.0 else math.inf
+    M_x = np.full((m, m), np.nan)
+    if not condition <= cond_limit:
+        return M_x, np.full((n, m), np.nan), condition
+    inv = np.empty((m, m))
+    if not spd_inverse(lam_inv, inv):
+        return M_x, np.full((n, m), np.nan), math.inf
+    for i in range(m):
+        for j in range(m):
+            M_x[i, j] = 0.5 * (inv[i, j] + inv[j, i])
+    return M_x, _matmul(_matmul(Minv, J.T), M_x), condition
+
+
+@njit(**_JIT)
+def _cartesian_kernel(M_upper, Minv_upper, C_in, g_in, J6, Jdot6, rows, q, v,
+                      cond_limit):  # pragma: no cover - compiled; equal to the reference
+    """Everything of :func:`cartesian_model` after the Pinocchio calls, in one call.
+
+    Returns ``(M, C, g, J, Jdot, M_x, J̄, C_x, c_x, g_x, ẋ, condition)``; ``condition`` is −1
+    for a non-finite ``q`` or ``v`` and above ``cond_limit`` (or NaN) for a singular task, and
+    then the task-space arrays are NaN.
+    """
+    n, m = v.shape[0], rows.shape[0]
+    finite = True
+    for i in range(q.shape[0]):
+        finite = finite and math.isfinite(q[i])
+    for i in range(n):
+        finite = finite and math.isfinite(v[i])
+    M, Minv = _from_upper(M_upper), _from_upper(Minv_upper)
+    C, g = C_in.copy(), g_in.copy()
+    J, Jdot = np.empty((m, n)), np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            J[i, j] = J6[rows[i], j]
+            Jdot[i, j] = Jdot6[rows[i], j]
+    xdot = _matvec(J, v)
+    M_x, J_bar, condition = task_inertia(Minv, J, cond_limit)
+    if not finite:
+        condition = -1.0
+    JbT = J_bar.T.copy()
+    C_x = _matmul(_matmul(JbT, C), J_bar) - _matmul(_matmul(M_x, Jdot), J_bar)
+    c_x = _matvec(JbT, _matvec(C, v)) - _matvec(M_x, _matvec(Jdot, v))
+    g_x = _matvec(JbT, g)
+    return M, C, g, J, Jdot, M_x, J_bar, C_x, c_x, g_x, xdot, condition

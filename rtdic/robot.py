@@ -301,20 +301,17 @@ class Robot:
             raise RtdicError(f"example robot {name!r} has a floating base; rtdic needs fixed base")
         if not getattr(loader_cls, "urdf_filename", ""):
             raise RtdicError(f"example robot {name!r} has no URDF (SDF only)")
-        with contextlib.redirect_stdout(io.StringIO()):
-            loader = loader_cls()
+        df_path, model_path, q_srdf = _example_files(loader_cls)
         if defaults.posture is not None:
             q_reference = np.asarray(defaults.posture, float)
         else:
-            q_reference = np.asarray(
-                getattr(loader.robot, "q0", pin.neutral(loader.robot.model)), float
-            )
+            q_reference = q_srdf
             if defaults.fixed_base:  # drop the loader's free-flyer coordinates
                 q_reference = q_reference[7:]
         source = _Source(
-            urdf_xml=Path(loader.df_path).read_text(),
-            path=os.path.normpath(loader.df_path),
-            package_dirs=[os.path.normpath(os.path.join(loader.model_path, "../.."))],
+            urdf_xml=Path(df_path).read_text(),
+            path=os.path.normpath(df_path),
+            package_dirs=[os.path.normpath(os.path.join(model_path, "../.."))],
             locked_joints=tuple(defaults.lock_joints if lock_joints is None else lock_joints),
             example=name,
             q_reference=q_reference,
@@ -401,6 +398,36 @@ class Robot:
             f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, "
             f"task={self.task.spec()!r})"
         )
+
+
+def _example_files(loader_cls: type) -> tuple[str, str, np.ndarray]:
+    """URDF path, model folder and SRDF reference posture of an example-robot-data loader.
+
+    Reads the loader's class attributes instead of instantiating it: the loader also builds
+    the visual and collision geometry from every mesh, which takes seconds for some arms
+    (SO-101: ~9 s) and is not needed here. Loaders that override ``__init__`` are instantiated.
+    """
+    from example_robot_data.robots_loader import RobotLoader, getModelPath, readParamsFromSrdf
+
+    if "__init__" in vars(loader_cls) or not issubclass(loader_cls, RobotLoader):
+        with contextlib.redirect_stdout(io.StringIO()):
+            loader = loader_cls()
+        q0 = getattr(loader.robot, "q0", pin.neutral(loader.robot.model))
+        return loader.df_path, loader.model_path, np.asarray(q0, float)
+    subpath = os.path.join(loader_cls.path, loader_cls.urdf_subpath, loader_cls.urdf_filename)
+    model_path = loader_cls.model_path or getModelPath(subpath)
+    df_path = os.path.join(model_path, subpath)
+    root = pin.JointModelFreeFlyer() if loader_cls.free_flyer else None
+    model = (pin.buildModelFromUrdf(df_path) if root is None
+             else pin.buildModelFromUrdf(df_path, root))
+    q0 = pin.neutral(model)
+    if loader_cls.srdf_filename:
+        srdf = os.path.join(model_path, loader_cls.path, loader_cls.srdf_subpath,
+                            loader_cls.srdf_filename)
+        with contextlib.redirect_stdout(io.StringIO()):
+            q0 = readParamsFromSrdf(model, srdf, False, loader_cls.has_rotor_parameters,
+                                    loader_cls.ref_posture)
+    return df_path, model_path, np.asarray(q0, float)
 
 
 def _build_model(xml: str, path: str) -> pin.Model:

@@ -308,7 +308,7 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
     gdata = geom.createData()
     poses: dict[str, np.ndarray] = {f"{_VISUALS}/{g.name}": np.empty((len(frames), 4, 4))
                                     for g in geom.geometryObjects}
-    bodies = []  # joint and visual origins over the motion, to frame the camera
+    bodies: list[np.ndarray] = []  # joint and visual origins over the motion, to frame the camera
     for k, row in enumerate(frames):
         pin.forwardKinematics(model, data, q[row])
         pin.updateGeometryPlacements(model, data, geom, gdata)
@@ -378,7 +378,7 @@ def _mesh_parts(obj: pin.GeometryObject) -> list[tuple[np.ndarray, np.ndarray, A
     except ImportError:  # pragma: no cover - trimesh comes with yourdfpy
         return None
     try:
-        scene = trimesh.load(obj.meshPath, force="scene", process=False)
+        scene: Any = trimesh.load(obj.meshPath, force="scene", process=False)
     except Exception:  # trimesh raises anything from its format plugins: fall back
         return None
     groups: dict[tuple[float, ...], list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -455,9 +455,9 @@ def draw_scene(vis: Any, replay: Replay) -> None:
         notes = "; ".join(str(w.message).splitlines()[0] for w in caught)
         warnings.warn(f"{replay.robot.name}: visuals not drawn: {failed} ({notes})",
                       UserWarning, stacklevel=2)
-    for name, path, color in (("ee", replay.ee_path, _EE_COLOR),
-                              ("reference", replay.reference_path, _REFERENCE_COLOR)):
-        points = _subsample(path).T.astype(np.float32)
+    for name, xyz, color in (("ee", replay.ee_path, _EE_COLOR),
+                             ("reference", replay.reference_path, _REFERENCE_COLOR)):
+        points = _subsample(xyz).T.astype(np.float32)
         vis[f"{ROOT}/{name}/path"].set_object(
             g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=color, linewidth=2))
         )
@@ -515,7 +515,7 @@ def _connect(zmq_url: str) -> Any:
     import zmq
 
     mc = _meshcat()
-    probe = zmq.Context.instance().socket(zmq.REQ)
+    probe: Any = zmq.Context.instance().socket(zmq.REQ)
     probe.setsockopt(zmq.LINGER, 0)
     probe.setsockopt(zmq.RCVTIMEO, int(1000 * ZMQ_TIMEOUT_S))
     try:
@@ -532,6 +532,17 @@ def _connect(zmq_url: str) -> Any:
     window.server_proc, window.zmq_url, window.web_url = None, zmq_url, web_url
     window.connect_zmq()
     return mc.Visualizer(window=window)
+
+
+def _wait_for_browser(vis: Any) -> None:
+    """Block until a browser shows the viewer (meshcat's ``wait``), then reconnect.
+
+    The server answers ``wait`` outside its ZMQ event stream, after which it can miss the next
+    request (the replay then hangs on its first frame); a fresh connection wakes it up.
+    """
+    vis.wait()
+    vis.window.zmq_socket.close(linger=0)
+    vis.window.connect_zmq()
 
 
 def close_visualizer(vis: Any) -> None:
@@ -621,7 +632,7 @@ def serve_replay(
         if wait_for_browser or (wait_for_browser is None and zmq_url is None):
             print("open it in a browser: the replay starts when one connects (Ctrl-C stops)",
                   flush=True)
-            vis.wait()
+            _wait_for_browser(vis)
         for _ in range(loops):
             start = time.perf_counter()
             for k, t in enumerate(replay.times):

@@ -44,7 +44,7 @@ impedance: {M_m: 1, D_m: 40, K_m: 300}
 environment: {type: none}
 controllers: [{name: imp, type: impedance, period: 0.002}]
 """
-CHROMIUM = shutil.which("chromium")
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PROFILE_PREFIX = "rtdic-viz-test-"
 WIDTH, HEIGHT = 800, 600
 BROWSER_TIMEOUT_S = 180
@@ -189,14 +189,31 @@ def test_screen_coordinates_of_the_view_axis():
 
 
 def test_example_robot_with_locked_joints_has_reduced_visuals():
-    """Panda's finger visuals are kept, attached to the hand's joint after locking the fingers."""
+    """Panda's finger visuals, locked, ride on joint 7 where the full model puts them."""
     robot = rtdic.Robot.from_example("panda", task="position")
     geom = viz.visual_model(robot)
     assert robot.nq == 7
     parents = {g.name: robot.model.names[g.parentJoint] for g in geom.geometryObjects}
     fingers = [n for n in parents if "finger" in n]
     assert fingers and all(parents[n] == "panda_joint7" for n in fingers)
-    assert all(os.path.isfile(g.meshPath) for g in geom.geometryObjects)
+    src = robot.source
+    full = pin.buildModelFromXML(src.urdf_xml)
+    full_geom = pin.buildGeomFromUrdfString(full, src.urdf_xml, pin.GeometryType.VISUAL,
+                                            package_dirs=src.package_dirs)
+    q = np.random.default_rng(0).uniform(-1.0, 1.0, robot.nq)
+    q_full = src.q_reference.copy()
+    for i, name in enumerate(robot.model.names[1:]):
+        q_full[full.idx_qs[full.getJointId(name)]] = q[i]
+    placements = []
+    for model, g, qq in ((robot.model, geom, q), (full, full_geom, q_full)):
+        data, gdata = model.createData(), g.createData()
+        pin.forwardKinematics(model, data, qq)
+        pin.updateGeometryPlacements(model, data, g, gdata)
+        placements.append({o.name: m.homogeneous for o, m in zip(g.geometryObjects, gdata.oMg,
+                                                                 strict=True)})
+    assert placements[0].keys() == placements[1].keys()
+    for name, T in placements[0].items():
+        np.testing.assert_allclose(T, placements[1][name], atol=1e-12, err_msg=name)
 
 
 # ----------------------------------------------------------------------------- errors
@@ -294,10 +311,17 @@ def test_serve_replay_plays_in_real_time(two_link_run: Path, capsys: pytest.Capt
     assert not _alive("meshcat.servers.zmqserver")
 
 
+def _drain(sock: socket.socket) -> None:
+    with contextlib.suppress(OSError):
+        while sock.recv(65536):
+            pass
+
+
 def test_serve_replay_waits_for_a_browser(two_link_run: Path, capsys: pytest.CaptureFixture[str]):
     """On its own server it plays only once a viewer connects (a bare websocket here)."""
     done = threading.Event()
-    worker = threading.Thread(target=lambda: (viz.serve_replay(two_link_run), done.set()))
+    worker = threading.Thread(target=lambda: (viz.serve_replay(two_link_run), done.set()),
+                              daemon=True)
     worker.start()
     try:
         out = ""
@@ -314,6 +338,8 @@ def test_serve_replay_waits_for_a_browser(two_link_run: Path, capsys: pytest.Cap
                        b"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
                        b"Sec-WebSocket-Version: 13\r\n\r\n")
             assert ws.recv(12) == b"HTTP/1.1 101"
+            # like a browser, read the scene and the frames the server sends
+            threading.Thread(target=_drain, args=(ws,), daemon=True).start()
             assert done.wait(timeout=20)
     finally:
         worker.join(timeout=30)
@@ -394,12 +420,10 @@ def empty_scene_png(tmp_path_factory: pytest.TempPathFactory):
 @pytest.mark.parametrize(("robot", "moves"), [("two_link", True), ("ur5", False)])
 def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.FixtureRequest,
                                  empty_scene_png):
-    """Headless Chromium shows the robot in its final pose where its links project.
-
-    The screenshot is compared with one of an empty scene from the same camera: along the
-    links, nearly every pixel differs; where the two-link arm started (it moves in 0.2 s)
-    almost none does, so the animation played to its end.
-    """
+    """Headless Chromium draws the robot in its final pose where its links project."""
+    # compared with an empty scene from the same camera: along the links nearly every pixel
+    # differs; where the two-link arm started (it moves in 0.2 s) almost none does, so the
+    # animation played to its end
     html: Path = request.getfixturevalue(f"{robot}_html")
     replay: viz.Replay = request.getfixturevalue(f"{robot}_replay")
     png = html.with_suffix(".png")

@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from rtdic.dense import spd_solve
+
 # rows of the float state array ``st``
 E_F, INT_ALPHA, ALPHA0, ALPHA_PREV, Y, N_HAT, F_U, DELTA_A, S, ALPHA, E, E_DOT, A, XDD, X, XDOT, \
     E_F_USED, EST = range(18)
@@ -71,10 +73,6 @@ def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
     T = cfg[PERIOD]
     d = int(cfg[DELAY])
     k = ist[K]
-    J = np.empty((m, nv))
-    for i in range(m):
-        for j in range(nv):
-            J[i, j] = J6[rows[i], j]
     # task coordinates, velocity, errors
     rot = np.empty(3)
     for i in range(npos):
@@ -97,7 +95,7 @@ def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
     for i in range(m):
         acc = 0.0
         for j in range(nv):
-            acc += J[i, j] * v[j]
+            acc += J6[rows[i], j] * v[j]
         st[XDOT, i] = acc
         st[E_DOT, i] = xrd[i] - acc
     g1 = prm[0]
@@ -205,17 +203,30 @@ def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
     for j in range(nv):
         acc = 0.0
         for i in range(m):
-            acc += J[i, j] * st[F_U, i]
+            acc += J6[rows[i], j] * st[F_U, i]
         tau[j] = acc
-    if cfg[REDUNDANT] > 0.0:
+    if cfg[REDUNDANT] > 0.0:  # τ += τ0 − Jᵀ (J Jᵀ)⁻¹ J τ0 (Moore–Penrose projection)
         tau0 = np.empty(nv)
         for j in range(nv):
             tau0[j] = ns_k[j] * (posture[j] - q[j]) - ns_d[j] * v[j]
-        rhs = J @ tau0
-        lam = np.linalg.solve(J @ J.T, rhs)
-        corr = J.T @ lam
+        jjt, rhs, lam = np.empty((m, m)), np.empty(m), np.empty(m)
+        for i in range(m):
+            acc = 0.0
+            for j in range(nv):
+                acc += J6[rows[i], j] * tau0[j]
+            rhs[i] = acc
+            for r in range(m):
+                acc = 0.0
+                for j in range(nv):
+                    acc += J6[rows[i], j] * J6[rows[r], j]
+                jjt[i, r] = acc
+        if not spd_solve(jjt, rhs, lam):
+            lam[:] = np.nan  # a singular task Jacobian: NaN torques stop the run
         for j in range(nv):
-            tau[j] += tau0[j] - corr[j]
+            acc = 0.0
+            for i in range(m):
+                acc += J6[rows[i], j] * lam[i]
+            tau[j] += tau0[j] - acc
     # history
     fh = (ist[FU_HEAD] + 1) % fsize
     for i in range(m):
@@ -251,8 +262,12 @@ def packed_sizes(m: int, nv: int, npos: int, d: int) -> tuple[list[tuple[str, tu
 
 
 @njit(cache=True)
-def tde_step_packed(J6, H, v, q, f_e, xr, xrd, xrdd, Rd, W, I, meta, tau):  # pragma: no cover
-    """:func:`tde_step` with its state in one float buffer ``W`` and one int buffer ``I``."""
+def tde_step_packed(J6, p, R, v, q, f_e, xr, xrd, xrdd, Rd, W, I, meta, tau):  # pragma: no cover
+    """:func:`tde_step` with its state in one float buffer ``W`` and one int buffer ``I``.
+
+    ``p`` and ``R`` are the end-effector frame's world position and rotation (read, not kept:
+    they may be views of Pinocchio's ``Data``).
+    """
     m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
     o = 0
     st = W[o:o + N_ROWS * m].reshape((N_ROWS, m))
@@ -279,7 +294,5 @@ def tde_step_packed(J6, H, v, q, f_e, xr, xrd, xrdd, Rd, W, I, meta, tau):  # pr
     ist = I[I_IST:I_IST + 7]
     rows = I[I_ROWS:I_ROWS + m]
     axes = I[I_ROWS + m:I_ROWS + m + npos]
-    p = H[:3, 3].copy()
-    R = H[:3, :3].copy()
     tde_step(J6, rows, p, R, v, q, f_e, xr, xrd, xrdd, Rd, axes, meta[META_ORIENT] == 1,
              st, ist, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, posture, prev_p, prev_R, tau)

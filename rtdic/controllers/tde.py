@@ -159,6 +159,8 @@ class TdeImpedanceController(Controller):
         self._posture_view[:] = self._posture
         views["prev_R"][:] = np.eye(3)
         self._eye3 = np.eye(3)
+        self._qshape, self._vshape = (robot.nq,), (robot.nv,)
+        self._view_data, self._p_view, self._R_view = _frame_views(robot)
         st = self._st
         self._signals = {
             "e": st[kn.E], "e_dot": st[kn.E_DOT], "x": st[kn.X], "xdot": st[kn.XDOT],
@@ -186,16 +188,17 @@ class TdeImpedanceController(Controller):
         self._tick(t)
         self._check_inputs(f_e, ref)
         robot = self.robot
-        if q.shape != (robot.nq,) or v.shape != (robot.nv,):
+        if q.shape != self._qshape or v.shape != self._vshape:
             robot.check_state(q, v)
-        J6 = pin.computeFrameJacobian(
-            robot.model, robot.data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
-        tau = np.empty(robot.nv)
+        data = robot.data
+        if data is not self._view_data:
+            self._view_data, self._p_view, self._R_view = _frame_views(robot)
+        J6 = pin.computeFrameJacobian(robot.model, data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        tau = np.empty(self._vshape)
         kn.tde_step_packed(
-            J6, robot.data.oMf[robot.frame_id].homogeneous, v, q, f_e, ref.x, ref.xdot,
-            ref.xddot, self._eye3 if ref.rotation is None else ref.rotation, self._W, self._I,
-            self._meta, tau,
+            J6, self._p_view, self._R_view, v, q, f_e, ref.x, ref.xdot, ref.xddot,
+            self._eye3 if ref.rotation is None else ref.rotation, self._W, self._I, self._meta,
+            tau,
         )
         return tau
 
@@ -260,6 +263,18 @@ class TdeImpedanceController(Controller):
         if self.estimator.kind == "position_difference":
             self._prev_placement = kin.placement
         return tau
+
+
+def _frame_views(robot: Robot) -> tuple[pin.Data, np.ndarray, np.ndarray]:
+    """``robot.data`` with views of its end-effector translation and rotation.
+
+    ``data.oMf[i].translation`` and ``.rotation`` are NumPy views of the ``Data``'s own memory
+    (Pinocchio never reallocates ``oMf``), refreshed by every Pinocchio call that updates the
+    frame: reading them costs nothing, unlike a copy of ``oMf[i]`` per step. The ``Data`` is
+    returned with them so that the caller keeps it alive and notices a replaced one.
+    """
+    placement = robot.data.oMf[robot.frame_id]
+    return robot.data, placement.translation, placement.rotation
 
 
 def _displacement(

@@ -1,0 +1,226 @@
+"""Robot zoo: every fixed-base robot of example-robot-data, loaded and holding a pose.
+
+Every loader of ``example_robot_data.robots_loader.ROBOTS`` is classified here. A fixed-base
+robot with a URDF either
+
+* loads with a default end-effector frame (:data:`rtdic.robot.EXAMPLE_DEFAULTS`, or the last
+  frame of a serial chain), gets a task chosen by the rank ``r`` of its end effector's 6-row
+  Jacobian at the reference posture (``r = 6``: ``pose``; ``3 ≤ r < 6``: ``position``;
+  ``r = 2``: the two world axes whose Jacobian rows are best conditioned), and holds its pose
+  for 1 s under the proposed controller (:func:`hold_pose`), or
+* fails with the typed error listed below.
+
+Robots that cannot work, and why:
+
+* ``tiago``, ``tiago_dual``, ``tiago_no_hand`` — ``UrdfError``: link ``base_antenna_left_link``
+  has a non-positive-definite inertia tensor (a negative principal moment).
+* ``allegro_right_hand``, ``allegro_left_hand``, ``alex_psyonic_hands`` — ``UrdfError``: link
+  inertias violate the triangle inequality (not a physical rigid body).
+* ``baxter``, ``alex_nub_hands``, ``alex_sake_hands``, ``tiago_pro`` — ``FrameError`` asking for
+  an end-effector frame: their trees branch (two arms, head, hands), so no default exists. With
+  an explicit frame they load (``test_tree_robots_load_with_an_explicit_frame``).
+* ``double_pendulum``, ``double_pendulum_continuous`` — ``SingularityError``: their only frames
+  on the last joint sit on its axis (there is no tip frame), so the end-effector position does
+  not depend on joint 2 and every 2-axis task Jacobian has rank 1.
+  (``double_pendulum_simple`` has a tip, ``link3``, and works.)
+* every robot whose loader attaches a free flyer (quadrupeds, humanoids, aerial robots,
+  ``b1_z1``, ``anymal_kinova``, ``talos*`` except ``talos_arm``) — ``RtdicError``: floating base.
+  ``so100``/``so101`` are the exception: desk arms whose URDF is fixed-base although their
+  loader adds a free flyer (``ExampleDefaults.fixed_base``).
+
+The hold (``hold_pose``): proposed law, ``M̄_x = ½ M_x(q0)`` (the rule of
+``configs/ur5_wall.yaml``), ``K_p = 100 s⁻², K_d = 25 s⁻¹`` (``ω_n = 10 rad/s``, ``ζ = 1.25``),
+Table I's super-twisting gains, period = delay = 2 ms, plant = the same robot, RK4 at 1 ms.
+Redundant robots get a null-space posture term with per-joint stiffness
+``K_i = ω² M_ii + 10 |g_i|`` (``ω = 20 rad/s``; gravity alone bends a joint by < 0.1 rad) and
+damping ``2 √(K_i M_ii)``. Bounds: no divergence; final position error < 10 µm, final
+orientation error < 0.2 mrad; largest position error over the second < 2 mm and orientation
+error < 50 mrad (the start-up transient: ``N̂ = 0`` for the first delay); null-space drift
+< 0.2 rad. Measured (README, "Robot zoo"): final errors ≤ 2.8 µm (SO-101) and ≤ 54 µrad
+(xArm7: the 12 mrad start-up transient decaying with ``Γ2 = 5 s⁻¹``), transients ≤ 0.9 mm
+(SO-101) and ≤ 12 mrad (xArm7), drift ≤ 0.09 rad (SO-100, whose jaw hangs off the chain).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from example_robot_data.robots_loader import ROBOTS
+
+import rtdic
+from rtdic.controllers import NullSpaceGains, Sampling, TargetImpedance, TdeImpedanceController
+from rtdic.environment import Disturbance, NoContact
+from rtdic.errors import FrameError, RtdicError, SingularityError, UrdfError
+from rtdic.robot import EXAMPLE_DEFAULTS, ExampleDefaults
+from rtdic.robust import StaGains
+from rtdic.simulation import Plant, PlantSettings, simulate
+from rtdic.trajectory import Constant, TaskTrajectory
+
+HOLD_S = 1.0
+PERIOD_S = 0.002
+PLANT_DT_S = 0.001
+FINAL_POS_M, FINAL_ROT_RAD = 1e-5, 2e-4
+MAX_POS_M, MAX_ROT_RAD = 2e-3, 0.05
+MAX_DRIFT_RAD = 0.2
+
+#: Robots that cannot work: the error and a fragment of its message.
+CANNOT_WORK: dict[str, tuple[type[Exception], str]] = {
+    "tiago": (UrdfError, "inertia tensor is not positive definite"),
+    "tiago_dual": (UrdfError, "inertia tensor is not positive definite"),
+    "tiago_no_hand": (UrdfError, "inertia tensor is not positive definite"),
+    "allegro_right_hand": (UrdfError, "triangle inequality"),
+    "allegro_left_hand": (UrdfError, "triangle inequality"),
+    "alex_psyonic_hands": (UrdfError, "triangle inequality"),
+    "baxter": (FrameError, "no end-effector frame given"),
+    "alex_nub_hands": (FrameError, "no end-effector frame given"),
+    "alex_sake_hands": (FrameError, "no end-effector frame given"),
+    "tiago_pro": (FrameError, "no end-effector frame given"),
+    "double_pendulum": (SingularityError, "task Jacobian is singular"),
+    "double_pendulum_continuous": (SingularityError, "task Jacobian is singular"),
+}
+
+#: An end-effector frame for each tree robot (any frame of the arm's chain would do).
+TREE_FRAMES = {"baxter": "left_gripper", "alex_nub_hands": "LeftGripperYawLink"}
+
+#: What each working robot gets: (DOF after locking, task, end-effector frame).
+EXPECTED = {
+    "ur3": (6, "pose", "tool0"),
+    "ur3_gripper": (6, "pose", "tool0"),
+    "ur3_limited": (6, "pose", "tool0"),
+    "ur5": (6, "pose", "tool0"),
+    "ur5_gripper": (6, "pose", "tool0"),
+    "ur5_limited": (6, "pose", "tool0"),
+    "ur10": (6, "pose", "tool0"),
+    "ur10_limited": (6, "pose", "tool0"),
+    "panda": (7, "pose", "panda_hand_tcp"),
+    "panda_collision": (7, "pose", "panda_hand_tcp"),
+    "kinova": (6, "pose", "j2s6s200_end_effector"),
+    "xarm7": (7, "pose", "link_eef"),
+    "z1": (6, "pose", "gripperStator"),
+    "bravo7_gripper": (6, "pose", "grasping_poing"),
+    "bravo7_no_ee": (6, "pose", "end_effector_ball"),
+    "talos_arm": (6, "pose", "gripper_left_base_link"),
+    "so100": (6, "position", "gripper"),
+    "so101": (5, "position", "gripper_frame_link"),
+    "finger_edu": (3, "position", "finger_tip_link"),
+    "asr_twodof": (2, ["x", "y"], "Tip"),
+    "double_pendulum_simple": (2, ["y", "z"], "link3"),
+}
+
+
+def _defaults(name: str) -> ExampleDefaults:
+    return EXAMPLE_DEFAULTS.get(name, ExampleDefaults(None))
+
+
+def _floating(name: str) -> bool:
+    return bool(getattr(ROBOTS[name], "free_flyer", False)) and not _defaults(name).fixed_base
+
+
+FLOATING = sorted(n for n in ROBOTS if _floating(n))
+FIXED = sorted(n for n in ROBOTS if not _floating(n))
+WORKING = [n for n in FIXED if n not in CANNOT_WORK]
+
+
+def choose_task(name: str) -> str | list[str]:
+    """The task the rank of the end effector's Jacobian allows at the reference posture."""
+    probe = rtdic.Robot.from_example(name, task=["x"])
+    J = pin.computeFrameJacobian(
+        probe.model, probe.data, probe.q_neutral, probe.frame_id, pin.LOCAL_WORLD_ALIGNED
+    )
+
+    def rank(rows: np.ndarray) -> int:
+        s = np.linalg.svd(rows, compute_uv=False)
+        return int(np.sum(s > 1e-6 * max(s[0], 1e-12)))
+
+    if rank(J) == 6:
+        return "pose"
+    if rank(J[:3]) == 3:
+        return "position"
+    pairs = [(i, j) for i in range(3) for j in range(i + 1, 3)]
+    best = max(pairs, key=lambda p: np.linalg.svd(J[list(p)], compute_uv=False)[-1])
+    return ["xyz"[i] for i in best]
+
+
+def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S):
+    """Hold the pose of ``robot.q_neutral`` under the proposed law; returns the run log."""
+    q0 = robot.q_neutral.copy()
+    m, npos = robot.task.dim, robot.task.n_position
+    cm = robot.cartesian_model(q0, np.zeros(robot.nv))
+    omega, zeta = 10.0, 1.25
+    impedance = TargetImpedance.create(1.0, 2.0 * zeta * omega, omega**2, m)
+    nullspace = None
+    if robot.is_redundant:
+        m_ii = np.diag(cm.M)
+        k = 20.0**2 * m_ii + 10.0 * np.abs(cm.g)
+        nullspace = NullSpaceGains.create(robot, k, 2.0 * np.sqrt(k * m_ii))
+    ctrl = TdeImpedanceController(
+        robot, impedance, Sampling.create(PERIOD_S, PERIOD_S), 0.5 * cm.M_x,
+        sta=StaGains(15.0, 0.1, 0.03, 0.03), nullspace=nullspace, name="proposed",
+    )
+    plant = Plant(robot, PlantSettings(dt=PLANT_DT_S), NoContact(npos), Disturbance("none", m))
+    start = robot.placement(q0)
+    reference = TaskTrajectory(
+        robot.task, Constant(start.translation[list(robot.task.axes)].copy()),
+        start.rotation if robot.task.orientation else None,
+    )
+    return simulate(plant, ctrl, reference, impedance, duration, q0, np.zeros(robot.nv))
+
+
+def _spec(task: str | list[str]) -> str | list[str]:
+    return task if isinstance(task, str) else list(task)
+
+
+def test_every_loader_is_classified():
+    """Each fixed-base loader either holds a pose here or is listed as unable to, with why."""
+    assert sorted(WORKING) == sorted(EXPECTED), "a new example robot: classify it in this module"
+    assert set(CANNOT_WORK) <= set(FIXED)
+
+
+@pytest.mark.parametrize("name", FLOATING)
+def test_floating_base_robots_are_refused(name):
+    """A loader that attaches a free flyer is refused with a floating-base RtdicError."""
+    with pytest.raises(RtdicError, match=f"^example robot '{name}' has a floating base"):
+        rtdic.Robot.from_example(name)
+
+
+@pytest.mark.parametrize("name", sorted(CANNOT_WORK))
+def test_robots_that_cannot_work_fail_with_their_typed_error(name):
+    """Physically invalid URDFs, trees without a frame and tipless pendulums fail clearly."""
+    error, fragment = CANNOT_WORK[name]
+    with pytest.raises(error, match=fragment) as info:
+        robot = rtdic.Robot.from_example(name, task=choose_task(name))
+        robot.cartesian_model(robot.q_neutral, np.zeros(robot.nv))
+    if error is FrameError:
+        assert "pass ee_frame (YAML: robot.ee_frame)" in str(info.value)
+        assert info.value.available and info.value.frame == ""
+
+
+@pytest.mark.parametrize("name", sorted(TREE_FRAMES))
+def test_tree_robots_load_with_an_explicit_frame(name):
+    """Given an end-effector frame, a branched robot loads and has a regular Cartesian model."""
+    robot = rtdic.Robot.from_example(name, ee_frame=TREE_FRAMES[name], task="pose")
+    cm = robot.cartesian_model(robot.q_neutral, np.zeros(robot.nv))
+    assert robot.is_redundant and np.all(np.linalg.eigvalsh(cm.M_x) > 0)
+
+
+@pytest.mark.parametrize("name", WORKING)
+def test_robot_holds_its_pose_for_one_second(name):
+    """Default frame, task by Jacobian rank, and a 1 s hold: bounded error, no divergence."""
+    dof, task, frame = EXPECTED[name]
+    assert choose_task(name) == task
+    robot = rtdic.Robot.from_example(name, task=_spec(task))
+    assert (robot.nv, robot.ee_frame) == (dof, frame)
+    log = hold_pose(robot)
+    assert not log.diverged, log.reason
+    e, npos = log.arrays["e"], robot.task.n_position
+    assert log.arrays["t"][-1] == pytest.approx(HOLD_S)
+    assert np.linalg.norm(e[-1, :npos]) < FINAL_POS_M
+    assert np.max(np.linalg.norm(e[:, :npos], axis=1)) < MAX_POS_M
+    if robot.task.orientation:
+        assert np.linalg.norm(e[-1, npos:]) < FINAL_ROT_RAD
+        assert np.max(np.linalg.norm(e[:, npos:], axis=1)) < MAX_ROT_RAD
+    if robot.is_redundant:
+        assert np.max(log.arrays["nullspace_drift"]) < MAX_DRIFT_RAD
+    else:
+        assert "nullspace_drift" not in log.arrays
