@@ -23,6 +23,7 @@ from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError
 from rtdic.task_space import TaskSpace, TaskSpec
 from rtdic.urdf_check import validate_urdf_string
 
+
 class ExampleDefaults(NamedTuple):
     """What rtdic assumes for one example-robot-data robot when the caller does not say.
 
@@ -42,7 +43,7 @@ class ExampleDefaults(NamedTuple):
 
 
 # The UR arms' SRDF posture is all zeros (stretched out, wrist singular); this one is the elbow-up
-# posture with the tool pointing down used by configs/ur5_wall.yaml (cond(J) ~ 10).
+# posture with the tool pointing down used by configs/ur5_wall.yaml (cond(J) = 8.2).
 _UR_POSTURE = (0.0, -1.2, 1.6, -1.97, -1.57, 0.0)
 _PANDA = ExampleDefaults("panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2"))
 
@@ -51,7 +52,7 @@ _PANDA = ExampleDefaults("panda_hand_tcp", ("panda_finger_joint1", "panda_finger
 #: postures); see ``tests/test_zoo.py`` for every loader and what it gives.
 EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
     "panda": _PANDA,
-    "panda_collision": _PANDA._replace(  # its loader reads no SRDF posture: Panda's q_neutral
+    "panda_collision": _PANDA._replace(  # its loader's posture is all zeros: Panda's q_neutral
         posture=(0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5708, 0.785398, 0.0, 0.0)
     ),
     "ur3": ExampleDefaults("tool0", posture=_UR_POSTURE),
@@ -67,18 +68,19 @@ EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
     "bravo7_gripper": ExampleDefaults(
         "grasping_poing", ("bravo_finger1_joint", "bravo_finger2_joint")  # sic, upstream name
     ),
+    # the SRDF postures of these arms are stretched out (singular): elbows bent instead
     "talos_arm": ExampleDefaults("gripper_left_base_link", ("gripper_left_joint",),
                                  posture=(0.4, 0.2, -0.3, -1.2, 0.0, 0.2, 0.0)),
     "xarm7": ExampleDefaults("link_eef", posture=(0.0, -0.4, 0.0, 0.9, 0.0, 1.3, 0.0)),
+    "finger_edu": ExampleDefaults(None, posture=(0.0, 0.7, -1.4)),
+    "asr_twodof": ExampleDefaults(None, posture=(0.5, 1.2)),
+    "double_pendulum_simple": ExampleDefaults(None, posture=(0.4, 0.8)),
     # SO-100: Pinocchio cannot lock its jaw joint, which shares the name "gripper" with a link;
     # the jaw stays a joint outside the end effector's chain (held by the null-space term)
     "so100": ExampleDefaults("gripper", posture=(0.0, 0.8, -0.8, -0.6, 0.0, 0.0),
                              fixed_base=True),
     "so101": ExampleDefaults("gripper_frame_link", ("gripper",),
                              posture=(0.0, -0.8, 0.8, 0.6, 0.0, 0.0), fixed_base=True),
-    "finger_edu": ExampleDefaults(None, posture=(0.0, 0.7, -1.4)),
-    "asr_twodof": ExampleDefaults(None, posture=(0.5, 1.2)),
-    "double_pendulum_simple": ExampleDefaults(None, posture=(0.4, 0.8)),
 }
 
 

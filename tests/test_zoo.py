@@ -23,8 +23,9 @@ Robots that cannot work, and why:
   on the last joint sit on its axis (there is no tip frame), so the end-effector position does
   not depend on joint 2 and every 2-axis task Jacobian has rank 1.
   (``double_pendulum_simple`` has a tip, ``link3``, and works.)
-* every robot whose loader attaches a free flyer (quadrupeds, humanoids, aerial robots,
-  ``b1_z1``, ``anymal_kinova``, ``talos*`` except ``talos_arm``) — ``RtdicError``: floating base.
+* every robot whose loader attaches a free flyer (39: quadrupeds, humanoids, aerial robots,
+  arms on a vehicle such as ``b1_z1``, ``anymal_kinova``, ``falcon_bravo7_*``,
+  ``bluevolta_bravo7_*``; ``talos*`` except ``talos_arm``) — ``RtdicError``: floating base.
   ``so100``/``so101`` are the exception: desk arms whose URDF is fixed-base although their
   loader adds a free flyer (``ExampleDefaults.fixed_base``).
 
@@ -224,3 +225,16 @@ def test_robot_holds_its_pose_for_one_second(name):
         assert np.max(log.arrays["nullspace_drift"]) < MAX_DRIFT_RAD
     else:
         assert "nullspace_drift" not in log.arrays
+
+
+def test_a_joint_pinocchio_cannot_lock_raises_a_typed_error():
+    """SO-100's jaw joint shares its name with a link: locking it is refused, not a crash."""
+    with pytest.raises(RtdicError, match=r"Pinocchio cannot lock joints \['gripper'\]"):
+        rtdic.Robot.from_example("so100", lock_joints=["gripper"], task="position")
+
+
+def test_a_name_shared_by_a_link_and_a_joint_selects_the_link():
+    """Z1's ``gripperStator`` names a fixed joint and a link: the link frame is the end effector."""
+    robot = rtdic.Robot.from_example("z1", task="pose")
+    frame = robot.model.frames[robot.frame_id]
+    assert (frame.name, frame.type) == ("gripperStator", pin.FrameType.BODY)
