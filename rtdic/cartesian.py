@@ -22,10 +22,9 @@ kernel (about twenty small NumPy operations cost more than the Pinocchio calls t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
-
-import math
 
 import numpy as np
 import pinocchio as pin

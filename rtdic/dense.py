@@ -42,7 +42,7 @@ def cholesky(A: np.ndarray, L: np.ndarray) -> bool:  # pragma: no cover - compil
 
 @njit(**_JIT)
 def cholesky_solve(L: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """``out = A⁻¹ b`` given the Cholesky factor ``L`` of ``A`` (forward, then back substitution)."""
+    """``out = A⁻¹ b`` from the Cholesky factor ``L`` of ``A`` (forward, back substitution)."""
     n = L.shape[0]
     for i in range(n):
         s = b[i]

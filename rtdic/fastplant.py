@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numba import njit
 
+from rtdic.borrow import borrowed
 from rtdic.environment import Environment, NoContact, PlaneWall, SpringWall
 from rtdic.errors import RtdicError
 from rtdic.robot import Robot
@@ -59,7 +60,7 @@ class FastPlantModel(NamedTuple):
 
     Attributes:
         parents: parent joint of each joint, shape ``(nj,)``.
-        prismatic: ``True`` for a prismatic joint, ``False`` for a revolute one, ``(nj,)``.
+        prismatic: 1 for a prismatic joint, 0 for a revolute one, ``(nj,)``.
         idx_v: index of each joint's velocity in ``v``, ``(nj,)``.
         axis: joint axis (unit) in the joint frame, ``(nj, 3)``.
         rotation: rotation of ``jointPlacements`` (joint frame in its parent's), ``(nj, 3, 3)``.
@@ -93,7 +94,7 @@ class FastPlantModel(NamedTuple):
         """
         model = robot.model
         nj = model.njoints
-        prismatic = np.zeros(nj, dtype=np.bool_)
+        prismatic = np.zeros(nj, dtype=np.int64)
         axis = np.zeros((nj, 3))
         for i in range(1, nj):
             joint = model.joints[i]
@@ -215,8 +216,11 @@ def _spatial_inertia(mass: float, lever: np.ndarray, inertia_com: np.ndarray) ->
 
 
 # ---------------------------------------------------------------------------- compiled kernels
-# Explicit scalar loops throughout: numba compiles slice assignments slowly, and the helpers are
-# inlined into the one stage function that both public kernels share (one compilation).
+# Explicit scalar loops throughout (numba compiles slice assignments slowly), indexing the
+# per-joint arrays directly (``w.X[i, r, c]``) rather than through per-joint views
+# (``X = w.X[i]``): numba keeps a reference-count update for most views created in a loop,
+# which cost several times the arithmetic of a small arm's ABA. The helpers are inlined into
+# the one stage function that every kernel shares (one compilation).
 _JIT = {"cache": True, "error_model": "numpy"}  # numpy: 1/0 gives inf, as in Pinocchio
 _INLINE = {**_JIT, "inline": "always"}
 
@@ -250,38 +254,6 @@ def _work(nj: int) -> _Work:
 
 
 @njit(**_INLINE)
-def _motion_cross(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """``out = a × b`` for motions ``[v; ω]``: ``[ω_a × v_b + v_a × ω_b; ω_a × ω_b]``."""
-    out[0] = a[4] * b[2] - a[5] * b[1] + a[1] * b[5] - a[2] * b[4]
-    out[1] = a[5] * b[0] - a[3] * b[2] + a[2] * b[3] - a[0] * b[5]
-    out[2] = a[3] * b[1] - a[4] * b[0] + a[0] * b[4] - a[1] * b[3]
-    out[3] = a[4] * b[5] - a[5] * b[4]
-    out[4] = a[5] * b[3] - a[3] * b[5]
-    out[5] = a[3] * b[4] - a[4] * b[3]
-
-
-@njit(**_INLINE)
-def _force_cross(a: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
-    """``out = a ×* f`` for a motion ``[v; ω]`` and a force ``[f; n]``: ``[ω×f; ω×n + v×f]``."""
-    out[0] = a[4] * f[2] - a[5] * f[1]
-    out[1] = a[5] * f[0] - a[3] * f[2]
-    out[2] = a[3] * f[1] - a[4] * f[0]
-    out[3] = a[4] * f[5] - a[5] * f[4] + a[1] * f[2] - a[2] * f[1]
-    out[4] = a[5] * f[3] - a[3] * f[5] + a[2] * f[0] - a[0] * f[2]
-    out[5] = a[3] * f[4] - a[4] * f[3] + a[0] * f[1] - a[1] * f[0]
-
-
-@njit(**_INLINE)
-def _to_child(X: np.ndarray, src: np.ndarray, dst: np.ndarray) -> None:
-    """``dst += X src`` for a motion transform (its lower-left block is zero)."""
-    for r in range(6):
-        t = dst[r]
-        for c in range(0 if r < 3 else 3, 6):
-            t += X[r, c] * src[c]
-        dst[r] = t
-
-
-@njit(**_INLINE)
 def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> None:
     """ABA pass 1: placements, velocities, velocity-product accelerations, bias forces."""
     for r in range(3):
@@ -292,38 +264,40 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
         w.vel[0, r] = 0.0
     R, rj, p, sv, iv = w.mat[0], w.mat[1], w.vec[0], w.vec[1], w.vec[2]
     for i in range(1, m.parents.shape[0]):
-        par, k, ax, P, X = m.parents[i], m.idx_v[i], m.axis[i], m.rotation[i], w.X[i]
+        par, k = m.parents[i], m.idx_v[i]
         # liMi = jointPlacement · M_joint(q): rotation R, translation p
         if m.prismatic[i]:
             for r in range(3):
                 for c in range(3):
-                    R[r, c] = P[r, c]
-                p[r] = m.translation[i, r] + (P[r, 0] * ax[0] + P[r, 1] * ax[1]
-                                              + P[r, 2] * ax[2]) * q[k]
+                    R[r, c] = m.rotation[i, r, c]
+                p[r] = m.translation[i, r] + (m.rotation[i, r, 0] * m.axis[i, 0]
+                                              + m.rotation[i, r, 1] * m.axis[i, 1]
+                                              + m.rotation[i, r, 2] * m.axis[i, 2]) * q[k]
         else:  # Rodrigues: cos I + sin [a]× + (1 − cos) a aᵀ
             s, co = math.sin(q[k]), math.cos(q[k])
             for r in range(3):
                 for c in range(3):
-                    rj[r, c] = (1.0 - co) * ax[r] * ax[c]
+                    rj[r, c] = (1.0 - co) * m.axis[i, r] * m.axis[i, c]
                 rj[r, r] += co
-            rj[0, 1] -= s * ax[2]
-            rj[0, 2] += s * ax[1]
-            rj[1, 0] += s * ax[2]
-            rj[1, 2] -= s * ax[0]
-            rj[2, 0] -= s * ax[1]
-            rj[2, 1] += s * ax[0]
+            rj[0, 1] -= s * m.axis[i, 2]
+            rj[0, 2] += s * m.axis[i, 1]
+            rj[1, 0] += s * m.axis[i, 2]
+            rj[1, 2] -= s * m.axis[i, 0]
+            rj[2, 0] -= s * m.axis[i, 1]
+            rj[2, 1] += s * m.axis[i, 0]
             for r in range(3):
                 for c in range(3):
-                    R[r, c] = P[r, 0] * rj[0, c] + P[r, 1] * rj[1, c] + P[r, 2] * rj[2, c]
+                    R[r, c] = (m.rotation[i, r, 0] * rj[0, c] + m.rotation[i, r, 1] * rj[1, c]
+                               + m.rotation[i, r, 2] * rj[2, c])
                 p[r] = m.translation[i, r]
         for r in range(3):
             for c in range(3):
-                X[r, c] = R[c, r]
-                X[3 + r, 3 + c] = R[c, r]
-                X[3 + r, c] = 0.0
-            X[r, 3] = R[2, r] * p[1] - R[1, r] * p[2]
-            X[r, 4] = R[0, r] * p[2] - R[2, r] * p[0]
-            X[r, 5] = R[1, r] * p[0] - R[0, r] * p[1]
+                w.X[i, r, c] = R[c, r]
+                w.X[i, 3 + r, 3 + c] = R[c, r]
+                w.X[i, 3 + r, c] = 0.0
+            w.X[i, r, 3] = R[2, r] * p[1] - R[1, r] * p[2]
+            w.X[i, r, 4] = R[0, r] * p[2] - R[2, r] * p[0]
+            w.X[i, r, 5] = R[1, r] * p[0] - R[0, r] * p[1]
         for r in range(3):
             t = w.op[par, r]
             for c in range(3):
@@ -331,40 +305,60 @@ def _kinematics(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> No
                                  + w.oR[par, r, 2] * R[2, c])
                 t += w.oR[par, r, c] * p[c]
             w.op[i, r] = t
-        vel = w.vel[i]
-        for r in range(6):
-            vel[r] = 0.0
-            sv[r] = 0.0
-        _to_child(X, w.vel[par], vel)
+        # spatial velocity X v_parent + S q̇
         off = 0 if m.prismatic[i] else 3
+        for r in range(6):
+            sv[r] = 0.0
         for r in range(3):
-            sv[off + r] = ax[r] * v[k]
-            vel[off + r] += sv[off + r]
-        _motion_cross(vel, sv, w.acc[i])
-        inertia = m.inertia[i]
+            sv[off + r] = m.axis[i, r] * v[k]
+        for r in range(6):  # X[s, c] = 0 for s >= 3 > c
+            t = 0.0
+            for c in range(0 if r < 3 else 3, 6):
+                t += w.X[i, r, c] * w.vel[par, c]
+            w.vel[i, r] = t
+        for r in range(3):
+            w.vel[i, off + r] += sv[off + r]
+        a0, a1, a2 = w.vel[i, 0], w.vel[i, 1], w.vel[i, 2]
+        a3, a4, a5 = w.vel[i, 3], w.vel[i, 4], w.vel[i, 5]
+        # velocity-product acceleration v × (S q̇), motions [v; ω]
+        w.acc[i, 0] = a4 * sv[2] - a5 * sv[1] + a1 * sv[5] - a2 * sv[4]
+        w.acc[i, 1] = a5 * sv[0] - a3 * sv[2] + a2 * sv[3] - a0 * sv[5]
+        w.acc[i, 2] = a3 * sv[1] - a4 * sv[0] + a0 * sv[4] - a1 * sv[3]
+        w.acc[i, 3] = a4 * sv[5] - a5 * sv[4]
+        w.acc[i, 4] = a5 * sv[3] - a3 * sv[5]
+        w.acc[i, 5] = a3 * sv[4] - a4 * sv[3]
         for r in range(6):
             t = 0.0
             for c in range(6):
-                w.Ia[i, r, c] = inertia[r, c]
-                t += inertia[r, c] * vel[c]
+                w.Ia[i, r, c] = m.inertia[i, r, c]
+                t += m.inertia[i, r, c] * w.vel[i, c]
             iv[r] = t
-        _force_cross(vel, iv, w.pA[i])
+        # bias force v ×* (I v), forces [f; n]: [ω×f; ω×n + v×f]
+        w.pA[i, 0] = a4 * iv[2] - a5 * iv[1]
+        w.pA[i, 1] = a5 * iv[0] - a3 * iv[2]
+        w.pA[i, 2] = a3 * iv[1] - a4 * iv[0]
+        w.pA[i, 3] = a4 * iv[5] - a5 * iv[4] + a1 * iv[2] - a2 * iv[1]
+        w.pA[i, 4] = a5 * iv[3] - a3 * iv[5] + a2 * iv[0] - a0 * iv[2]
+        w.pA[i, 5] = a3 * iv[4] - a4 * iv[3] + a0 * iv[1] - a1 * iv[0]
 
 
 @njit(**_INLINE)
 def _ee_state(m: FastPlantModel, w: _Work) -> None:
     """World position and linear velocity of the end-effector frame origin into ``w.ee``."""
     j, pf = m.ee_joint, m.ee_translation
-    vel, lin = w.vel[j], w.vec[3]
-    lin[0] = vel[0] + vel[4] * pf[2] - vel[5] * pf[1]
-    lin[1] = vel[1] + vel[5] * pf[0] - vel[3] * pf[2]
-    lin[2] = vel[2] + vel[3] * pf[1] - vel[4] * pf[0]
+    lin0 = w.vel[j, 0] + w.vel[j, 4] * pf[2] - w.vel[j, 5] * pf[1]
+    lin1 = w.vel[j, 1] + w.vel[j, 5] * pf[0] - w.vel[j, 3] * pf[2]
+    lin2 = w.vel[j, 2] + w.vel[j, 3] * pf[1] - w.vel[j, 4] * pf[0]
     for r in range(3):
-        w.ee[0, r] = w.op[j, r]
-        w.ee[1, r] = 0.0
+        t = w.op[j, r]
         for c in range(3):
-            w.ee[0, r] += w.oR[j, r, c] * pf[c]
-            w.ee[1, r] += w.oR[j, r, c] * lin[c]
+            t += w.oR[j, r, c] * pf[c]
+        w.ee[0, r] = t
+        t = 0.0
+        t += w.oR[j, r, 0] * lin0
+        t += w.oR[j, r, 1] * lin1
+        t += w.oR[j, r, 2] * lin2
+        w.ee[1, r] = t
 
 
 @njit(**_INLINE)
@@ -389,105 +383,168 @@ def _dynamics(m: FastPlantModel, tau: np.ndarray, w: _Work, qdd: np.ndarray) -> 
     """ABA passes 2 (articulated inertias, backward) and 3 (accelerations, forward)."""
     nj = m.parents.shape[0]
     ia_a, t6, pa = w.mat[0], w.mat[1], w.vec[0]
+    # locals, not namedtuple fields, in the loops (each field access may cost a refcount)
+    parents, idx_v, prismatic, axis, armature = m.parents, m.idx_v, m.prismatic, m.axis, \
+        m.armature
+    Ia, U, X, pA, acc, Dinv, u = w.Ia, w.U, w.X, w.pA, w.acc, w.Dinv, w.u
     for i in range(nj - 1, 0, -1):
-        par, k, ax, off = m.parents[i], m.idx_v[i], m.axis[i], 0 if m.prismatic[i] else 3
-        Ia, U, pA, X = w.Ia[i], w.U[i], w.pA[i], w.X[i]
+        par, k, off = parents[i], idx_v[i], 0 if prismatic[i] else 3
+        x0, x1, x2 = axis[i, 0], axis[i, 1], axis[i, 2]
         for r in range(6):
-            U[r] = Ia[r, off] * ax[0] + Ia[r, off + 1] * ax[1] + Ia[r, off + 2] * ax[2]
-        d = ax[0] * U[off] + ax[1] * U[off + 1] + ax[2] * U[off + 2] + m.armature[k]
-        w.Dinv[i] = 1.0 / d
-        w.u[i] = tau[k] - (ax[0] * pA[off] + ax[1] * pA[off + 1] + ax[2] * pA[off + 2])
+            U[i, r] = Ia[i, r, off] * x0 + Ia[i, r, off + 1] * x1 + Ia[i, r, off + 2] * x2
+        d = x0 * U[i, off] + x1 * U[i, off + 1] + x2 * U[i, off + 2] + armature[k]
+        Dinv[i] = 1.0 / d
+        u[i] = tau[k] - (x0 * pA[i, off] + x1 * pA[i, off + 1] + x2 * pA[i, off + 2])
         if par == 0:
             continue
-        ud = w.u[i] * w.Dinv[i]
+        dinv = Dinv[i]
+        ud = u[i] * dinv
         for r in range(6):
             for c in range(6):
-                ia_a[r, c] = Ia[r, c] - U[r] * w.Dinv[i] * U[c]
+                ia_a[r, c] = Ia[i, r, c] - U[i, r] * dinv * U[i, c]
         for r in range(6):
-            t = pA[r] + U[r] * ud
+            t = pA[i, r] + U[i, r] * ud
             for c in range(6):
-                t += ia_a[r, c] * w.acc[i, c]
+                t += ia_a[r, c] * acc[i, c]
             pa[r] = t
         for r in range(6):  # t6 = Ia_a X (X[s, c] = 0 for s >= 3 > c)
             for c in range(6):
                 t = 0.0
                 for s in range(3 if c < 3 else 6):
-                    t += ia_a[r, s] * X[s, c]
+                    t += ia_a[r, s] * X[i, s, c]
                 t6[r, c] = t
         for r in range(6):  # Ia_par += Xᵀ Ia_a X (symmetric), pA_par += Xᵀ pa
             lo = 3 if r < 3 else 6
             for c in range(r, 6):
                 t = 0.0
                 for s in range(lo):
-                    t += X[s, r] * t6[s, c]
-                w.Ia[par, r, c] += t
+                    t += X[i, s, r] * t6[s, c]
+                Ia[par, r, c] += t
                 if c != r:
-                    w.Ia[par, c, r] += t
-            t = w.pA[par, r]
+                    Ia[par, c, r] += t
+            t = pA[par, r]
             for s in range(lo):
-                t += X[s, r] * pa[s]
-            w.pA[par, r] = t
+                t += X[i, s, r] * pa[s]
+            pA[par, r] = t
     for r in range(6):
-        w.acc[0, r] = -m.gravity[r]
+        acc[0, r] = -m.gravity[r]
     for i in range(1, nj):
-        k, ax, off = m.idx_v[i], m.axis[i], 0 if m.prismatic[i] else 3
-        a, U = w.acc[i], w.U[i]
-        _to_child(w.X[i], w.acc[m.parents[i]], a)
+        par, k, off = parents[i], idx_v[i], 0 if prismatic[i] else 3
+        for r in range(6):  # a = c + X a_parent (acc[i] holds the velocity product c)
+            t = acc[i, r]
+            for c in range(0 if r < 3 else 3, 6):
+                t += X[i, r, c] * acc[par, c]
+            acc[i, r] = t
         ua = 0.0
         for r in range(6):
-            ua += U[r] * a[r]
-        qdd[k] = w.Dinv[i] * (w.u[i] - ua)
+            ua += U[i, r] * acc[i, r]
+        qdd[k] = Dinv[i] * (u[i] - ua)
         for r in range(3):
-            a[off + r] += ax[r] * qdd[k]
+            acc[i, off + r] += axis[i, r] * qdd[k]
 
 
 @njit(**_INLINE)
 def _contact_wrench(
-    c: ContactParams, ee: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray,
+    c: ContactParams, ee: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray, j: int,
     out: np.ndarray,
 ) -> None:
-    """``out = F − d`` in world axes at the EE, ``F`` the wall force on the position axes."""
+    """``out = F − d`` in world axes at the EE, ``F`` the wall force on the position axes.
+
+    ``xe``, ``xe_dot`` and ``d`` are grids (a row per sample time); row ``j`` is used.
+    """
     npos = c.axes.shape[0]
     for r in range(6):
         out[r] = 0.0
     if c.kind == _SPRING_WALL:
         for k in range(npos):
             x, xdot = ee[0, c.axes[k]], ee[1, c.axes[k]]
-            gap = xe[k] - x
+            gap = xe[j, k] - x
             f = c.stiffness[k] * gap
             if c.damped:
-                f -= c.damping[k] * (xdot - xe_dot[k])
+                f -= c.damping[k] * (xdot - xe_dot[j, k])
             if c.unilateral and not (c.direction[k] * gap < 0.0 and c.direction[k] * f < 0.0):
                 f = 0.0  # a unilateral wall pushes only where penetrated, never pulls
             out[c.axes[k]] = f
     elif c.kind == _PLANE_WALL:
         depth = rate = 0.0
         for k in range(npos):
-            depth += c.normal[k] * (xe[k] - ee[0, c.axes[k]])
-            rate += c.normal[k] * (xe_dot[k] - ee[1, c.axes[k]])
+            depth += c.normal[k] * (xe[j, k] - ee[0, c.axes[k]])
+            rate += c.normal[k] * (xe_dot[j, k] - ee[1, c.axes[k]])
         mag = c.plane_stiffness * depth + c.plane_damping * rate
         if c.unilateral:
             mag = max(mag, 0.0) if depth > 0.0 else 0.0
         for k in range(npos):
             out[c.axes[k]] = mag * c.normal[k]
     for k in range(npos):
-        out[c.axes[k]] -= d[k]
+        out[c.axes[k]] -= d[j, k]
     if c.orientation:
         for r in range(3):
-            out[3 + r] = -d[npos + r]
+            out[3 + r] = -d[j, npos + r]
+
+
+@njit(**_INLINE)
+def stage_body(
+    m: FastPlantModel, c: ContactParams, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+    xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray, j: int, w: _Work, qdd: np.ndarray,
+) -> None:
+    """``q̈`` under ``τ + J_taskᵀ(F_e − d)`` into ``qdd``, the grids' row ``j`` (inlined).
+
+    Each kernel calls it from one place (a loop over the integrator stages): every inlined copy
+    costs numba several seconds of compile time, a call instead ~0.3 µs per stage.
+    """
+    _kinematics(m, q, v, w)
+    _ee_state(m, w)
+    _contact_wrench(c, w.ee, xe, xe_dot, d, j, w.wrench)
+    _apply_wrench(m, w)
+    _dynamics(m, tau, w, qdd)
+
+
+@njit(**_INLINE)
+def rk_stage_state(
+    stage: int, dt: float, q: np.ndarray, v: np.ndarray, s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The state at which RK4 stage ``stage`` (0–3) is evaluated, and its half-step offset.
+
+    ``s`` holds ``q2, v2, q3, v3, q4, v4, a1, a2, a3, a4`` in its rows; stages 1–3 are
+    written there from the previous stages' accelerations.
+    """
+    nv = q.shape[0]
+    if stage == 0:
+        return q, v, 0
+    h = 0.5 * dt if stage < 3 else dt
+    qp, vp = (v, s[6]) if stage == 1 else ((s[1], s[7]) if stage == 2 else (s[3], s[8]))
+    qs, vs = s[2 * stage - 2], s[2 * stage - 1]
+    for k in range(nv):
+        qs[k], vs[k] = q[k] + h * qp[k], v[k] + h * vp[k]
+    return qs, vs, 1 if stage < 3 else 2
+
+
+@njit(**_INLINE)
+def integrate_step(
+    integrator: int, dt: float, q: np.ndarray, v: np.ndarray, s: np.ndarray
+) -> None:
+    """Combine the stage accelerations ``s[6:]`` into the new ``(q, v)``, in place."""
+    nv = q.shape[0]
+    if integrator == 0:  # RK4
+        h6 = dt / 6.0
+        v2, v3, v4, a1, a2, a3, a4 = s[1], s[3], s[5], s[6], s[7], s[8], s[9]
+        for k in range(nv):
+            q[k] = q[k] + h6 * (v[k] + 2.0 * v2[k] + 2.0 * v3[k] + v4[k])
+            v[k] = v[k] + h6 * (a1[k] + 2.0 * a2[k] + 2.0 * a3[k] + a4[k])
+    elif integrator == 1:  # semi-implicit Euler
+        for k in range(nv):
+            v[k] = v[k] + dt * s[6, k]
+            q[k] = q[k] + dt * v[k]
+    else:  # explicit Euler
+        for k in range(nv):
+            q[k], v[k] = q[k] + dt * v[k], v[k] + dt * s[6, k]
 
 
 @njit(**_JIT)
-def _stage(
-    m: FastPlantModel, c: ContactParams, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-    xe: np.ndarray, xe_dot: np.ndarray, d: np.ndarray, w: _Work, qdd: np.ndarray,
-) -> None:
-    """``q̈`` under ``τ + J_taskᵀ(F_e − d)`` into ``qdd`` (``xe``, ``xe_dot``, ``d``: one sample)."""
+def kinematics_body(m: FastPlantModel, q: np.ndarray, v: np.ndarray, w: _Work) -> None:
+    """ABA pass 1 and the end-effector state (``w.ee``) only: the measurement of a sample."""
     _kinematics(m, q, v, w)
     _ee_state(m, w)
-    _contact_wrench(c, w.ee, xe, xe_dot, d, w.wrench)
-    _apply_wrench(m, w)
-    _dynamics(m, tau, w, qdd)
 
 
 @njit(**_JIT)
@@ -517,7 +574,8 @@ def aba_ext(
                          zeros, 0.0, 0.0)
     w = _work(m.parents.shape[0])
     qdd = np.zeros(q.shape[0])
-    _stage(m, pose, q, v, tau, zeros, zeros, -wrench, w, qdd)
+    grid = np.zeros((1, 3))
+    stage_body(m, pose, q, v, tau, grid, grid, -wrench.reshape((1, 6)), 0, w, qdd)
     p_ee, v_ee = np.zeros(3), np.zeros(3)
     for r in range(3):
         p_ee[r], v_ee[r] = w.ee[0, r], w.ee[1, r]
@@ -551,36 +609,50 @@ def fast_advance(
     nv = q0.shape[0]
     w = _work(m.parents.shape[0])
     s = np.zeros((10, nv))  # stage states and accelerations
-    q, v = np.zeros(nv), np.zeros(nv)
-    for k in range(nv):
-        q[k], v[k] = q0[k], v0[k]
-    q2, v2, q3, v3, q4, v4, a1, a2, a3, a4 = s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], \
-        s[8], s[9]
-    h2, h6 = 0.5 * dt, dt / 6.0
-    for i in range(n):
-        j = 2 * i
-        _stage(m, c, q, v, tau, xe[j], xe_dot[j], d_x[j], w, a1)
-        if integrator == 0:  # RK4, stages at t, t + dt/2 (twice), t + dt
-            for k in range(nv):
-                q2[k], v2[k] = q[k] + h2 * v[k], v[k] + h2 * a1[k]
-            _stage(m, c, q2, v2, tau, xe[j + 1], xe_dot[j + 1], d_x[j + 1], w, a2)
-            for k in range(nv):
-                q3[k], v3[k] = q[k] + h2 * v2[k], v[k] + h2 * a2[k]
-            _stage(m, c, q3, v3, tau, xe[j + 1], xe_dot[j + 1], d_x[j + 1], w, a3)
-            for k in range(nv):
-                q4[k], v4[k] = q[k] + dt * v3[k], v[k] + dt * a3[k]
-            _stage(m, c, q4, v4, tau, xe[j + 2], xe_dot[j + 2], d_x[j + 2], w, a4)
-            for k in range(nv):
-                q[k] = q[k] + h6 * (v[k] + 2.0 * v2[k] + 2.0 * v3[k] + v4[k])
-                v[k] = v[k] + h6 * (a1[k] + 2.0 * a2[k] + 2.0 * a3[k] + a4[k])
-        elif integrator == 1:  # semi-implicit Euler
-            for k in range(nv):
-                v[k] = v[k] + dt * a1[k]
-                q[k] = q[k] + dt * v[k]
-        else:  # explicit Euler
-            for k in range(nv):
-                q[k], v[k] = q[k] + dt * v[k], v[k] + dt * a1[k]
+    q, v = q0.copy(), v0.copy()
+    _advance(m, c, q, v, tau, n, dt, integrator, xe, xe_dot, d_x, w, s)
     return q, v
+
+
+@njit(**_JIT)
+def _advance(m, c, q, v, tau, n, dt, integrator, xe, xe_dot, d_x, w,
+             s):  # noqa: ANN001, ANN202 - the loop of fast_advance, on borrowed views
+    """The steps of :func:`fast_advance`, ``(q, v)`` in place (all arguments borrowed)."""
+    m, c, w = borrow_model(m), borrow_contact(c), borrow_work(w)
+    q, v, tau, s = borrowed(q), borrowed(v), borrowed(tau), borrowed(s)
+    xe, xe_dot, d_x = borrowed(xe), borrowed(xe_dot), borrowed(d_x)
+    n_stages = 4 if integrator == 0 else 1
+    for i in range(n):
+        for stage in range(n_stages):  # one call site: the ABA is inlined once
+            qs, vs, half = rk_stage_state(stage, dt, q, v, s)
+            stage_body(m, c, qs, vs, tau, xe, xe_dot, d_x, 2 * i + half, w, s[6 + stage])
+        integrate_step(integrator, dt, q, v, s)
+
+
+@njit(**_INLINE)
+def borrow_model(m: FastPlantModel) -> FastPlantModel:
+    """``m`` with borrowed arrays (:mod:`rtdic.borrow`)."""
+    return FastPlantModel(borrowed(m.parents), borrowed(m.prismatic), borrowed(m.idx_v),
+                          borrowed(m.axis), borrowed(m.rotation), borrowed(m.translation),
+                          borrowed(m.inertia), borrowed(m.armature), borrowed(m.gravity),
+                          m.ee_joint, borrowed(m.ee_translation))
+
+
+@njit(**_INLINE)
+def borrow_contact(c: ContactParams) -> ContactParams:
+    """``c`` with borrowed arrays."""
+    return ContactParams(c.kind, borrowed(c.axes), c.orientation, borrowed(c.stiffness),
+                         borrowed(c.damping), borrowed(c.direction), c.damped, c.unilateral,
+                         borrowed(c.normal), c.plane_stiffness, c.plane_damping)
+
+
+@njit(**_INLINE)
+def borrow_work(w: _Work) -> _Work:
+    """``w`` with borrowed arrays."""
+    return _Work(borrowed(w.X), borrowed(w.oR), borrowed(w.op), borrowed(w.vel),
+                 borrowed(w.acc), borrowed(w.pA), borrowed(w.Ia), borrowed(w.U),
+                 borrowed(w.Dinv), borrowed(w.u), borrowed(w.mat), borrowed(w.vec),
+                 borrowed(w.ee), borrowed(w.wrench))
 
 
 # ------------------------------------------------------------------------------ Python facade

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from rtdic import fastloop
 from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
 from rtdic.environment import Disturbance, Environment
@@ -157,6 +158,11 @@ class Plant:
         """Whether :meth:`advance` uses the compiled plant of :mod:`rtdic.fastplant`."""
         return self._fast is not None
 
+    @property
+    def fast_plant(self) -> FastPlant | None:
+        """The compiled plant, or ``None`` on the Python/Pinocchio path."""
+        return self._fast
+
     def exogenous(self, t: float, n: int) -> Exogenous:
         """Wall and disturbance samples at ``t + j dt/2``, ``j = 0 … 2n``."""
         ts = t + 0.5 * self.settings.dt * np.arange(2 * n + 1)
@@ -276,8 +282,13 @@ def simulate(
     v0: np.ndarray,
     *,
     progress: Callable[[float], None] | None = None,
+    reference: bool = False,
 ) -> RunLog:
     """Run ``controller`` on ``plant`` for ``duration`` seconds and log every control sample.
+
+    By default the loop between controller steps is compiled (:mod:`rtdic.fastloop`) when the
+    plant is (``plant.fast``); ``reference=True`` runs the plain per-sample Python loop below,
+    which gives the same trajectories to rounding.
 
     Args:
         plant: the simulated robot and its environment.
@@ -288,6 +299,7 @@ def simulate(
         q0: initial configuration.
         v0: initial velocity.
         progress: called with the fraction done, about 100 times.
+        reference: run the plain Python loop (the reference of the compiled one).
 
     Raises:
         ParameterError: when the control period is not a whole multiple of ``plant.dt``.
@@ -309,6 +321,14 @@ def simulate(
     redundant = robot.is_redundant
     if redundant:
         shapes["nullspace_drift"] = ()
+    if not reference and fastloop.supported(plant, shapes):
+        q, v = np.array(q0, float), np.array(v0, float)
+        controller.reset(q, v)
+        start = time.perf_counter()
+        arrays, diverged, reason = fastloop.run(
+            plant, controller, trajectory, impedance, n_samples, n_sub, q, v, shapes, progress
+        )
+        return RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start)
     arrays = {k: np.full((n_samples, *s), np.nan) for k, s in shapes.items()}
     rng = np.random.default_rng(plant.settings.seed)
     noise = plant.settings.force_noise_std

@@ -148,3 +148,11 @@ class TaskTrajectory:
             np.concatenate([xdd, z]),
             self.rotation,
         )
+
+    def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``x, ẋ, ẍ`` of :meth:`sample` at each time of ``ts``, each ``(len(ts), m)``."""
+        x, xd, xdd = self.path.sample_many(ts)
+        if not self.task.orientation:
+            return x, xd, xdd
+        z = np.zeros((x.shape[0], 3))
+        return np.hstack([x, z + self._rot_log]), np.hstack([xd, z]), np.hstack([xdd, z])

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
+from rtdic.borrow import borrowed
 from rtdic.dense import spd_solve
 
 # rows of the float state array ``st``
@@ -30,38 +31,71 @@ PERIOD, DELAY, HAS_STA, POSITION_EST, BETA, G01, G02, G11, G12, EPS, REDUNDANT, 
 N_CFG = 14
 
 
+_EPS = float(np.finfo(float).eps)
+_PREC = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
+
+
 @njit(cache=True)
 def log3(R: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Rotation vector of ``R`` (the inverse of Rodrigues' formula), written to ``out``."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    c = 0.5 * (tr - 1.0)
-    c = min(1.0, max(-1.0, c))
-    theta = math.acos(c)
-    w0 = R[2, 1] - R[1, 2]
-    w1 = R[0, 2] - R[2, 0]
-    w2 = R[1, 0] - R[0, 1]
-    if theta < 1e-4:
-        k = 0.5 + theta * theta / 12.0
-    elif theta > math.pi - 1e-6:
-        # near π: axis from the diagonal of (R + I)/2
-        k = 0.0
+    """Rotation vector of ``R`` into ``out``: Pinocchio's ``log3``, step for step.
+
+    As ``pinocchio::log3_impl`` (Pinocchio 3–4): ``R`` is re-orthonormalised, the nominal branch
+    is ``θ / sin θ · unskew(R)`` (a series near θ = 0) and, within ``ε^(1/3)`` of θ = π, the
+    axis comes from the largest diagonal entry (a quaternion-like formula), so that the
+    compiled controllers and simulator log the same orientation as :func:`pinocchio.log3`.
+    """
+    n0 = math.sqrt(R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0] + R[2, 0] * R[2, 0])
+    n1 = math.sqrt(R[0, 1] * R[0, 1] + R[1, 1] * R[1, 1] + R[2, 1] * R[2, 1])
+    Rn = np.empty((3, 3))
+    for i in range(3):
+        Rn[i, 0] = R[i, 0] / n0
+        Rn[i, 1] = R[i, 1] / n1
+    Rn[0, 2] = Rn[1, 0] * Rn[2, 1] - Rn[2, 0] * Rn[1, 1]  # col2 = col0 × col1
+    Rn[1, 2] = Rn[2, 0] * Rn[0, 1] - Rn[0, 0] * Rn[2, 1]
+    Rn[2, 2] = Rn[0, 0] * Rn[1, 1] - Rn[1, 0] * Rn[0, 1]
+    Rn[0, 0] = Rn[1, 1] * Rn[2, 2] - Rn[2, 1] * Rn[1, 2]  # col0 = col1 × col2
+    Rn[1, 0] = Rn[2, 1] * Rn[0, 2] - Rn[0, 1] * Rn[2, 2]
+    Rn[2, 0] = Rn[0, 1] * Rn[1, 2] - Rn[1, 1] * Rn[0, 2]
+    tr = Rn[0, 0] + Rn[1, 1] + Rn[2, 2]
+    cos_value = (tr - 1.0) / 2.0
+    if cos_value < -1.0 + _PREC:  # θ near π
+        v0, v1, v2 = 2.0 * Rn[0, 0] - tr + 1.0, 2.0 * Rn[1, 1] - tr + 1.0, 2.0 * Rn[2, 2] - tr + 1.0
+        if v0 >= v1:
+            i0, val = (0, v0) if v0 >= v2 else (2, v2)
+        else:
+            i0, val = (1, v1) if v1 >= v2 else (2, v2)
+        i1, i2 = (i0 + 1) % 3, (i0 + 2) % 3
+        s = math.sqrt(val + _EPS + _EPS * _EPS) * (1.0 if Rn[i2, i1] >= Rn[i1, i2] else -1.0)
+        out[i0] = s / 2.0
+        out[i1] = 1.0 / (2.0 * s) * (Rn[i1, i0] + Rn[i0, i1])
+        out[i2] = 1.0 / (2.0 * s) * (Rn[i2, i0] + Rn[i0, i2])
+        w = 1.0 / (2.0 * s) * (Rn[i2, i1] - Rn[i1, i2])
+        norm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
+        angle = 2.0 * math.atan2(norm, w)
         for i in range(3):
-            out[i] = math.sqrt(max(0.0, (R[i, i] - c) / (1.0 - c))) * theta
-        if w0 < 0.0:
-            out[0] = -out[0]
-        if w1 < 0.0:
-            out[1] = -out[1]
-        if w2 < 0.0:
-            out[2] = -out[2]
+            out[i] = angle * (out[i] / norm)
         return
+    acos_expansion = math.sqrt(2.0 * (1.0 - cos_value) + _EPS * _EPS)
+    if tr > 3.0 - _PREC:
+        theta = acos_expansion
+    elif tr >= -1.0 + _PREC:
+        theta = math.acos(cos_value)
     else:
-        k = theta / (2.0 * math.sin(theta))
-    out[0] = k * w0
-    out[1] = k * w1
-    out[2] = k * w2
+        theta = math.pi - acos_expansion
+    a0 = 0.5 * (Rn[2, 1] - Rn[1, 2])
+    a1 = 0.5 * (Rn[0, 2] - Rn[2, 0])
+    a2 = 0.5 * (Rn[1, 0] - Rn[0, 1])
+    if theta >= _PREC:
+        t = theta / math.sin(theta)
+    else:
+        nsq = a0 * a0 + a1 * a1 + a2 * a2
+        t = 1.0 + nsq / 6.0 + nsq * nsq * 3.0 / 40.0
+    out[0] = t * a0
+    out[1] = t * a1
+    out[2] = t * a2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
     J6, rows, p, R, v, q, f_e, xr, xrd, xrdd, Rd, axes, orient,
     st, ist, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, posture, prev_p, prev_R, tau,
@@ -86,8 +120,8 @@ def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
         for i in range(3):
             for j in range(3):
                 acc = 0.0
-                for l in range(3):
-                    acc += Rd[i, l] * R[j, l]
+                for c in range(3):
+                    acc += Rd[i, c] * R[j, c]
                 RdRt[i, j] = acc
         log3(RdRt, rot)
         for i in range(3):
@@ -130,8 +164,8 @@ def tde_step(  # noqa: PLR0913 - a flat signature keeps numba's dispatch cheap
                 for i in range(3):
                     for j in range(3):
                         acc = 0.0
-                        for l in range(3):
-                            acc += R[i, l] * prev_R[j, l]
+                        for c in range(3):
+                            acc += R[i, c] * prev_R[j, c]
                         RRt[i, j] = acc
                 log3(RRt, rot)
                 for i in range(3):
@@ -262,12 +296,16 @@ def packed_sizes(m: int, nv: int, npos: int, d: int) -> tuple[list[tuple[str, tu
 
 
 @njit(cache=True)
-def tde_step_packed(J6, p, R, v, q, f_e, xr, xrd, xrdd, Rd, W, I, meta, tau):  # pragma: no cover
-    """:func:`tde_step` with its state in one float buffer ``W`` and one int buffer ``I``.
+def tde_step_packed(J6, p, R, v, q, f_e, xr, xrd, xrdd, Rd, W, iw, meta, tau):  # pragma: no cover
+    """:func:`tde_step` with its state in one float buffer ``W`` and one int buffer ``iw``.
 
     ``p`` and ``R`` are the end-effector frame's world position and rotation (read, not kept:
     they may be views of Pinocchio's ``Data``).
     """
+    W, iw, J6, p, R, v, q = borrowed(W), borrowed(iw), borrowed(J6), borrowed(p), borrowed(R), \
+        borrowed(v), borrowed(q)
+    f_e, xr, xrd, xrdd, Rd, tau = borrowed(f_e), borrowed(xr), borrowed(xrd), borrowed(xrdd), \
+        borrowed(Rd), borrowed(tau)
     m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
     o = 0
     st = W[o:o + N_ROWS * m].reshape((N_ROWS, m))
@@ -291,8 +329,8 @@ def tde_step_packed(J6, p, R, v, q, f_e, xr, xrd, xrdd, Rd, W, I, meta, tau):  #
     prev_p = W[o:o + 3]
     o += 3
     prev_R = W[o:o + 9].reshape((3, 3))
-    ist = I[I_IST:I_IST + 7]
-    rows = I[I_ROWS:I_ROWS + m]
-    axes = I[I_ROWS + m:I_ROWS + m + npos]
+    ist = iw[I_IST:I_IST + 7]
+    rows = iw[I_ROWS:I_ROWS + m]
+    axes = iw[I_ROWS + m:I_ROWS + m + npos]
     tde_step(J6, rows, p, R, v, q, f_e, xr, xrd, xrdd, Rd, axes, meta[META_ORIENT] == 1,
              st, ist, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, posture, prev_p, prev_R, tau)
