@@ -13,6 +13,7 @@ never let a borrowed view escape (return it or store it): it does not keep its m
 from __future__ import annotations
 
 from numba import types
+from numba.core import cgutils
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
@@ -54,3 +55,36 @@ def borrowed_readonly(typingctx, arr):  # type: ignore[no-untyped-def]  # noqa: 
         return out._getvalue()
 
     return arr.copy(readonly=True)(arr), codegen
+
+
+@intrinsic
+def block(typingctx, buf, offset, shape):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN201
+    """The C-contiguous view ``buf[offset : offset + prod(shape)].reshape(shape)``, borrowed.
+
+    For packed buffers: the same view as slicing and reshaping, without their run-time checks
+    (``buf`` must be a 1-D contiguous array long enough; nothing is checked).
+    """
+    if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"
+            and isinstance(shape, types.BaseTuple) and isinstance(offset, types.Integer)):
+        return None
+    ndim = len(shape)
+    ret = types.Array(buf.dtype, ndim, "C", readonly=not buf.mutable)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        src = make_array(signature.args[0])(context, builder, value=args[0])
+        off = context.cast(builder, args[1], signature.args[1], types.intp)
+        dims = [context.cast(builder, d, t, types.intp)
+                for d, t in zip(cgutils.unpack_tuple(builder, args[2], ndim),
+                                signature.args[2], strict=True)]
+        strides, stride = [], src.itemsize
+        for d in reversed(dims):
+            strides.insert(0, stride)
+            stride = builder.mul(stride, d)
+        out = make_array(signature.return_type)(context, builder)
+        populate_array(out, data=builder.gep(src.data, [off]),
+                       shape=cgutils.pack_array(builder, dims),
+                       strides=cgutils.pack_array(builder, strides), itemsize=src.itemsize,
+                       meminfo=None)
+        return out._getvalue()
+
+    return ret(buf, offset, shape), codegen

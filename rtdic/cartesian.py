@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from rtdic.borrow import borrowed
 from rtdic.dense import spd_inverse, symmetric_eigenvalues
 from rtdic.errors import SingularityError
 
@@ -253,6 +254,11 @@ def _cartesian_kernel(M_upper, Minv_upper, C_in, g_in, J6, Jdot6, rows, q, v,
     for a non-finite ``q`` or ``v`` and above ``cond_limit`` (or NaN) for a singular task, and
     then the task-space arrays are NaN.
     """
+    # the caller keeps every argument alive: views without reference counts (rtdic.borrow)
+    M_upper, Minv_upper, C_in, g_in = borrowed(M_upper), borrowed(Minv_upper), \
+        borrowed(C_in), borrowed(g_in)
+    J6, Jdot6, rows, q, v = borrowed(J6), borrowed(Jdot6), borrowed(rows), borrowed(q), \
+        borrowed(v)
     n, m = v.shape[0], rows.shape[0]
     finite = True
     for i in range(q.shape[0]):

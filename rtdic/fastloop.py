@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numba import njit
 
-from rtdic.borrow import borrowed, borrowed_readonly
+from rtdic.borrow import block, borrowed, borrowed_readonly
 from rtdic.controllers.kernel import log3
 from rtdic.dense import spd_solve
 from rtdic.errors import DimensionError
@@ -105,73 +105,58 @@ class _Loop(NamedTuple):
 
 @njit(**_INLINE)
 def _unpack(W: np.ndarray, iw: np.ndarray) -> _Loop:  # pragma: no cover - compiled
-    """Views of ``W`` and ``iw`` in the order :func:`_pack` wrote them (borrowed)."""
-    W, iw = borrowed(W), borrowed(iw)
+    """Views of ``W`` and ``iw`` in the order :func:`_pack` wrote them (borrowed blocks)."""
     nj, nv, nq, m, p = iw[_NJ], iw[_NV], iw[_NQ], iw[_M], iw[_NPOS]
     o = _NI
     # the model typed read-only, as FastPlantModel's own arrays: one compiled stage_body
-    parents = borrowed_readonly(iw[o : o + nj])
-    prismatic = borrowed_readonly(iw[o + nj : o + 2 * nj])
-    idx_v = borrowed_readonly(iw[o + 2 * nj : o + 3 * nj])
+    parents = borrowed_readonly(block(iw, o, (nj,)))
+    prismatic = borrowed_readonly(block(iw, o + nj, (nj,)))
+    idx_v = borrowed_readonly(block(iw, o + 2 * nj, (nj,)))
     o += 3 * nj
-    axes = iw[o : o + p]
-    rows = iw[o + p : o + p + m]
-    chain = iw[o + p + m : o + p + m + nj]
+    axes, rows, chain = block(iw, o, (p,)), block(iw, o + p, (m,)), block(iw, o + p + m, (nj,))
     o += p + m + nj
-    nf = len(FIELDS)
-    log = iw[o : o + 2 * nf].reshape((2, nf))
+    log = block(iw, o, (2, len(FIELDS)))
     f = 0
-    axis = borrowed_readonly(W[f : f + 3 * nj].reshape((nj, 3)))
-    f += 3 * nj
-    rotation = borrowed_readonly(W[f : f + 9 * nj].reshape((nj, 3, 3)))
-    f += 9 * nj
-    translation = borrowed_readonly(W[f : f + 3 * nj].reshape((nj, 3)))
-    f += 3 * nj
-    inertia = borrowed_readonly(W[f : f + 36 * nj].reshape((nj, 6, 6)))
-    f += 36 * nj
-    armature = borrowed_readonly(W[f : f + nv])
-    gravity = borrowed_readonly(W[f + nv : f + nv + 6])
-    ee_translation = borrowed_readonly(W[f + nv + 6 : f + nv + 9])
-    ee_rotation = W[f + nv + 9 : f + nv + 18].reshape((3, 3))
+    axis = borrowed_readonly(block(W, f, (nj, 3)))
+    rotation = borrowed_readonly(block(W, f + 3 * nj, (nj, 3, 3)))
+    translation = borrowed_readonly(block(W, f + 12 * nj, (nj, 3)))
+    inertia = borrowed_readonly(block(W, f + 15 * nj, (nj, 6, 6)))
+    f += 51 * nj
+    armature = borrowed_readonly(block(W, f, (nv,)))
+    gravity = borrowed_readonly(block(W, f + nv, (6,)))
+    ee_translation = borrowed_readonly(block(W, f + nv + 6, (3,)))
+    ee_rotation = block(W, f + nv + 9, (3, 3))
     f += nv + 18
     model = FastPlantModel(parents, prismatic, idx_v, axis, rotation, translation, inertia,
                            armature, gravity, iw[_EE_JOINT], ee_translation)
-    contact = ContactParams(iw[_KIND], axes, iw[_ORIENT] == 1, W[f : f + p], W[f + p : f + 2 * p],
-                            W[f + 2 * p : f + 3 * p], iw[_DAMPED] == 1, iw[_UNILATERAL] == 1,
-                            W[f + 3 * p : f + 3 * p + 3], W[f + 3 * p + 3], W[f + 3 * p + 4])
+    contact = ContactParams(iw[_KIND], axes, iw[_ORIENT] == 1, block(W, f, (p,)),
+                            block(W, f + p, (p,)), block(W, f + 2 * p, (p,)), iw[_DAMPED] == 1,
+                            iw[_UNILATERAL] == 1, block(W, f + 3 * p, (3,)), W[f + 3 * p + 3],
+                            W[f + 3 * p + 4])
     f += 3 * p + 5
-    scal = W[f : f + 4]
-    kp, kd, inv_mm = W[f + 4 : f + 4 + m], W[f + 4 + m : f + 4 + 2 * m], \
-        W[f + 4 + 2 * m : f + 4 + 3 * m]
+    scal = block(W, f, (4,))
+    kp, kd, inv_mm = block(W, f + 4, (m,)), block(W, f + 4 + m, (m,)), \
+        block(W, f + 4 + 2 * m, (m,))
     f += 4 + 3 * m
-    Rd = W[f : f + 9].reshape((3, 3))
-    q0 = W[f + 9 : f + 9 + nq]
+    Rd, q0 = block(W, f, (3, 3)), block(W, f + 9, (nq,))
     f += 9 + nq
-    s_int, eta_prev = W[f : f + m], W[f + m : f + 2 * m]
-    e_id, ed_id = W[f + 2 * m : f + 3 * m], W[f + 3 * m : f + 4 * m]
+    s_int, eta_prev = block(W, f, (m,)), block(W, f + m, (m,))
+    e_id, ed_id = block(W, f + 2 * m, (m,)), block(W, f + 3 * m, (m,))
     f += 4 * m
     work = _Work(
-        W[f : f + 36 * nj].reshape((nj, 6, 6)), W[f + 36 * nj : f + 45 * nj].reshape((nj, 3, 3)),
-        W[f + 45 * nj : f + 48 * nj].reshape((nj, 3)),
-        W[f + 48 * nj : f + 54 * nj].reshape((nj, 6)),
-        W[f + 54 * nj : f + 60 * nj].reshape((nj, 6)),
-        W[f + 60 * nj : f + 66 * nj].reshape((nj, 6)),
-        W[f + 66 * nj : f + 102 * nj].reshape((nj, 6, 6)),
-        W[f + 102 * nj : f + 108 * nj].reshape((nj, 6)), W[f + 108 * nj : f + 109 * nj],
-        W[f + 109 * nj : f + 110 * nj],
-        W[f + 110 * nj : f + 110 * nj + 108].reshape((3, 6, 6)),
-        W[f + 110 * nj + 108 : f + 110 * nj + 132].reshape((4, 6)),
-        W[f + 110 * nj + 132 : f + 110 * nj + 138].reshape((2, 3)),
-        W[f + 110 * nj + 138 : f + 110 * nj + 144],
+        block(W, f, (nj, 6, 6)), block(W, f + 36 * nj, (nj, 3, 3)), block(W, f + 45 * nj, (nj, 3)),
+        block(W, f + 48 * nj, (nj, 6)), block(W, f + 54 * nj, (nj, 6)),
+        block(W, f + 60 * nj, (nj, 6)), block(W, f + 66 * nj, (nj, 6, 6)),
+        block(W, f + 102 * nj, (nj, 6)), block(W, f + 108 * nj, (nj,)),
+        block(W, f + 109 * nj, (nj,)), block(W, f + 110 * nj, (3, 6, 6)),
+        block(W, f + 110 * nj + 108, (4, 6)), block(W, f + 110 * nj + 132, (2, 3)),
+        block(W, f + 110 * nj + 138, (6,)),
     )
     f += 110 * nj + 144
-    stages = W[f : f + 10 * nv].reshape((10, nv))
-    f += 10 * nv
-    tmp = W[f : f + 8 * m].reshape((8, m))
-    f += 8 * m
-    ee6 = W[f : f + 6].reshape((2, 3))
-    w6, acc6 = W[f + 6 : f + 12], W[f + 12 : f + 18]
-    rot3 = W[f + 18 : f + 36].reshape((2, 3, 3))
+    stages, tmp = block(W, f, (10, nv)), block(W, f + 10 * nv, (8, m))
+    f += 10 * nv + 8 * m
+    ee6, w6, acc6 = block(W, f, (2, 3)), block(W, f + 6, (6,)), block(W, f + 12, (6,))
+    rot3 = block(W, f + 18, (2, 3, 3))
     return _Loop(model, contact, work, ee_rotation, rows, chain, log, scal, kp, kd,
                  inv_mm, Rd, q0, s_int, eta_prev, e_id, ed_id, stages, tmp, ee6, w6, acc6, rot3)
 
@@ -182,7 +167,7 @@ def _float_size(nj: int, nv: int, nq: int, m: int, p: int) -> int:
         + (110 * nj + 144) + 10 * nv + 8 * m + 36
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:  # pragma: no cover
     """Row ``k`` of a log field (a view); ``log`` is :attr:`_Loop.log`."""
     o, w = log[0, field], log[1, field]
@@ -193,21 +178,18 @@ def _row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:  #
 def _grids(G: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
     """Wall location, its velocity and the disturbance on the half-step grid of sample ``i``.
 
-    ``G`` is ``(5, rows, 2n+1, m)``: wall, its velocity, disturbance, reference position, its
-    velocity (position blocks use the first ``p`` columns).
+    ``G`` is ``(6, rows, 2n+1, m)``: wall, its velocity, disturbance, reference position, its
+    velocity (position blocks use the first ``p`` columns), zeros (no disturbance).
     """
     return G[0, i], G[1, i], G[2, i]
 
 
 @njit(**_INLINE)
-def _task_force(lp: _Loop, iw: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray, j: int,
+def _task_force(lp: _Loop, iw: np.ndarray, G: np.ndarray, i: int, j: int,
                 out: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Contact force in task coordinates at the end-effector state in ``lp.ee6``."""
+    """Contact force in task coordinates at the end-effector state in ``lp.ee6``, grid ``j``."""
     m, p = iw[_M], iw[_NPOS]
-    zeros = lp.tmp[7:8]  # no disturbance: the force alone
-    for r in range(m):
-        zeros[0, r] = 0.0
-    _contact_wrench(lp.contact, lp.ee6, xe[j : j + 1], xe_dot[j : j + 1], zeros, 0, lp.w6)
+    _contact_wrench(lp.contact, lp.ee6, G[0, i], G[1, i], G[5, i], j, lp.w6)  # no disturbance
     for r in range(m):
         out[r] = lp.w6[lp.contact.axes[r]] if r < p else 0.0
 
@@ -250,8 +232,8 @@ def _measure_body(lp: _Loop, iw: np.ndarray, k: int, i: int, LOG: np.ndarray, G:
     for r in range(3):
         lp.ee6[0, r], lp.ee6[1, r] = w.ee[0, r], w.ee[1, r]
     fe, fm = _row(LOG, lp.log, _FE, k), _row(LOG, lp.log, _FM, k)
-    xe, xe_dot, d = _grids(G, i)
-    _task_force(lp, iw, xe, xe_dot, 0, fe)
+    xe, _, d = _grids(G, i)
+    _task_force(lp, iw, G, i, 0, fe)
     for r in range(m):  # the measured force: noise (pre-filled) + F_e, no measured moment
         fm[r] = fm[r] + fe[r] if r < p else 0.0
     dx, xe_log = _row(LOG, lp.log, _DX, k), _row(LOG, lp.log, _XE, k)
@@ -312,32 +294,33 @@ def _nullspace_drift(lp: _Loop, q: np.ndarray, nv: int, m: int) -> float:  # pra
 
 
 @njit(**_INLINE)
-def _ee_acceleration(lp: _Loop, out: np.ndarray) -> None:  # pragma: no cover - compiled
+def _ee_acceleration(mdl: FastPlantModel, oR: np.ndarray, op: np.ndarray, acc: np.ndarray,
+                     vel: np.ndarray, a: np.ndarray,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
     """World classical acceleration ``[p̈; ω̇]`` of the frame after a forward-dynamics pass.
 
-    ``work.acc`` then holds the spatial accelerations plus the transported ``−g`` of the root
-    (the ABA's gravity trick); adding ``X_{0→j} g`` back gives Pinocchio's ``data.a``, and the
-    classical acceleration of the frame origin ``p_f`` is ``a + α × p_f + ω × (v + ω × p_f)``.
+    ``acc`` (the ABA's ``work.acc``) then holds the spatial accelerations plus the transported
+    ``−g`` of the root (the ABA's gravity trick); adding ``X_{0→j} g`` back gives Pinocchio's
+    ``data.a``, and the classical acceleration of the frame origin ``p_f`` is
+    ``a + α × p_f + ω × (v + ω × p_f)``. ``a`` is scratch.
     """
-    mdl, w, a = lp.model, lp.work, lp.w6
     j, pf, g = mdl.ee_joint, mdl.ee_translation, mdl.gravity
-    gl0 = g[0] - (w.op[j, 1] * g[5] - w.op[j, 2] * g[4])  # linear part of g at the joint
-    gl1 = g[1] - (w.op[j, 2] * g[3] - w.op[j, 0] * g[5])
-    gl2 = g[2] - (w.op[j, 0] * g[4] - w.op[j, 1] * g[3])
+    gl0 = g[0] - (op[j, 1] * g[5] - op[j, 2] * g[4])  # linear part of g at the joint
+    gl1 = g[1] - (op[j, 2] * g[3] - op[j, 0] * g[5])
+    gl2 = g[2] - (op[j, 0] * g[4] - op[j, 1] * g[3])
     for r in range(3):
-        a[r] = w.acc[j, r] + w.oR[j, 0, r] * gl0 + w.oR[j, 1, r] * gl1 + w.oR[j, 2, r] * gl2
-        a[3 + r] = w.acc[j, 3 + r] + w.oR[j, 0, r] * g[3] + w.oR[j, 1, r] * g[4] \
-            + w.oR[j, 2, r] * g[5]
-    wx, wy, wz = w.vel[j, 3], w.vel[j, 4], w.vel[j, 5]
-    vp0 = w.vel[j, 0] + wy * pf[2] - wz * pf[1]
-    vp1 = w.vel[j, 1] + wz * pf[0] - wx * pf[2]
-    vp2 = w.vel[j, 2] + wx * pf[1] - wy * pf[0]
+        a[r] = acc[j, r] + oR[j, 0, r] * gl0 + oR[j, 1, r] * gl1 + oR[j, 2, r] * gl2
+        a[3 + r] = acc[j, 3 + r] + oR[j, 0, r] * g[3] + oR[j, 1, r] * g[4] + oR[j, 2, r] * g[5]
+    wx, wy, wz = vel[j, 3], vel[j, 4], vel[j, 5]
+    vp0 = vel[j, 0] + wy * pf[2] - wz * pf[1]
+    vp1 = vel[j, 1] + wz * pf[0] - wx * pf[2]
+    vp2 = vel[j, 2] + wx * pf[1] - wy * pf[0]
     ap0 = a[0] + a[4] * pf[2] - a[5] * pf[1] + wy * vp2 - wz * vp1
     ap1 = a[1] + a[5] * pf[0] - a[3] * pf[2] + wz * vp0 - wx * vp2
     ap2 = a[2] + a[3] * pf[1] - a[4] * pf[0] + wx * vp1 - wy * vp0
     for r in range(3):
-        out[r] = w.oR[j, r, 0] * ap0 + w.oR[j, r, 1] * ap1 + w.oR[j, r, 2] * ap2
-        out[3 + r] = w.oR[j, r, 0] * a[3] + w.oR[j, r, 1] * a[4] + w.oR[j, r, 2] * a[5]
+        out[r] = oR[j, r, 0] * ap0 + oR[j, r, 1] * ap1 + oR[j, r, 2] * ap2
+        out[3 + r] = oR[j, r, 0] * a[3] + oR[j, r, 1] * a[4] + oR[j, r, 2] * a[5]
 
 
 @njit(**_JIT)
@@ -379,7 +362,9 @@ def _interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np
             qs, vs, half = rk_stage_state(stage, dt, qn, vn, st)
             stage_body(mdl, c, qs, vs, tau, xe, xe_dot, d, 2 * step + half, w, st[6 + stage])
             if step == 0 and stage == 0:  # the pass at (q_k, v_k, τ_k): the true q̈(t_k)
-                _log_sample(lp, iw, k, i, tau, s, has_s, LOG, RF)
+                _ee_acceleration(mdl, w.oR, w.op, w.acc, w.vel, lp.w6, lp.acc6)
+                _log_sample(k, tau, s, has_s, RF[i, 1], lp.acc6, LOG, lp.log, lp.rows, lp.kp,
+                            lp.kd, lp.inv_mm, lp.s_int, lp.eta_prev, lp.scal[0])
         if not last:
             integrate_step(integrator, dt, qn, vn, st)
     if last:
@@ -395,48 +380,52 @@ def _interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np
     return OK
 
 
-@njit(**_JIT)
-def _log_sample(lp: _Loop, iw: np.ndarray, k: int, i: int, tau: np.ndarray, s: np.ndarray,
-                has_s: bool, LOG: np.ndarray, RF: np.ndarray) -> None:  # pragma: no cover
-    """``τ``, ``ẍ``, ``η`` (eq. 11), ``∫η dt`` and ``s`` of row ``k``, after the first stage."""
-    m, nv = iw[_M], iw[_NV]
-    _ee_acceleration(lp, lp.acc6)
-    xdd, eta = _row(LOG, lp.log, _XDD, k), _row(LOG, lp.log, _ETA, k)
-    e, ed, fe = _row(LOG, lp.log, _E, k), _row(LOG, lp.log, _EDOT, k), _row(LOG, lp.log, _FE, k)
+@njit(**_INLINE)
+def _log_sample(k: int, tau: np.ndarray, s: np.ndarray, has_s: bool, xdd_ref: np.ndarray,
+                acc6: np.ndarray, LOG: np.ndarray, log: np.ndarray, rows: np.ndarray,
+                kp: np.ndarray, kd: np.ndarray, inv_mm: np.ndarray, s_int: np.ndarray,
+                eta_prev: np.ndarray, T: float) -> None:  # pragma: no cover - compiled
+    """``τ``, ``ẍ``, ``η`` (eq. 11), ``∫η dt`` and ``s`` of row ``k``.
+
+    ``acc6`` is the frame's classical acceleration under ``τ_k``; plain arrays, see
+    :func:`_ideal_rhs`.
+    """
+    m, nv = rows.shape[0], tau.shape[0]
+    xdd, eta = _row(LOG, log, _XDD, k), _row(LOG, log, _ETA, k)
+    e, ed, fe = _row(LOG, log, _E, k), _row(LOG, log, _EDOT, k), _row(LOG, log, _FE, k)
     for r in range(m):
-        xdd[r] = lp.acc6[lp.rows[r]]
-        eta[r] = (RF[i, 1, r] - xdd[r]) + lp.kd[r] * ed[r] + lp.kp[r] * e[r] \
-            + lp.inv_mm[r] * fe[r]
+        xdd[r] = acc6[rows[r]]
+        eta[r] = (xdd_ref[r] - xdd[r]) + kd[r] * ed[r] + kp[r] * e[r] + inv_mm[r] * fe[r]
         if k > 0:
-            lp.s_int[r] += 0.5 * lp.scal[0] * (eta[r] + lp.eta_prev[r])
-        lp.eta_prev[r] = eta[r]
-    tr, sr = _row(LOG, lp.log, _TAU, k), _row(LOG, lp.log, _S, k)
+            s_int[r] += 0.5 * T * (eta[r] + eta_prev[r])
+        eta_prev[r] = eta[r]
+    tr, sr = _row(LOG, log, _TAU, k), _row(LOG, log, _S, k)
     for j in range(nv):
         tr[j] = tau[j]
     for r in range(m):
-        sr[r] = s[r] if has_s else lp.s_int[r]
+        sr[r] = s[r] if has_s else s_int[r]
 
 
 @njit(**_INLINE)
-def _ideal_rhs(lp: _Loop, iw: np.ndarray, G: np.ndarray, i: int, j: int, e: np.ndarray,
-               ed: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+def _ideal_rhs(kp: np.ndarray, kd: np.ndarray, inv_mm: np.ndarray, c: ContactParams,
+               wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray, ed: np.ndarray,
+               ee6: np.ndarray, w6: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``ë = −K_d ė − K_p e − M_m⁻¹ F_e(x_d − e, ẋ_d − ė)`` at grid point ``j``.
 
-    The wall acts on the position axes only.
+    The wall acts on the position axes only. (Plain arrays, not the whole :class:`_Loop`:
+    every inlined use of that large tuple costs a copy.)
     """
-    m, p = iw[_M], iw[_NPOS]
+    m, p = e.shape[0], c.axes.shape[0]
     for r in range(m):
-        out[r] = -lp.kd[r] * ed[r] - lp.kp[r] * e[r]
-    if iw[_HAS_WALL] == 0:
+        out[r] = -kd[r] * ed[r] - kp[r] * e[r]
+    if not wall:
         return
     for r in range(p):  # the ideal position and velocity x_d − e, ẋ_d − ė
-        lp.ee6[0, lp.contact.axes[r]] = G[3, i, j, r] - e[r]
-        lp.ee6[1, lp.contact.axes[r]] = G[4, i, j, r] - ed[r]
-    f = lp.tmp[5]
-    xe, xe_dot, _ = _grids(G, i)
-    _task_force(lp, iw, xe, xe_dot, j, f)
+        ee6[0, c.axes[r]] = G[3, i, j, r] - e[r]
+        ee6[1, c.axes[r]] = G[4, i, j, r] - ed[r]
+    _contact_wrench(c, ee6, G[0, i], G[1, i], G[5, i], j, w6)  # G[5]: no disturbance
     for r in range(p):
-        out[r] -= lp.inv_mm[r] * f[r]
+        out[r] -= inv_mm[r] * w6[c.axes[r]]
 
 
 @njit(**_JIT)
@@ -449,8 +438,10 @@ def _ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarra
     lp = _unpack(W, iw)
     iw, LOG, G = borrowed(iw), borrowed(LOG), borrowed(G)
     m, n, dt = iw[_M], iw[_NSUB], lp.scal[1]
-    e, ed = lp.e_id, lp.ed_id
-    a1, a2, a3, a4, ue, ued = lp.tmp[0], lp.tmp[1], lp.tmp[2], lp.tmp[3], lp.tmp[4], lp.tmp[6]
+    e, ed, tmp = lp.e_id, lp.ed_id, lp.tmp
+    a1, a2, a3, a4, ue, ued = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[6]
+    kp, kd, inv_mm, c, ee6, w6 = lp.kp, lp.kd, lp.inv_mm, lp.contact, lp.ee6, lp.w6
+    wall = iw[_HAS_WALL] == 1
     for k in range(k0, k1):
         i = k - k0
         eid, xid = _row(LOG, lp.log, _EID, k), _row(LOG, lp.log, _XID, k)
@@ -476,7 +467,8 @@ def _ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarra
                     for r in range(m):
                         ue[r] = e[r] + dt * (ed[r] + 0.5 * dt * a2[r])
                         ued[r] = ed[r] + dt * a3[r]
-                _ideal_rhs(lp, iw, G, i, 2 * step + (stage + 1) // 2, ue, ued, lp.tmp[stage])
+                _ideal_rhs(kp, kd, inv_mm, c, wall, G, i, 2 * step + (stage + 1) // 2, ue, ued,
+                           ee6, w6, tmp[stage])
             for r in range(m):
                 e[r] = e[r] + dt * ed[r] + dt * dt / 6.0 * (a1[r] + a2[r] + a3[r])
                 ed[r] = ed[r] + dt / 6.0 * (a1[r] + 2 * a2[r] + 2 * a3[r] + a4[r])
@@ -539,7 +531,7 @@ class _Chunks:
         self.filled = 0  # log rows of x_d and the noise written so far
 
     def make(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
-        """``G`` ``(5, rows, 2n+1, m)`` (see :func:`_grids`) and ``RF`` ``(rows, 2, m)``.
+        """``G`` ``(6, rows, 2n+1, m)`` (see :func:`_grids`) and ``RF`` ``(rows, 2, m)``.
 
         ``RF`` holds ``ẋ_d, ẍ_d``; the rows are samples ``k0 … k1`` (``k1`` included when it
         exists: the last interval measures it).
@@ -551,7 +543,7 @@ class _Chunks:
         t = ks * self.T
         ts = (t[:, None] + self.offsets[None, :]).ravel()
         rows, stride = k_end - k0, 2 * self.n_sub + 1
-        G = np.zeros((5, rows, stride, m))
+        G = np.zeros((6, rows, stride, m))
         loc = plant.environment.location
         if loc is not None:
             xe, xe_dot, _ = loc.sample_many(ts)
@@ -626,19 +618,20 @@ def run(
     lp_e, lp_ed = _state_views(W, iw)
     lp_e[:], lp_ed[:] = arrays["e"][0], arrays["e_dot"][0]
     _ideal_chunk(k0, k1, W, iw, LOG, G)
-    rotation, vshape = trajectory.rotation, (nv,)
+    rotation, vshape, sshape = trajectory.rotation, (nv,), (m,)
+    XDV, XDA = RF[:, 0], RF[:, 1]
     step, every = controller.step, max(1, n_samples // 100)
     diverged, reason, k_done = False, "", -1
     for k in range(n_samples):
         if k == k1:
             k0, k1 = k1, min(k1 + CHUNK, n_samples)
             G, RF = chunks.make(k0, k1)
+            XDV, XDA = RF[:, 0], RF[:, 1]
             _ideal_chunk(k0, k1, W, iw, LOG, G)
         i = k - k0
         t = k * T
-        rf = RF[i]
         try:
-            tau = step(t, Q[k], V[k], FM[k], Reference(XD[k], rf[0], rf[1], rotation))
+            tau = step(t, Q[k], V[k], FM[k], Reference(XD[k], XDV[i], XDA[i], rotation))
         except ArithmeticError as err:  # e.g. a singular Cartesian model
             diverged, reason = True, f"t = {t:.4f} s: controller failed: {err}"
             break
@@ -648,8 +641,8 @@ def run(
         if s is None:
             code = _interval(k, i, tau, dummy, False, W, iw, LOG, G, RF)
         else:
-            if type(s) is not np.ndarray or s.dtype != np.float64 or s.shape != (m,):
-                s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=float), (m,)))
+            if type(s) is not np.ndarray or s.dtype != np.float64 or s.shape != sshape:
+                s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=float), sshape))
             code = _interval(k, i, tau, s, True, W, iw, LOG, G, RF)
         if code == BAD_TORQUE:
             diverged, reason = True, f"t = {t:.4f} s: torque is NaN or exceeds the limit"
@@ -657,12 +650,12 @@ def run(
         k_done = k
         if progress is not None and k % every == 0:
             progress(k / n_samples)
-        if code == NAN_STATE:
-            diverged, reason = True, f"t = {t + T:.4f} s: state became NaN"
-            break
-        if code == FAST_JOINT:
-            diverged, reason = True, f"t = {t + T:.4f} s: joint speed exceeds the limit"
-            break
+        if code == OK:
+            continue
+        diverged = True
+        reason = (f"t = {t + T:.4f} s: state became NaN" if code == NAN_STATE
+                  else f"t = {t + T:.4f} s: joint speed exceeds the limit")
+        break
     if diverged:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
     return arrays, diverged, reason

@@ -273,3 +273,35 @@ def test_no_pseudo_inverse_in_code():
 def test_no_pinv_in_source_text():
     """The literal source of rtdic.cartesian does not contain the string 'pinv'."""
     assert "pinv" not in inspect.getsource(rtdic.cartesian)
+
+
+# ----------------------------------------------------------- compiled kernel against NumPy
+FIELDS = ("x", "xdot", "J", "Jdot", "M_x", "C_x", "g_x", "c_x", "J_bar", "M", "C", "g")
+
+
+@pytest.mark.parametrize("key", ALL, ids=FD_IDS)
+def test_compiled_model_equals_the_numpy_reference(robots, key):
+    """cartesian_model equals cartesian_model_reference to 1e-12 relative (1e-15·cond beyond).
+
+    The two invert J M⁻¹ Jᵀ differently (Cholesky vs LU), so they agree to ~1e-16·cond; the
+    two-link arm and the position tasks have cond ≤ 50 here, the pose tasks 6e2–6e3.
+    """
+    robot = robots[key]
+    for q, v in random_states(robot, n=12, seed=3):
+        ref = rtdic.cartesian.cartesian_model_reference(robot, q, v)
+        fast = rtdic.cartesian_model(robot, q, v)
+        tol = max(1e-12, 1e-15 * ref.condition)
+        for name in FIELDS:
+            expected = getattr(ref, name)
+            scale = max(1.0, float(np.abs(expected).max()))
+            np.testing.assert_allclose(getattr(fast, name), expected, rtol=0.0,
+                                       atol=tol * scale, err_msg=name)
+        assert fast.condition == pytest.approx(ref.condition, rel=tol)
+        assert fast.placement.isApprox(ref.placement, 1e-15)
+
+
+def test_compiled_model_rejects_nan_state(robots):
+    """A NaN joint velocity raises the reference's error, not a silent NaN model."""
+    robot = robots[("two_link", ("x", "y"))]
+    with pytest.raises(rtdic.RtdicError, match="^v contains NaN or infinite values"):
+        rtdic.cartesian_model(robot, np.array([0.3, 1.2]), np.array([np.nan, 0.0]))

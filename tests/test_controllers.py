@@ -452,3 +452,86 @@ def test_step_rejects_wrong_reference_length(two_link, table1):
     ref = rtdic.Reference(np.array([0.6, 0.5, 0.0]), np.zeros(2), np.zeros(2))
     with pytest.raises(rtdic.DimensionError, match="must have shape"):
         ctrl.step(0.0, q, np.zeros(2), np.zeros(2), ref)
+
+
+# ------------------------------------------------------ compiled steps against the NumPy ones
+def _random_run(robot, make, n=60, seed=11):
+    """Torques and signals of a compiled and a NumPy controller fed the same random inputs."""
+    rng = np.random.default_rng(seed)
+    pair = [make(True), make(False)]
+    q0 = robot.q_neutral + rng.uniform(-0.2, 0.2, robot.nv)
+    for ctrl in pair:
+        ctrl.reset(q0, np.zeros(robot.nv))
+    out = [[], []]
+    for k in range(n):
+        q = q0 + rng.uniform(-0.1, 0.1, robot.nv)
+        v = rng.uniform(-0.5, 0.5, robot.nv)
+        placement = robot.placement(q + 0.01)
+        m = robot.task.dim
+        if robot.task.orientation:
+            x = np.concatenate([placement.translation, pin.log3(placement.rotation)])
+            ref = rtdic.Reference(x, rng.normal(size=m), rng.normal(size=m),
+                                  placement.rotation.copy())
+        else:
+            ref = rtdic.Reference(placement.translation[list(robot.task.axes)].copy(),
+                                  rng.normal(size=m), rng.normal(size=m))
+        f_e = rng.uniform(-3.0, 3.0, m)
+        for i, ctrl in enumerate(pair):
+            tau = ctrl.step(k * ctrl.period, q, v, f_e, ref)
+            out[i].append((tau, {key: np.array(val) for key, val in ctrl.signals.items()}))
+    assert pair[0].compiled and not pair[1].compiled
+    return out
+
+
+def _assert_runs_equal(out, rtol):
+    for (tau_c, sig_c), (tau_r, sig_r) in zip(*out, strict=True):
+        np.testing.assert_allclose(tau_c, tau_r, rtol=0, atol=rtol * max(1, np.abs(tau_r).max()))
+        for key in sig_r:
+            np.testing.assert_allclose(sig_c[key], sig_r[key], rtol=0,
+                                       atol=rtol * max(1, np.abs(sig_r[key]).max()), err_msg=key)
+
+
+@pytest.mark.parametrize("estimator", ["velocity_difference", "position_difference"])
+@pytest.mark.parametrize("robot_name", ["two_link", "panda"])
+def test_compiled_tde_step_equals_numpy_step(robot_name, estimator, two_link, panda):
+    """The compiled TDE step gives the NumPy step's torques and signals (60 random samples)."""
+    robot = two_link if robot_name == "two_link" else panda
+    m = robot.task.dim
+    imp = TargetImpedance.create(1.0, 35.0, 60.0, m)
+    out = _random_run(robot, lambda c: TdeImpedanceController(
+        robot, imp, Sampling.create(1e-3, 2e-3), m_bar=0.3, sta=TABLE1_STA,
+        estimator=estimator, compiled=c))
+    _assert_runs_equal(out, 1e-10)
+
+
+@pytest.mark.parametrize("robot_name", ["two_link", "panda"])
+def test_compiled_model_based_step_equals_numpy_step(robot_name, two_link, panda):
+    """The compiled model-based step (J̄ᵀ n − M_x J̇ q̇ for c_x + g_x) equals the NumPy one."""
+    robot = two_link if robot_name == "two_link" else panda
+    imp = TargetImpedance.create(1.0, 35.0, 60.0, robot.task.dim)
+    out = _random_run(robot, lambda c: ModelBasedImpedanceController(
+        robot, imp, Sampling.create(1e-3), compiled=c))
+    _assert_runs_equal(out, 1e-10)
+
+
+def test_compiled_model_based_step_reports_singularity(two_link, table1):
+    """At the stretched arm the compiled model-based step raises SingularityError."""
+    ctrl = ModelBasedImpedanceController(two_link, table1, Sampling.create(1e-3))
+    q = np.array([0.3, 0.0])
+    ctrl.reset(q, np.zeros(2))
+    with pytest.raises(rtdic.SingularityError, match="^task Jacobian is singular"):
+        ctrl.step(0.0, q, np.zeros(2), np.zeros(2), circle(0.0))
+
+
+def test_compiled_log3_is_pinocchios():
+    """The kernels' log3 equals pinocchio.log3 near 0, in general and near π (1e-15)."""
+    from rtdic.controllers.kernel import log3
+
+    rng = np.random.default_rng(2)
+    out = np.empty(3)
+    for angle in [1e-9, 1e-4, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-7, np.pi]:
+        for _ in range(50):
+            axis = rng.normal(size=3)
+            R = pin.exp3(axis / np.linalg.norm(axis) * angle)
+            log3(R, out)
+            np.testing.assert_allclose(out, pin.log3(R), rtol=0, atol=1e-15 * max(1, angle))

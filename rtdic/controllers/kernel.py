@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rtdic.borrow import borrowed
+from rtdic.borrow import block, borrowed
 from rtdic.dense import spd_solve
 
 # rows of the float state array ``st``
@@ -308,15 +308,15 @@ def tde_step_packed(J6, p, R, v, q, f_e, xr, xrd, xrdd, Rd, W, iw, meta, tau):  
         borrowed(Rd), borrowed(tau)
     m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
     o = 0
-    st = W[o:o + N_ROWS * m].reshape((N_ROWS, m))
+    st = block(W, o, (N_ROWS, m))
     o += N_ROWS * m
-    fu_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
+    fu_buf = block(W, o, (d + 1, m))
     o += (d + 1) * m
-    u_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
+    u_buf = block(W, o, (d + 1, m))
     o += (d + 1) * m
-    prm = W[o:o + 5 * m].reshape((5, m))
+    prm = block(W, o, (5, m))
     o += 5 * m
-    m_bar = W[o:o + m * m].reshape((m, m))
+    m_bar = block(W, o, (m, m))
     o += m * m
     cfg = W[o:o + N_CFG]
     o += N_CFG
@@ -328,7 +328,7 @@ def tde_step_packed(J6, p, R, v, q, f_e, xr, xrd, xrdd, Rd, W, iw, meta, tau):  
     o += nv
     prev_p = W[o:o + 3]
     o += 3
-    prev_R = W[o:o + 9].reshape((3, 3))
+    prev_R = block(W, o, (3, 3))
     ist = iw[I_IST:I_IST + 7]
     rows = iw[I_ROWS:I_ROWS + m]
     axes = iw[I_ROWS + m:I_ROWS + m + npos]

@@ -1,0 +1,582 @@
+"""How fast rtdic is, beside the floor that Pinocchio sets and beside MuJoCo.
+
+    python benchmarks/run.py [--quick] [--out benchmarks/results.json]
+
+Measures, in one run (so that every ratio compares numbers taken minutes apart on one machine):
+
+* the proposed law's step on the two-link arm, UR5 (pose) and Panda (pose), replaying states of
+  a closed-loop run of ``configs/paper_contact_tuned.yaml``, ``ur5_wall.yaml`` and
+  ``panda_wall.yaml``; beside it the *floor*, the Pinocchio call the step needs
+  (``computeFrameJacobian``) timed back to back on the same states;
+* ``cartesian_model`` on the same states, beside its Pinocchio calls back to back and the NumPy
+  reference implementation;
+* one plant step (RK4, ``dt`` = 0.5 ms, no contact) of rtdic's compiled ABA, of MuJoCo
+  (``mj_step``, RK4, the same URDF, constraints off since rtdic's plant has none) and the
+  Pinocchio floor (4 × ``computeFrameJacobian`` + ``aba`` from Python), for 2, 6, 7 and 12
+  joints, with the controller step on the same robots;
+* the closed loop as a real-time factor: the paper's study (``configs/paper_contact.yaml``
+  with a 1 kHz control rate) and the Panda study, each controller and the whole study;
+* run time and peak memory (``tracemalloc``) against simulated duration, and the memory the
+  controller holds before and after 10⁵ steps.
+
+Every time is the median of repeated runs after a warm-up; step times are per call
+(median and 99th percentile). The machine is shared: the load average is recorded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+import tracemalloc
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import rtdic  # noqa: E402
+from rtdic.controllers import Sampling, TargetImpedance, TdeImpedanceController  # noqa: E402
+from rtdic.environment import NoContact  # noqa: E402
+from rtdic.experiment import load_experiment  # noqa: E402
+from rtdic.fastplant import INTEGRATOR_CODES, FastPlant, fast_advance  # noqa: E402
+from rtdic.robust import StaGains  # noqa: E402
+from rtdic.simulation import Plant, simulate  # noqa: E402
+
+CONFIGS = ROOT / "configs"
+AT_1KHZ = ["controllers.*.period=0.001", "controllers.proposed.delay=0.001",
+           "controllers.tdic.delay=0.001"]
+STEP_ROBOTS = {  # name: (config, what the controller sees)
+    "two_link": (CONFIGS / "paper_contact_tuned.yaml", "2 joints, task [x, y]"),
+    "ur5": (CONFIGS / "ur5_wall.yaml", "6 joints, pose"),
+    "panda": (CONFIGS / "panda_wall.yaml", "7 joints, pose"),
+}
+DT = 0.0005
+TARGETS = {
+    "step_two_link_us": 10.0, "step_panda_us": 25.0, "rtf_paper": 50.0, "rtf_panda": 20.0,
+    "plant_over_mujoco": 3.0,
+}
+
+
+# --------------------------------------------------------------------------------- timing
+def per_call_us(fn, args_list, repeats: int, warmup: int = 200) -> dict[str, float]:
+    """Median and 99th percentile [µs] of ``fn(*args)`` over ``repeats`` passes of the list."""
+    for args in args_list[:warmup]:
+        fn(*args)
+    clock = time.perf_counter_ns
+    samples, medians = [], []
+    for _ in range(repeats):
+        run = []
+        for args in args_list:
+            t0 = clock()
+            fn(*args)
+            run.append(clock() - t0)
+        samples.extend(run)
+        medians.append(statistics.median(run))
+    a = np.array(samples) / 1e3
+    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)),
+            "run_medians_us": [m / 1e3 for m in medians], "calls": len(samples)}
+
+
+def median_of(fn, repeats: int) -> float:
+    """Median wall time [s] of ``fn()`` over ``repeats`` runs (after one warm-up run)."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+# ----------------------------------------------------------------------- controller steps
+def replay_inputs(exp, name: str, duration: float) -> list[tuple]:
+    """Inputs ``(t, q, v, F_e, ref)`` a controller saw in a closed-loop run (as copies)."""
+    log = simulate(exp.plant, exp.controllers[name], exp.trajectory, exp.impedance, duration,
+                   exp.q0, exp.v0)
+    a = log.arrays
+    t = a["t"]
+    x, xd, xdd = exp.trajectory.sample_many(t)
+    rot = exp.trajectory.rotation
+    return [(float(t[k]), a["q"][k].copy(), a["v"][k].copy(), a["F_e_measured"][k].copy(),
+             rtdic.Reference(x[k].copy(), xd[k].copy(), xdd[k].copy(), rot))
+            for k in range(len(t))]
+
+
+def controller_steps(repeats: int, duration: float) -> dict:
+    """Step, floor and Cartesian-model times on replayed states of each robot's study."""
+    out = {}
+    for robot_name, (config, what) in STEP_ROBOTS.items():
+        exp = load_experiment(config)
+        ctrl = exp.controllers["proposed"]
+        inputs = replay_inputs(exp, "proposed", duration)
+        robot = ctrl.robot
+
+        def step(t, q, v, f, ref, ctrl=ctrl):
+            ctrl.step(t, q, v, f, ref)
+
+        def run_steps(ctrl=ctrl, inputs=inputs):
+            ctrl.reset(inputs[0][1], inputs[0][2])
+            return [(t - inputs[0][0], q, v, f, ref) for t, q, v, f, ref in inputs]
+
+        per_call_us(step, run_steps(), 1, warmup=0)  # a warm-up pass (loads the kernels)
+        samples = []
+        for _ in range(repeats):
+            args = run_steps()
+            samples.append(per_call_us(step, args, 1, warmup=0))
+        step_times = _merge(samples)
+        model, data, fid = robot.model, robot.data, robot.frame_id
+        qs = [(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED) for _, q, _, _, _ in inputs]
+        floor = per_call_us(pin.computeFrameJacobian, qs, repeats)
+        qv = [(robot, q, v) for _, q, v, _, _ in inputs]
+        cm = per_call_us(rtdic.cartesian_model, qv, repeats)
+        cm_ref = per_call_us(rtdic.cartesian.cartesian_model_reference, qv[:300], 1)
+        cm_floor = per_call_us(_cartesian_pinocchio_calls, qv, repeats)
+        out[robot_name] = {
+            "robot": what, "config": config.name, "states": len(inputs),
+            "step": step_times, "step_floor": floor,
+            "step_over_floor": step_times["median_us"] / floor["median_us"],
+            "cartesian_model": cm, "cartesian_floor": cm_floor,
+            "cartesian_reference_numpy": cm_ref,
+            "cartesian_over_floor": cm["median_us"] / cm_floor["median_us"],
+        }
+    return out
+
+
+def _merge(results: list[dict]) -> dict:
+    """Pool per-call samples of several passes (medians of the pooled calls)."""
+    meds = [r["median_us"] for r in results]
+    return {"median_us": statistics.median(meds),
+            "p99_us": statistics.median(r["p99_us"] for r in results),
+            "run_medians_us": meds, "calls": sum(r["calls"] for r in results)}
+
+
+def _cartesian_pinocchio_calls(robot, q, v) -> None:
+    """The Pinocchio calls of :func:`rtdic.cartesian_model`, back to back."""
+    model, data, fid = robot.model, robot.data, robot.frame_id
+    pin.crba(model, data, q)
+    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    pin.updateFramePlacement(model, data, fid)
+    pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    pin.computeCoriolisMatrix(model, data, q, v)
+    pin.computeGeneralizedGravity(model, data, q)
+    pin.computeMinverse(model, data, q)
+
+
+# ----------------------------------------------------------------------- plant vs MuJoCo
+def chain_urdf(n: int) -> str:
+    """A planar chain of ``n`` revolute-z joints (links 0.1 m, 0.2 kg rods) with a tip frame."""
+    parts = ['<?xml version="1.0"?>', f'<robot name="chain{n}">', '<link name="base"/>']
+    parent = "base"
+    for i in range(1, n + 1):
+        origin = "0 0 0" if i == 1 else "0.1 0 0"
+        parts += [
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="l{i}"/><origin xyz="{origin}" rpy="0 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-6.28" upper="6.28" effort="100" velocity="50"/></joint>',
+            f'<link name="l{i}"><inertial><origin xyz="0.05 0 0" rpy="0 0 0"/>'
+            '<mass value="0.2"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1.7e-4" iyz="0" '
+            'izz="1.7e-4"/></inertial></link>',
+        ]
+        parent = f"l{i}"
+    parts += [f'<joint name="tip_joint" type="fixed"><parent link="{parent}"/>'
+              '<child link="tip"/><origin xyz="0.1 0 0" rpy="0 0 0"/></joint>',
+              '<link name="tip"/>', "</robot>"]
+    return "\n".join(parts)
+
+
+def mujoco_urdf(robot: rtdic.Robot) -> tuple[str, list[str]]:
+    """The robot's URDF for MuJoCo: meshes (visual, collision) stripped, locked joints fixed.
+
+    Returns the text and the notes of what was changed.
+    """
+    src = robot.source
+    root = ET.fromstring(src.urdf_xml)
+    notes = []
+    stripped = 0
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for el in link.findall(tag):
+                link.remove(el)
+                stripped += 1
+    if stripped:
+        notes.append(f"{stripped} visual/collision elements stripped")
+    zero = 0
+    for inertia in root.iter("inertia"):
+        vals = [float(inertia.get(k, "0")) for k in ("ixx", "iyy", "izz")]
+        if min(vals) <= 0.0:
+            for k in ("ixx", "iyy", "izz"):
+                inertia.set(k, str(max(float(inertia.get(k, "0")), 1e-9)))
+            zero += 1
+    if zero:
+        notes.append(f"{zero} zero inertia tensors (point masses) given 1e-9 kg·m² diagonals")
+    if src.locked_joints:
+        full = pin.buildModelFromXML(src.urdf_xml)
+        q_ref = src.q_reference if src.q_reference is not None else pin.neutral(full)
+        for joint in root.iter("joint"):
+            name = joint.get("name")
+            if name not in src.locked_joints:
+                continue
+            value = float(q_ref[full.idx_qs[full.getJointId(name)]])
+            origin = joint.find("origin")
+            xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
+            rpy = [float(s) for s in origin.get("rpy", "0 0 0").split()]
+            axis = np.array([float(s) for s in joint.find("axis").get("xyz").split()])
+            if joint.get("type") != "prismatic" and value != 0.0:
+                raise NotImplementedError(f"locked revolute joint {name} at {value}")
+            xyz = xyz + pin.rpy.rpyToMatrix(*rpy) @ (axis * value)
+            origin.set("xyz", " ".join(f"{c:.12g}" for c in xyz))
+            joint.set("type", "fixed")
+        notes.append(f"locked joints {list(src.locked_joints)} made fixed at their posture")
+    return ET.tostring(root, encoding="unicode"), notes
+
+
+def load_mujoco(robot: rtdic.Robot):
+    """MuJoCo model of ``robot`` from its URDF, RK4 at ``DT``, gravity as Pinocchio's."""
+    import mujoco
+
+    xml, notes = mujoco_urdf(robot)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{robot.name}.urdf"
+        path.write_text(xml)
+        m = mujoco.MjModel.from_xml_path(str(path))
+    m.opt.timestep = DT
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    m.opt.gravity[:] = robot.model.gravity.linear
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    m.dof_damping[:] = 0.0  # Pinocchio's plant has no joint damping or friction
+    m.dof_frictionloss[:] = 0.0
+    m.dof_armature[:] = robot.model.armature
+    names = [m.joint(i).name for i in range(m.njnt)]
+    if names != list(robot.model.names)[1:]:
+        raise RuntimeError(f"joint order differs: MuJoCo {names}, Pinocchio "
+                           f"{list(robot.model.names)[1:]}")
+    notes.append("constraints off (rtdic's plant has none), joint damping/friction zeroed")
+    return m, notes
+
+
+def plant_vs_mujoco(robot: rtdic.Robot, repeats: int, steps: int) -> dict:
+    """One RK4 plant step of rtdic, of MuJoCo and of the Pinocchio floor [µs]."""
+    import mujoco
+
+    rng = np.random.default_rng(0)
+    q0 = robot.q_neutral + rng.uniform(-0.1, 0.1, robot.nv)
+    v0 = rng.uniform(-0.2, 0.2, robot.nv)
+    tau = pin.computeGeneralizedGravity(robot.model, robot.data, q0)
+    fast = FastPlant.build(robot, NoContact(robot.task.n_position))
+    p, m_task = robot.task.n_position, robot.task.dim
+    zeros = np.zeros((2 * steps + 1, max(p, m_task)))
+    xe, d = zeros[:, :p].copy(), zeros[:, :m_task].copy()
+    code = INTEGRATOR_CODES["rk4"]
+
+    def rtdic_steps():
+        fast_advance(fast.model, fast.contact, q0, v0, tau, steps, DT, code, xe, xe, d)
+
+    rt = median_of(rtdic_steps, repeats) / steps * 1e6
+    mj, notes = load_mujoco(robot)
+    dd = mujoco.MjData(mj)
+
+    def mujoco_steps():
+        dd.qpos[:], dd.qvel[:], dd.qfrc_applied[:] = q0, v0, tau
+        mujoco.mj_step(mj, dd, nstep=steps)
+
+    mu = median_of(mujoco_steps, repeats) / steps * 1e6
+    # the same robot: MuJoCo's and Pinocchio's forward dynamics at a random state
+    dd.qpos[:], dd.qvel[:], dd.qfrc_applied[:] = q0, v0, tau + 1.0
+    mujoco.mj_forward(mj, dd)
+    qdd = pin.aba(robot.model, robot.data, q0, v0, tau + 1.0)
+    qdd_diff = float(np.abs(dd.qacc - qdd).max() / max(1.0, np.abs(qdd).max()))
+    model, data, fid = robot.model, robot.data, robot.frame_id
+
+    def pinocchio_step():
+        for _ in range(4):
+            pin.computeFrameJacobian(model, data, q0, fid, pin.LOCAL_WORLD_ALIGNED)
+            pin.aba(model, data, q0, v0, tau)
+
+    n_floor = max(200, steps // 20)
+    floor = median_of(lambda: [pinocchio_step() for _ in range(n_floor)], repeats) / n_floor * 1e6
+    return {"joints": robot.nv, "rtdic_us": rt, "mujoco_us": mu, "pinocchio_floor_us": floor,
+            "rtdic_over_mujoco": rt / mu, "qdd_rel_diff": qdd_diff, "mujoco_notes": notes}
+
+
+def joint_scaling(repeats: int, steps: int, n_states: int) -> list[dict]:
+    """Controller step and plant step against the number of joints (2, 6, 7, 12)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        chain = Path(tmp) / "chain12.urdf"
+        chain.write_text(chain_urdf(12))
+        robots = [
+            ("two_link", rtdic.Robot.from_urdf(ROOT / "robots/two_link/two_link.urdf", "tip",
+                                               ["x", "y"], gravity=[0, -9.8, 0])),
+            ("ur5", rtdic.Robot.from_example("ur5", task="pose")),
+            ("panda", rtdic.Robot.from_example("panda", task="pose")),
+            ("chain12", rtdic.Robot.from_urdf(chain, "tip", ["x", "y"], gravity=[0, -9.8, 0])),
+        ]
+        rows = []
+        for name, robot in robots:
+            row = {"robot": name, "task": list(robot.task.names)}
+            row.update(plant_vs_mujoco(robot, repeats, steps))
+            row["controller_step"] = synthetic_step(robot, repeats, n_states)
+            rows.append(row)
+    return rows
+
+
+def synthetic_step(robot: rtdic.Robot, repeats: int, n_states: int) -> dict:
+    """The proposed law's step on random states near the reference posture (same for all)."""
+    m = robot.task.dim
+    ctrl = TdeImpedanceController(robot, TargetImpedance.create(1.0, 35.0, 60.0, m),
+                                  Sampling.create(1e-3), m_bar=0.1,
+                                  sta=StaGains(15.0, 0.1, 0.03, 0.03))
+    rng = np.random.default_rng(1)
+    q0 = robot.q_neutral
+    placement = robot.placement(q0)
+    x = placement.translation[list(robot.task.axes)]
+    if robot.task.orientation:
+        x = np.concatenate([x, pin.log3(placement.rotation)])
+    ref = rtdic.Reference(x, np.zeros(m), np.zeros(m),
+                          placement.rotation.copy() if robot.task.orientation else None)
+    states = [(q0 + rng.uniform(-0.05, 0.05, robot.nv), rng.uniform(-0.2, 0.2, robot.nv))
+              for _ in range(n_states)]
+    samples = []
+    for _ in range(repeats + 1):  # the first pass is the warm-up
+        ctrl.reset(q0, np.zeros(robot.nv))
+        args = [(k * 1e-3, q, v, np.zeros(m), ref) for k, (q, v) in enumerate(states)]
+        samples.append(per_call_us(ctrl.step, args, 1, warmup=0))
+    return _merge(samples[1:])
+
+
+# ------------------------------------------------------------------------- closed loop
+def closed_loop(config: Path, overrides: list[str], repeats: int,
+                duration: float | None = None) -> dict:
+    """Wall time and real-time factor of each controller and of the whole study."""
+    exp = load_experiment(config, overrides)
+    T = exp.duration if duration is None else duration
+    out = {"config": config.name, "overrides": overrides, "duration_s": T, "controllers": {}}
+    total = 0.0
+    for name, ctrl in exp.controllers.items():
+        def run(ctrl=ctrl):
+            log = simulate(exp.plant, ctrl, exp.trajectory, exp.impedance, T, exp.q0, exp.v0)
+            run.log = log
+
+        simulate(exp.plant, ctrl, exp.trajectory, exp.impedance, 0.05, exp.q0, exp.v0)
+        wall = median_of(run, repeats)
+        total += wall
+        samples = len(run.log.arrays["t"])
+        out["controllers"][name] = {"wall_s": wall, "rtf": T / wall,
+                                    "us_per_sample": wall / samples * 1e6,
+                                    "diverged": run.log.diverged}
+    out["study_wall_s"] = total
+    out["study_rtf"] = len(exp.controllers) * T / total
+    return out
+
+
+def reference_path(config: Path, overrides: list[str], duration: float) -> dict:
+    """The plain reference loop (NumPy steps, Python plant) on a short run, for context."""
+    exp = load_experiment(config, overrides)
+    p = exp.plant
+    plant = Plant(p.robot, dataclasses.replace(p.settings, fast=False),
+                                   p.environment, p.disturbance)
+    out = {}
+    for name, ctrl in exp.controllers.items():
+        ctrl.compiled = False
+        log = simulate(plant, ctrl, exp.trajectory, exp.impedance, duration, exp.q0, exp.v0,
+                       reference=True)
+        out[name] = {"wall_s": log.wall_time, "rtf": duration / log.wall_time}
+    return out
+
+
+def duration_scaling(durations: list[float], steps_growth: int) -> dict:
+    """Run time and peak memory against simulated duration; the controller's memory."""
+    exp = load_experiment(CONFIGS / "paper_contact.yaml", AT_1KHZ)
+    ctrl = exp.controllers["proposed"]
+    rows = []
+    for T in durations:
+        log = simulate(exp.plant, ctrl, exp.trajectory, exp.impedance, T, exp.q0, exp.v0)
+        wall = log.wall_time
+        log_bytes = sum(a.nbytes for a in log.arrays.values())
+        del log
+        tracemalloc.start()
+        simulate(exp.plant, ctrl, exp.trajectory, exp.impedance, T, exp.q0, exp.v0)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        samples = int(round(T / ctrl.period)) + 1
+        rows.append({"duration_s": T, "wall_s": wall, "rtf": T / wall, "peak_mb": peak / 1e6,
+                     "log_mb": log_bytes / 1e6, "peak_bytes_per_sample": peak / samples})
+    # memory held by the controller: no history grows with the number of steps
+    inputs = replay_inputs(exp, "proposed", 1.0)
+    ctrl.reset(inputs[0][1], inputs[0][2])
+    tracemalloc.start()
+    k = 0
+    before = None
+    for n in (1000, steps_growth):
+        while k < n:
+            _, q, v, f, ref = inputs[k % len(inputs)]
+            ctrl.step(k * ctrl.period, q, v, f, ref)
+            k += 1
+        current, _ = tracemalloc.get_traced_memory()
+        before = current if before is None else before
+        after = current
+    tracemalloc.stop()
+    # linear in run length: the memory added by the longest run over the next one is the log
+    a, b = rows[-2], rows[-1]
+    samples = [int(round(r["duration_s"] / ctrl.period)) + 1 for r in (a, b)]
+    marginal = (b["peak_mb"] - a["peak_mb"]) * 1e6 / (samples[1] - samples[0])
+    log_per_sample = b["log_mb"] * 1e6 / samples[1]
+    return {"runs": rows, "controller_bytes_growth": after - before,
+            "controller_steps": [1000, steps_growth], "marginal_bytes_per_sample": marginal,
+            "log_bytes_per_sample": log_per_sample, "marginal_over_log": marginal / log_per_sample}
+
+
+# ------------------------------------------------------------------------------ report
+def machine() -> dict:
+    """What the numbers were measured on."""
+    cpu = ""
+    with contextlib.suppress(OSError):
+        cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").open()
+                    if line.startswith("model name")), "")
+    import numba
+
+    versions = {"python": platform.python_version(), "numpy": np.__version__,
+                "numba": numba.__version__, "pinocchio": pin.__version__}
+    with contextlib.suppress(ImportError):
+        import mujoco
+
+        versions["mujoco"] = mujoco.__version__
+    return {"cpu": cpu, "cores": os.cpu_count(), "load_average": list(os.getloadavg()),
+            "platform": platform.platform(), "versions": versions}
+
+
+def targets(res: dict) -> list[dict]:
+    """The issue's targets against what was measured."""
+    step, loops = res["controller_step"], res["closed_loop"]
+    rows = [
+        ("controller step median, two-link [µs]", step["two_link"]["step"]["median_us"],
+         "<=", TARGETS["step_two_link_us"]),
+        ("controller step median, Panda [µs]", step["panda"]["step"]["median_us"], "<=",
+         TARGETS["step_panda_us"]),
+        ("real-time factor, paper study at 1 kHz", loops["paper_1khz"]["study_rtf"], ">=",
+         TARGETS["rtf_paper"]),
+        ("real-time factor, Panda study", loops["panda"]["study_rtf"], ">=",
+         TARGETS["rtf_panda"]),
+    ]
+    for row in res["joint_scaling"]:
+        rows.append((f"plant step / MuJoCo step, {row['robot']}", row["rtdic_over_mujoco"],
+                     "<=", TARGETS["plant_over_mujoco"]))
+    rows.append(("marginal peak memory per sample / log bytes per sample (longest two runs)",
+                 res["duration_scaling"]["marginal_over_log"], "<=", 1.05))
+    rows.append(("controller memory growth over the steps [bytes]",
+                 res["duration_scaling"]["controller_bytes_growth"], "<=", 0))
+    out = []
+    for name, value, op, limit in rows:
+        met = value <= limit if op == "<=" else value >= limit
+        out.append({"target": name, "measured": value, "limit": f"{op} {limit}", "met": met})
+    return out
+
+
+def print_tables(res: dict) -> None:
+    """The results as Markdown tables."""
+    mach = res["machine"]
+    print(f"\nmachine: {mach['cpu']} ({mach['cores']} cores), load average at start "
+          f"{mach['load_average']}, at end {res['load_average_end']}; "
+          f"{'--quick' if res['quick'] else 'full'} run\n")
+    print("| robot | proposed step median / p99 [µs] | Pinocchio floor [µs] | step/floor "
+          "| cartesian_model median / p99 [µs] | its Pinocchio calls [µs] | NumPy reference [µs] |")
+    print("|---|---|---|---|---|---|---|")
+    for name, r in res["controller_step"].items():
+        print(f"| {name} ({r['robot']}) | {r['step']['median_us']:.1f} / {r['step']['p99_us']:.1f}"
+              f" | {r['step_floor']['median_us']:.1f} | {r['step_over_floor']:.1f}"
+              f" | {r['cartesian_model']['median_us']:.1f} / {r['cartesian_model']['p99_us']:.1f}"
+              f" | {r['cartesian_floor']['median_us']:.1f}"
+              f" | {r['cartesian_reference_numpy']['median_us']:.0f} |")
+    print("\n| robot | joints | plant RK4 step rtdic [µs] | MuJoCo mj_step RK4 [µs] | rtdic/MuJoCo "
+          "| Pinocchio floor, 4×(J + aba) [µs] | proposed step median [µs] | q̈ rtdic vs MuJoCo |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in res["joint_scaling"]:
+        print(f"| {r['robot']} | {r['joints']} | {r['rtdic_us']:.2f} | {r['mujoco_us']:.2f} | "
+              f"{r['rtdic_over_mujoco']:.2f} | {r['pinocchio_floor_us']:.1f} | "
+              f"{r['controller_step']['median_us']:.1f} | {r['qdd_rel_diff']:.0e} |")
+    print("\n| closed loop | controller | wall [s] | real-time factor | µs per sample |")
+    print("|---|---|---|---|---|")
+    for key, loop in res["closed_loop"].items():
+        for name, c in loop["controllers"].items():
+            print(f"| {key} ({loop['duration_s']:g} s) | {name} | {c['wall_s']:.3f} | "
+                  f"{c['rtf']:.0f}× | {c['us_per_sample']:.1f} |")
+        print(f"| {key} | **whole study** | {loop['study_wall_s']:.3f} | "
+              f"**{loop['study_rtf']:.0f}×** | |")
+    if res.get("reference_path"):
+        ref = res["reference_path"]
+        print(f"\nplain reference loop (NumPy steps, Python plant), paper study at 1 kHz, "
+              f"{ref['duration_s']:g} s: " + ", ".join(
+                  f"{n} {c['rtf']:.1f}×" for n, c in ref["controllers"].items()))
+    print("\n| simulated duration [s] | wall [s] | real-time factor | peak memory [MB] "
+          "| log [MB] | peak bytes per sample |")
+    print("|---|---|---|---|---|---|")
+    for r in res["duration_scaling"]["runs"]:
+        print(f"| {r['duration_s']:g} | {r['wall_s']:.2f} | {r['rtf']:.0f}× | {r['peak_mb']:.1f}"
+              f" | {r['log_mb']:.1f} | {r['peak_bytes_per_sample']:.0f} |")
+    growth = res["duration_scaling"]
+    print(f"\nmemory added per sample between the two longest runs: "
+          f"{growth['marginal_bytes_per_sample']:.0f} bytes (the log: "
+          f"{growth['log_bytes_per_sample']:.0f} bytes per sample); controller memory growth "
+          f"from step {growth['controller_steps'][0]} to {growth['controller_steps'][1]}: "
+          f"{growth['controller_bytes_growth']} bytes")
+    print("\n| target | measured | limit | met |")
+    print("|---|---|---|---|")
+    for t in res["targets"]:
+        print(f"| {t['target']} | {t['measured']:.3g} | {t['limit']} | "
+              f"{'yes' if t['met'] else '**no**'} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run every benchmark, print the tables and write the JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="fewer repeats; durations 2/6/60 s instead of 10/60/600 s")
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results.json"))
+    args = parser.parse_args(argv)
+    quick = args.quick
+    repeats = 3 if quick else 7
+    res: dict = {"quick": quick, "machine": machine()}
+    started = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):  # example-robot-data prints on loading
+        rtdic.Robot.from_example("panda")
+    print("controller steps ...", flush=True)
+    res["controller_step"] = controller_steps(repeats, 1.0 if quick else 2.0)
+    print("plant steps vs MuJoCo, joint scaling ...", flush=True)
+    res["joint_scaling"] = joint_scaling(repeats, 2000 if quick else 20000,
+                                         500 if quick else 2000)
+    print("closed loop ...", flush=True)
+    res["closed_loop"] = {
+        "paper_1khz": closed_loop(CONFIGS / "paper_contact.yaml", AT_1KHZ, repeats),
+        "panda": closed_loop(CONFIGS / "panda_wall.yaml", [], repeats),
+    }
+    ref_T = 0.5 if quick else 1.0
+    res["reference_path"] = {"duration_s": ref_T, "controllers": reference_path(
+        CONFIGS / "paper_contact.yaml", AT_1KHZ, ref_T)}
+    print("duration scaling ...", flush=True)
+    durations = [2.0, 6.0, 60.0] if quick else [10.0, 60.0, 600.0]
+    res["duration_scaling"] = duration_scaling(durations, 20000 if quick else 100000)
+    res["load_average_end"] = list(os.getloadavg())
+    res["benchmark_wall_s"] = time.perf_counter() - started
+    res["targets"] = targets(res)
+    print_tables(res)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(res, indent=1, default=float))
+    print(f"\nwrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

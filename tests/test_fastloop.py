@@ -1,0 +1,186 @@
+"""Tests of rtdic.fastloop: the compiled closed loop gives the plain reference loop's results.
+
+The *reference* path is the per-sample Python loop of ``simulate(..., reference=True)`` with the
+Python/Pinocchio plant (``PlantSettings.fast=False``) and the NumPy controller steps
+(``compiled=False``); the *optimised* path is every default (compiled loop, plant and
+controllers). Signals agree to 1e-9 relative to their largest magnitude over durations where the
+comparison means something: the proposed law's discrete super-twisting term amplifies round-off
+(the Table I run is chaotic after ~3 s; the tuned run's chattering bursts near 3 s, 6.5 s and
+9.5 s grow a 1e-15 perturbation of ``q0`` to 1e-3 rad by 10 s, see README "Speed"), so the
+proposed law is compared before its first burst and the smooth controllers over the full runs.
+"""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from rtdic.experiment import load_experiment
+from rtdic.simulation import Plant, simulate
+
+ROOT = Path(__file__).parents[1]
+PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
+PAPER_TUNED = ROOT / "configs" / "paper_contact_tuned.yaml"
+COMPARED = ("q", "v", "tau", "x", "e", "eta", "s", "x_ideal", "F_e", "F_e_measured", "x_e",
+            "d_x", "nullspace_drift")
+PANDA_MBAR = [
+    [5.5022, -0.0992, 0.5622, 0.0224, 1.1203, 0.0016],
+    [-0.0992, 2.1513, -0.0188, -0.3673, -0.0226, 0.0002],
+    [0.5622, -0.0188, 2.5381, 0.0338, 0.2255, 0.0],
+    [0.0224, -0.3673, 0.0338, 0.081, 0.0073, -0.0001],
+    [1.1203, -0.0226, 0.2255, 0.0073, 0.2542, -0.0004],
+    [0.0016, 0.0002, 0.0, -0.0001, -0.0004, 0.0033],
+]
+
+
+def _pair(path, overrides=()):
+    """The experiment twice: optimised (defaults) and reference (NumPy steps, Python plant)."""
+    fast = load_experiment(path, overrides)
+    ref = load_experiment(path, overrides)
+    p = ref.plant
+    ref.plant = Plant(p.robot, dataclasses.replace(p.settings, fast=False), p.environment,
+                      p.disturbance)
+    for ctrl in ref.controllers.values():
+        ctrl.compiled = False
+    assert fast.plant.fast and not ref.plant.fast
+    return fast, ref
+
+
+def _run(exp, name, duration, reference):
+    return simulate(exp.plant, exp.controllers[name], exp.trajectory, exp.impedance, duration,
+                    exp.q0, exp.v0, reference=reference)
+
+
+def _orientation_as_rotation(x, task):
+    """Orientation rows as rotation matrices (``log3`` may switch branch at θ = π)."""
+    if not task.orientation:
+        return x
+    p = task.n_position
+    rot = np.array([pin.exp3(row[p:]) for row in x]).reshape(len(x), 9)
+    return np.hstack([x[:, :p], rot])
+
+
+def _assert_same(fast, ref, name, duration, rtol=1e-9):
+    a, b = _run(fast, name, duration, False), _run(ref, name, duration, True)
+    assert (a.diverged, a.reason) == (b.diverged, b.reason)
+    assert set(a.arrays) == set(b.arrays)
+    task = fast.robot.task
+    for key in COMPARED:
+        if key not in b.arrays:
+            continue
+        x, y = a.arrays[key], b.arrays[key]
+        if key == "x":
+            x, y = _orientation_as_rotation(x, task), _orientation_as_rotation(y, task)
+        assert x.shape == y.shape, key
+        scale = max(1.0, float(np.abs(y).max()))
+        np.testing.assert_allclose(x, y, rtol=0.0, atol=rtol * scale, err_msg=f"{name}: {key}")
+    np.testing.assert_array_equal(a.arrays["t"], b.arrays["t"])
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return _pair(PAPER_CONTACT)
+
+
+@pytest.fixture(scope="module")
+def tuned():
+    return _pair(PAPER_TUNED)
+
+
+@pytest.mark.parametrize("name", ["proposed", "tdic", "impedance"])
+def test_paper_study_matches_reference_for_its_first_2s(table1, name):
+    """Table I (5 ms): q, v, τ, x, η, s, x_ideal agree to 1e-9 over 0–2 s (before the chaos)."""
+    _assert_same(*table1, name, 2.0)
+
+
+@pytest.mark.parametrize(("name", "duration"),
+                         [("tdic", 10.0), ("impedance", 10.0), ("proposed", 2.5)])
+def test_tuned_study_matches_reference(tuned, name, duration):
+    """Tuned study (1 ms): TDIC and model-based over all 10 s, the proposed law until 2.5 s."""
+    _assert_same(*tuned, name, duration)
+
+
+@pytest.mark.slow
+def test_tuned_proposed_differs_only_as_much_as_rounding_does(tuned):
+    """Over 10 s, fast vs reference differ no more than the reference vs itself with q0(1+1e-15)."""
+    fast, ref = tuned
+    a, b = _run(fast, "proposed", 10.0, False), _run(ref, "proposed", 10.0, True)
+    ctrl = ref.controllers["proposed"]
+    c = simulate(ref.plant, ctrl, ref.trajectory, ref.impedance, 10.0, ref.q0 * (1 + 1e-15),
+                 ref.v0, reference=True)
+    gap = np.abs(a.arrays["q"] - b.arrays["q"]).max()
+    sensitivity = np.abs(c.arrays["q"] - b.arrays["q"]).max()
+    assert sensitivity > 1e-6  # the run is this sensitive to a 1e-15 perturbation
+    assert gap < 10 * sensitivity
+
+
+@pytest.fixture(scope="module")
+def panda(tmp_path_factory):
+    """Panda pose task pressing a flat wall (no wall damping: a continuous contact force)."""
+    doc = {
+        "name": "panda-plane",
+        "duration": 1.0,
+        "robot": {"example": "panda", "task": "pose"},
+        "initial": {"q": [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398], "v": "auto"},
+        "plant": {"dt": 0.0005, "mass_scale": 1.1},
+        "trajectory": {"type": "constant", "value": [0, 0, 0], "relative": True},
+        "environment": {"type": "plane_wall", "normal": [0, 0, 1], "stiffness": 5000,
+                        "location": {"type": "constant", "value": [0, 0, 0.003],
+                                     "relative": True}},
+        "disturbance": {"type": "sine", "amplitude": [1, 1, 1, 0.1, 0.1, 0.1], "omega": 3.0},
+        "impedance": {"M_m": [4, 4, 4, 0.03, 0.03, 0.03], "D_m": [150, 150, 150, 1.5, 1.5, 1.5],
+                      "K_m": [900, 900, 900, 12, 12, 12]},
+        "metrics": {"steady_from": 0.5},
+        "controllers": [
+            {"name": "proposed", "type": "rtdic", "period": 0.001, "delay": 0.001,
+             "m_bar": PANDA_MBAR,
+             "sta": {"gamma01": 15, "gamma02": 0.1, "gamma11": 0.03, "gamma12": 0.03},
+             "nullspace": {"stiffness": 20, "damping": [6.5, 11, 9, 9, 2, 2, 0.7]}},
+            {"name": "tdic", "type": "tdic", "period": 0.001, "delay": 0.001,
+             "m_bar": PANDA_MBAR, "nullspace": {"stiffness": 20, "damping": 5}},
+            {"name": "impedance", "type": "impedance", "period": 0.001,
+             "nullspace": {"stiffness": 20, "damping": 5}},
+        ],
+    }
+    path = tmp_path_factory.mktemp("panda") / "panda.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return _pair(path)
+
+
+@pytest.mark.parametrize(("name", "duration"),
+                         [("tdic", 1.0), ("impedance", 1.0), ("proposed", 0.06)])
+def test_panda_pose_on_a_plane_wall_matches_reference(panda, name, duration):
+    """Panda (7 joints, pose, null space, plane wall, disturbance) agrees to 1e-9 as well."""
+    fast, _ = panda
+    assert fast.robot.is_redundant
+    _assert_same(*panda, name, duration)
+
+
+def test_force_noise_is_the_reference_sequence(tmp_path):
+    """With force noise the measured force (and so the run) equals the reference's draws."""
+    fast, ref = _pair(PAPER_TUNED, ["plant.force_noise_std=0.2", "plant.seed=3"])
+    _assert_same(fast, ref, "tdic", 1.3)  # 1.3 s: the noise is drawn in chunks of 1024
+
+
+@pytest.mark.parametrize("override", ["plant.max_velocity=2.0", "plant.max_torque=1.0"])
+def test_divergence_stops_at_the_same_sample_with_the_same_reason(override):
+    """A speed or torque limit stops both paths at the same sample with the same message."""
+    fast, ref = _pair(PAPER_CONTACT, [override])
+    a = _run(fast, "proposed", 2.0, False)
+    b = _run(ref, "proposed", 2.0, True)
+    assert a.diverged and b.diverged
+    assert a.reason == b.reason
+    assert len(a.arrays["t"]) == len(b.arrays["t"])
+
+
+def test_progress_is_reported_as_by_the_reference_loop():
+    """The progress callback sees the same fractions on both paths."""
+    fast, ref = _pair(PAPER_TUNED)
+    seen = {True: [], False: []}
+    for reference, exp in ((False, fast), (True, ref)):
+        simulate(exp.plant, exp.controllers["tdic"], exp.trajectory, exp.impedance, 0.5,
+                 exp.q0, exp.v0, progress=seen[reference].append, reference=reference)
+    assert seen[True] == seen[False] and len(seen[True]) >= 99
