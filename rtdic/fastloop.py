@@ -619,19 +619,22 @@ def run(
     lp_e[:], lp_ed[:] = arrays["e"][0], arrays["e_dot"][0]
     _ideal_chunk(k0, k1, W, iw, LOG, G)
     rotation, vshape, sshape = trajectory.rotation, (nv,), (m,)
-    XDV, XDA = RF[:, 0], RF[:, 1]
     step, every = controller.step, max(1, n_samples // 100)
     diverged, reason, k_done = False, "", -1
     for k in range(n_samples):
         if k == k1:
             k0, k1 = k1, min(k1 + CHUNK, n_samples)
             G, RF = chunks.make(k0, k1)
-            XDV, XDA = RF[:, 0], RF[:, 1]
             _ideal_chunk(k0, k1, W, iw, LOG, G)
+        if k == k0:  # the chunk's inputs as row views, made in one pass
+            rows = zip(Q[k0:k1], V[k0:k1], FM[k0:k1], XD[k0:k1], RF[:, 0], RF[:, 1],
+                       strict=False)
+            inputs = [(q, v, f, Reference(x, xd, xdd, rotation)) for q, v, f, x, xd, xdd in rows]
         i = k - k0
         t = k * T
+        q, v, f, ref = inputs[i]
         try:
-            tau = step(t, Q[k], V[k], FM[k], Reference(XD[k], XDV[i], XDA[i], rotation))
+            tau = step(t, q, v, f, ref)
         except ArithmeticError as err:  # e.g. a singular Cartesian model
             diverged, reason = True, f"t = {t:.4f} s: controller failed: {err}"
             break

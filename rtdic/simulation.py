@@ -46,7 +46,7 @@ class PlantSettings:
         max_torque: a joint torque beyond which the run is declared diverged [N·m].
         fast: integrate with the compiled plant of :mod:`rtdic.fastplant` where it applies
             (1-DoF revolute or prismatic joints, a built-in environment); ``False`` keeps the
-            Python/Pinocchio reference path.
+            Python/Pinocchio reference path (and :func:`simulate` then runs its plain loop).
     """
 
     dt: float = 0.0005

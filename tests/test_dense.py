@@ -1,4 +1,4 @@
-"""Tests of rtdic.dense (SciPy-free small linear algebra) and of the kernels' independence of SciPy."""
+"""Tests of rtdic.dense (small linear algebra without SciPy) and the kernels using it."""
 
 import inspect
 
