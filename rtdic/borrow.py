@@ -19,7 +19,7 @@ from numba.np.arrayobj import make_array, populate_array
 
 
 @intrinsic
-def borrowed(typingctx, arr):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN201
+def borrowed(typingctx, arr):  # noqa: ANN001, ANN201
     """A view of the array ``arr`` (same type, data, shape and strides) without a memory record.
 
     Valid only while ``arr`` is alive; see the module docstring.
@@ -38,7 +38,7 @@ def borrowed(typingctx, arr):  # type: ignore[no-untyped-def]  # noqa: ANN001, A
 
 
 @intrinsic
-def borrowed_readonly(typingctx, arr):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN201
+def borrowed_readonly(typingctx, arr):  # noqa: ANN001, ANN201
     """:func:`borrowed`, typed read-only.
 
     So that kernels share one compiled callee with code that passes read-only arrays, e.g.
@@ -58,7 +58,7 @@ def borrowed_readonly(typingctx, arr):  # type: ignore[no-untyped-def]  # noqa: 
 
 
 @intrinsic
-def block(typingctx, buf, offset, shape):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN201
+def block(typingctx, buf, offset, shape):  # noqa: ANN001, ANN201
     """The C-contiguous view ``buf[offset : offset + prod(shape)].reshape(shape)``, borrowed.
 
     For packed buffers: the same view as slicing and reshaping, without their run-time checks

@@ -24,7 +24,7 @@ falls back to it) for anything this module does not model.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -178,7 +178,9 @@ def environment_params(env: Environment, task: TaskSpace) -> ContactParams:
     """
     p = task.n_position
     zeros = np.zeros(p)
-    common = {"axes": np.array(task.axes, dtype=np.int64), "orientation": task.orientation}
+    common: dict[str, Any] = {
+        "axes": np.array(task.axes, dtype=np.int64), "orientation": task.orientation
+    }
     if type(env) is NoContact:
         return ContactParams(_NO_CONTACT, stiffness=zeros, damping=zeros, direction=zeros,
                              damped=False, unilateral=False, normal=np.zeros(3),

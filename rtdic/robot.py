@@ -14,7 +14,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -416,19 +416,20 @@ def _example_files(loader_cls: type) -> tuple[str, str, np.ndarray]:
             loader = loader_cls()
         q0 = getattr(loader.robot, "q0", pin.neutral(loader.robot.model))
         return loader.df_path, loader.model_path, np.asarray(q0, float)
-    subpath = os.path.join(loader_cls.path, loader_cls.urdf_subpath, loader_cls.urdf_filename)
-    model_path = loader_cls.model_path or getModelPath(subpath)
+    lc: Any = loader_cls  # loader classes carry their paths as class attributes
+    subpath = os.path.join(lc.path, lc.urdf_subpath, lc.urdf_filename)
+    model_path = lc.model_path or getModelPath(subpath)
     df_path = os.path.join(model_path, subpath)
-    root = pin.JointModelFreeFlyer() if loader_cls.free_flyer else None
+    root = pin.JointModelFreeFlyer() if lc.free_flyer else None
     model = (pin.buildModelFromUrdf(df_path) if root is None
              else pin.buildModelFromUrdf(df_path, root))
     q0 = pin.neutral(model)
-    if loader_cls.srdf_filename:
-        srdf = os.path.join(model_path, loader_cls.path, loader_cls.srdf_subpath,
-                            loader_cls.srdf_filename)
+    if lc.srdf_filename:
+        srdf = os.path.join(model_path, lc.path, lc.srdf_subpath,
+                            lc.srdf_filename)
         with contextlib.redirect_stdout(io.StringIO()):
-            q0 = readParamsFromSrdf(model, srdf, False, loader_cls.has_rotor_parameters,
-                                    loader_cls.ref_posture)
+            q0 = readParamsFromSrdf(model, srdf, False, lc.has_rotor_parameters,
+                                    lc.ref_posture)
     return df_path, model_path, np.asarray(q0, float)
 
 

@@ -342,7 +342,8 @@ def simulate(
     diverged, reason = False, ""
     s_int = np.zeros(m)
     eta_prev = np.zeros(m)
-    e_id = ed_id = None
+    e_id: np.ndarray | None = None
+    ed_id: np.ndarray = np.zeros(m)
     start = time.perf_counter()
     k_done = -1
     for k in range(n_samples):

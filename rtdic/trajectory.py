@@ -155,4 +155,5 @@ class TaskTrajectory:
         if not self.task.orientation:
             return x, xd, xdd
         z = np.zeros((x.shape[0], 3))
-        return np.hstack([x, z + self._rot_log]), np.hstack([xd, z]), np.hstack([xdd, z])
+        rot_log = np.asarray(self._rot_log)
+        return np.hstack([x, z + rot_log]), np.hstack([xd, z]), np.hstack([xdd, z])
