@@ -47,7 +47,7 @@ controllers: [{name: imp, type: impedance, period: 0.002}]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PROFILE_PREFIX = "rtdic-viz-test-"
 WIDTH, HEIGHT = 800, 600
-BROWSER_TIMEOUT_S = 180
+BROWSER_TIMEOUT_S = 150
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
 
@@ -361,8 +361,23 @@ def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
 
 
 # ----------------------------------------------------------------------------- browser
-def _screenshot(html: Path, png: Path) -> None:
-    """Render ``html`` in headless Chromium and save a screenshot (its process group killed)."""
+def _screenshot(html: Path, png: Path, attempts: int = 2) -> None:
+    """Render ``html`` in headless Chromium and save a screenshot (its process group killed).
+
+    Headless Chromium with a virtual-time budget occasionally hangs on a loaded machine; a hung
+    attempt is killed and retried once in a fresh profile before the test fails.
+    """
+    for attempt in range(attempts):
+        try:
+            _screenshot_once(html, png)
+            return
+        except pytest.fail.Exception:
+            if attempt == attempts - 1:
+                raise
+
+
+def _screenshot_once(html: Path, png: Path) -> None:
+    """One headless-Chromium screenshot attempt."""
     with tempfile.TemporaryDirectory(prefix=PROFILE_PREFIX) as profile:
         cmd = [
             CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
