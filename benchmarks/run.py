@@ -48,11 +48,11 @@ sys.path.insert(0, str(ROOT))
 
 import rtdic  # noqa: E402
 from rtdic.controllers import Sampling, TargetImpedance, TdeImpedanceController  # noqa: E402
-from rtdic.environment import NoContact  # noqa: E402
-from rtdic.experiment import load_experiment  # noqa: E402
+from rtdic.sim.environment import NoContact  # noqa: E402
+from rtdic.experiments.experiment import load_experiment  # noqa: E402
 from rtdic.fastplant import INTEGRATOR_CODES, FastPlant, fast_advance  # noqa: E402
 from rtdic.robust import StaGains  # noqa: E402
-from rtdic.simulation import Plant, simulate  # noqa: E402
+from rtdic.sim.loop import Plant, simulate  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 AT_1KHZ = ["controllers.*.period=0.001", "controllers.proposed.delay=0.001",
@@ -141,7 +141,7 @@ def controller_steps(repeats: int, duration: float) -> dict:
         floor = per_call_us(pin.computeFrameJacobian, qs, repeats)
         qv = [(robot, q, v) for _, q, v, _, _ in inputs]
         cm = per_call_us(rtdic.cartesian_model, qv, repeats)
-        cm_ref = per_call_us(rtdic.cartesian.cartesian_model_reference, qv[:300], 1)
+        cm_ref = per_call_us(rtdic.model.cartesian.cartesian_model_reference, qv[:300], 1)
         cm_floor = per_call_us(_cartesian_pinocchio_calls, qv, repeats)
         out[robot_name] = {
             "robot": what, "config": config.name, "states": len(inputs),

@@ -1,7 +1,7 @@
 """rtdic: robust time-delay-estimation impedance control of robot manipulators."""
 
-from rtdic.cartesian import CartesianModel, cartesian_model
 from rtdic.errors import (
+    BackendError,
     ConfigError,
     DimensionError,
     FrameError,
@@ -11,14 +11,16 @@ from rtdic.errors import (
     TaskSpaceError,
     UrdfError,
 )
-from rtdic.experiment import Experiment, load_experiment
-from rtdic.results import Results, RunFolder, load_run
-from rtdic.robot import Robot, TaskKinematics
-from rtdic.task_space import Reference, TaskSpace
+from rtdic.experiments import Experiment, Results, RunFolder, load_experiment, load_run
+from rtdic.jit import Backend, BackendChoice
+from rtdic.model import CartesianModel, Reference, Robot, TaskKinematics, TaskSpace, cartesian_model
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Backend",
+    "BackendChoice",
+    "BackendError",
     "CartesianModel",
     "ConfigError",
     "DimensionError",

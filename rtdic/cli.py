@@ -70,7 +70,7 @@ def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from rtdic.experiment import load_experiment
+    from rtdic.experiments.experiment import load_experiment
 
     exp = load_experiment(args.config, args.set or ())
     tde = exp.tde_check()
@@ -80,7 +80,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rtdic.experiment import load_experiment
+    from rtdic.experiments.experiment import load_experiment
 
     exp = load_experiment(args.config, args.set or ())
     names = args.controller or list(exp.controllers)
@@ -123,7 +123,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from rtdic.sweep import format_table, parse_vary, sweep, write_table
+    from rtdic.experiments.sweep import format_table, parse_vary, sweep, write_table
 
     axes = [parse_vary(v) for v in args.vary]
     rows = sweep(args.config, axes, args.set or (), jobs=args.jobs)

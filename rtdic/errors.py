@@ -93,3 +93,8 @@ class ConfigError(RtdicError, ValueError):
         self.key = key
         self.message = message
         super().__init__(f"{key}: {message}" if key else message)
+
+
+class BackendError(RtdicError, ValueError):
+    """A backend that cannot run what was asked of it (e.g. ``"compiled"`` for a joint type
+    the compiled plant does not model), with the reason."""

@@ -1,4 +1,4 @@
-"""Tests of rtdic.cartesian: the Cartesian model (eq. 3–7) against finite differences and ABA.
+"""Tests of rtdic.model.cartesian: the Cartesian model (eq. 3–7) against finite differences and ABA.
 
 Finite differences are central with step ``EPS = 1e-6`` (truncation ~1e-12, round-off
 ~1e-10 on quantities of order one), so FD comparisons use ``atol = 1e-7`` scaled by the
@@ -16,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 import rtdic
-import rtdic.cartesian
+import rtdic.model.cartesian
 
 ROOT = Path(__file__).parents[1]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
@@ -263,7 +263,7 @@ def test_wrong_state_length_through_kinematics(robots):
 
 def test_no_pseudo_inverse_in_code():
     """The Cartesian model uses no pseudo-inverse (no `pinv` name in the module's code)."""
-    tree = ast.parse(inspect.getsource(rtdic.cartesian))
+    tree = ast.parse(inspect.getsource(rtdic.model.cartesian))
     used = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
     used |= {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
     assert not any("pinv" in name for name in used)
@@ -271,8 +271,8 @@ def test_no_pseudo_inverse_in_code():
 
 
 def test_no_pinv_in_source_text():
-    """The literal source of rtdic.cartesian does not contain the string 'pinv'."""
-    assert "pinv" not in inspect.getsource(rtdic.cartesian)
+    """The literal source of rtdic.model.cartesian does not contain the string 'pinv'."""
+    assert "pinv" not in inspect.getsource(rtdic.model.cartesian)
 
 
 # ----------------------------------------------------------- compiled kernel against NumPy
@@ -288,7 +288,7 @@ def test_compiled_model_equals_the_numpy_reference(robots, key):
     """
     robot = robots[key]
     for q, v in random_states(robot, n=12, seed=3):
-        ref = rtdic.cartesian.cartesian_model_reference(robot, q, v)
+        ref = rtdic.model.cartesian.cartesian_model_reference(robot, q, v)
         fast = rtdic.cartesian_model(robot, q, v)
         tol = max(1e-12, 1e-15 * ref.condition)
         for name in FIELDS:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rtdic.cli import main
-from rtdic.results import load_run
+from rtdic.experiments.results import load_run
 
 ROOT = Path(__file__).parents[1]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"

@@ -1,13 +1,13 @@
-"""Tests of rtdic.environment: spring and plane walls, free motion, disturbances."""
+"""Tests of rtdic.sim.environment: spring and plane walls, free motion, disturbances."""
 
 import re
 
 import numpy as np
 import pytest
 
-from rtdic.environment import Disturbance, NoContact, PlaneWall, SpringWall
+from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
 from rtdic.errors import ParameterError
-from rtdic.trajectory import Constant, Cosine
+from rtdic.sim.trajectory import Constant, Cosine
 
 K_E = np.array([50.0, 80.0])
 X_E = np.array([0.25, 0.35])

@@ -1,4 +1,4 @@
-"""Tests of rtdic.experiment: a YAML file turned into robot, plant, reference and controllers."""
+"""Tests of rtdic.experiments.experiment: a YAML file turned into robot, plant, reference and controllers."""
 
 import json
 from pathlib import Path
@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceController
-from rtdic.environment import Disturbance, NoContact, SpringWall
-from rtdic.experiment import load_experiment
+from rtdic.sim.environment import Disturbance, NoContact, SpringWall
+from rtdic.experiments.experiment import load_experiment
 
 ROOT = Path(__file__).parents[1]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"

@@ -18,8 +18,8 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from rtdic.experiment import load_experiment
-from rtdic.simulation import Plant, simulate
+from rtdic.experiments.experiment import load_experiment
+from rtdic.sim.loop import Plant, simulate
 
 ROOT = Path(__file__).parents[1]
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"

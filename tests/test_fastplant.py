@@ -8,11 +8,11 @@ import pinocchio as pin
 import pytest
 
 import rtdic
-from rtdic.environment import Disturbance, NoContact, PlaneWall, SpringWall
+from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
 from rtdic.errors import RtdicError
 from rtdic.fastplant import FastPlantModel, aba_ext, environment_params
-from rtdic.simulation import INTEGRATORS, Plant, PlantSettings
-from rtdic.trajectory import Cosine
+from rtdic.sim.loop import INTEGRATORS, Plant, PlantSettings
+from rtdic.sim.trajectory import Cosine
 
 ROOT = Path(__file__).parents[1]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"

@@ -1,4 +1,4 @@
-"""Tests of rtdic.plots: every figure is written as a PNG, headless, without pyplot state.
+"""Tests of rtdic.experiments.plots: every figure is written as a PNG, headless, without pyplot state.
 
 The logs are synthetic (no robot): a well-behaved run and a diverging one whose arrays grow
 to huge values and end in NaN, as a truncated diverged run does.
@@ -8,8 +8,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from rtdic.plots import _limits, save_figures
-from rtdic.simulation import LOG_FIELDS, RunLog
+from rtdic.experiments.plots import _limits, save_figures
+from rtdic.sim.loop import LOG_FIELDS, RunLog
 
 N, M, NV = 200, 2, 2
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

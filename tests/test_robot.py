@@ -1,4 +1,4 @@
-"""Tests of rtdic.robot: loading, the two-link model against its closed form, input errors."""
+"""Tests of rtdic.model.robot: loading, the two-link model against its closed form, input errors."""
 
 import re
 from pathlib import Path

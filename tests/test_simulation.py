@@ -1,4 +1,4 @@
-"""Tests of rtdic.simulation: closed-loop runs against closed-form impedance predictions.
+"""Tests of rtdic.sim.loop: closed-loop runs against closed-form impedance predictions.
 
 Steady contact: a constant reference ``x_d`` and a constant spring wall ``x_e`` (the wall fills
 ``x > x_e``, ``F_e = K_e(x_e − x)``). The target impedance (eq. 10) at rest gives
@@ -20,8 +20,8 @@ import yaml
 from rtdic.cli import main
 from rtdic.controllers import Sampling, TdeImpedanceController
 from rtdic.errors import ParameterError
-from rtdic.experiment import load_experiment
-from rtdic.simulation import LOG_FIELDS, simulate
+from rtdic.experiments.experiment import load_experiment
+from rtdic.sim.loop import LOG_FIELDS, simulate
 
 ROOT = Path(__file__).parents[1]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"

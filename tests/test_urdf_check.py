@@ -1,4 +1,4 @@
-"""Tests of rtdic.urdf_check: every malformed URDF fails with its reason, real robots pass."""
+"""Tests of rtdic.model.urdf_check: every malformed URDF fails with its reason, real robots pass."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from example_robot_data.robots_loader import ROBOTS, UR3Loader, getModelPath
 
 from rtdic.errors import UrdfError
-from rtdic.urdf_check import check_inertia, validate_urdf, validate_urdf_string
+from rtdic.model.urdf_check import check_inertia, validate_urdf, validate_urdf_string
 
 TWO_LINK = Path(__file__).resolve().parents[1] / "robots" / "two_link" / "two_link.urdf"
 

@@ -1,4 +1,4 @@
-"""Tests of rtdic.urdf_edit: scaled masses and payloads give the dynamics physics predicts."""
+"""Tests of rtdic.model.urdf_edit: scaled masses and payloads give the dynamics physics predicts."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 from example_robot_data.robots_loader import ROBOTS, getModelPath
 
 from rtdic.errors import DimensionError, UrdfError
-from rtdic.urdf_check import validate_urdf_string
-from rtdic.urdf_edit import perturb_urdf
+from rtdic.model.urdf_check import validate_urdf_string
+from rtdic.model.urdf_edit import perturb_urdf
 
 TWO_LINK = Path(__file__).resolve().parents[1] / "robots" / "two_link" / "two_link.urdf"
 M1, M2, L1, L2, G = 0.8, 0.7, 0.6, 0.5, 9.8

@@ -54,6 +54,7 @@ _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9
 # ----------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
 def two_link_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A short run folder of the paper's two-link arm against its moving spring wall."""
     out = tmp_path_factory.mktemp("two_link") / "run"
     rtdic.load_experiment(PAPER_CONTACT, SHORT).run().save(out, figures=False)
     return out
@@ -61,6 +62,7 @@ def two_link_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def ur5_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A short run folder of a UR5 (example-robot-data meshes) holding a pose."""
     d = tmp_path_factory.mktemp("ur5")
     (d / "ur5.yaml").write_text(UR5_YAML)
     rtdic.load_experiment(d / "ur5.yaml").run().save(d / "run", figures=False)
@@ -69,21 +71,25 @@ def ur5_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def two_link_replay(two_link_run: Path) -> viz.Replay:
+    """The two-link run prepared for drawing."""
     return viz.load_replay(two_link_run)
 
 
 @pytest.fixture(scope="module")
 def ur5_replay(ur5_run: Path) -> viz.Replay:
+    """The UR5 run prepared for drawing."""
     return viz.load_replay(ur5_run)
 
 
 @pytest.fixture(scope="module")
 def two_link_html(two_link_run: Path) -> Path:
+    """The two-link run's offline HTML replay."""
     return viz.write_html_replay(two_link_run, two_link_run.parent / "replay.html")
 
 
 @pytest.fixture(scope="module")
 def ur5_html(ur5_run: Path) -> Path:
+    """The UR5 run's offline HTML replay."""
     return viz.write_html_replay(ur5_run, ur5_run.parent / "replay.html")
 
 
@@ -233,7 +239,7 @@ def test_unknown_controller_raises(two_link_run: Path, tmp_path: Path):
 
 def test_unreachable_server_raises(two_link_run: Path, monkeypatch: pytest.MonkeyPatch):
     """A --zmq-url where no meshcat server answers fails fast instead of hanging."""
-    monkeypatch.setattr(viz, "ZMQ_TIMEOUT_S", 0.3)
+    monkeypatch.setattr(viz.server, "ZMQ_TIMEOUT_S", 0.3)
     with pytest.raises(RtdicError, match="no meshcat server answers at tcp://127.0.0.1:1"):
         viz.serve_replay(two_link_run, zmq_url="tcp://127.0.0.1:1")
 
@@ -312,6 +318,7 @@ def test_serve_replay_plays_in_real_time(two_link_run: Path, capsys: pytest.Capt
 
 
 def _drain(sock: socket.socket) -> None:
+    """Read and discard everything ``sock`` receives until it closes."""
     with contextlib.suppress(OSError):
         while sock.recv(65536):
             pass
@@ -405,6 +412,7 @@ def _screenshot_once(html: Path, png: Path) -> None:
 
 
 def _image(png: Path) -> np.ndarray:
+    """The RGB pixels of a PNG file, as int16 (differences do not wrap)."""
     from PIL import Image
 
     with Image.open(png) as im:

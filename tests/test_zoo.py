@@ -3,7 +3,7 @@
 Every loader of ``example_robot_data.robots_loader.ROBOTS`` is classified here. A fixed-base
 robot with a URDF either
 
-* loads with a default end-effector frame (:data:`rtdic.robot.EXAMPLE_DEFAULTS`, or the last
+* loads with a default end-effector frame (:data:`rtdic.model.robot.EXAMPLE_DEFAULTS`, or the last
   frame of a serial chain), gets a task chosen by the rank ``r`` of its end effector's 6-row
   Jacobian at the reference posture (``r = 6``: ``pose``; ``3 ≤ r < 6``: ``position``;
   ``r = 2``: the two world axes whose Jacobian rows are best conditioned), and holds its pose
@@ -51,12 +51,12 @@ from example_robot_data.robots_loader import ROBOTS
 
 import rtdic
 from rtdic.controllers import NullSpaceGains, Sampling, TargetImpedance, TdeImpedanceController
-from rtdic.environment import Disturbance, NoContact
+from rtdic.sim.environment import Disturbance, NoContact
 from rtdic.errors import FrameError, RtdicError, SingularityError, UrdfError
-from rtdic.robot import EXAMPLE_DEFAULTS, ExampleDefaults
+from rtdic.model.robot import EXAMPLE_DEFAULTS, ExampleDefaults
 from rtdic.robust import StaGains
-from rtdic.simulation import Plant, PlantSettings, simulate
-from rtdic.trajectory import Constant, TaskTrajectory
+from rtdic.sim.loop import Plant, PlantSettings, simulate
+from rtdic.sim.trajectory import Constant, TaskTrajectory
 
 HOLD_S = 1.0
 PERIOD_S = 0.002

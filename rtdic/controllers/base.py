@@ -1,15 +1,16 @@
 """What every controller shares: the driving interface, timing checks, the null-space term.
 
-A controller is built from a :class:`~rtdic.robot.Robot` (its *model* of the robot, which need
+A controller is built from a :class:`~rtdic.model.robot.Robot` (its *model* of the robot, which need
 not be the plant) and its parameters, then driven by any plant::
 
     ctrl.reset(q, v)
     tau = ctrl.step(t, q, v, f_e, ref)    # every ctrl.period seconds, t = t0 + k·period
 
 ``f_e`` is the measured interaction force in task coordinates and ``ref`` a
-:class:`~rtdic.task_space.Reference`. A controller keeps its own history and never sees the
-plant's true state or acceleration. After each step, :attr:`Controller.signals` maps signal
-names to the values of that step (views, valid until the next step).
+:class:`~rtdic.model.task_space.Reference`. A controller keeps its own history and never sees the
+plant's true state or acceleration. After each step, :attr:`Controller.signals` is a typed
+record of that step's internal signals (views of the controller's state, current on every
+backend); :attr:`Controller.backend` says which backend runs the law and why.
 """
 
 from __future__ import annotations
@@ -19,10 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from rtdic.controllers.gains import as_vector
+from rtdic.controllers.signals import ImpedanceSignals, TdeSignals
 from rtdic.errors import DimensionError, ParameterError, RtdicError
-from rtdic.robot import Robot
-from rtdic.task_space import Reference
+from rtdic.jit.backend import BackendChoice
+from rtdic.model.robot import Robot
+from rtdic.model.task_space import Reference
+from rtdic.validation import as_vector
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,7 @@ class NullSpaceGains:
 
 
 class Controller:
-    """Base class: timing, references, the null-space term and the signal dictionary.
+    """Base class: timing, references, the null-space posture and the backend record.
 
     Args:
         robot: the controller's model of the robot.
@@ -79,15 +82,23 @@ class Controller:
         self.nullspace = nullspace
         if robot.is_redundant and nullspace is None:
             self.nullspace = NullSpaceGains.create(robot)
-        self._signals: dict[str, np.ndarray | float] = {}
         self._k = -1
+        self._plain_joints = robot.nq == robot.nv  # q ⊖ q_n = q − q_n for 1-DoF joints
         self._t0 = 0.0
         self._posture = robot.q_neutral
+        self._redundant = robot.is_redundant and self.nullspace is not None
+        self._perr = np.zeros(robot.nv)  # q_n ⊖ q of the last step (redundant tasks)
+        self._backend = BackendChoice("python", "python", "base class")
 
     @property
-    def signals(self) -> dict[str, np.ndarray | float]:
-        """Internal signals of the last step by name (views, valid until the next step)."""
-        return self._signals
+    def signals(self) -> TdeSignals | ImpedanceSignals:
+        """Internal signals of the last step (views of the controller's state, always current)."""
+        raise NotImplementedError
+
+    @property
+    def backend(self) -> BackendChoice:
+        """Which backend runs :meth:`step`, and why."""
+        return self._backend
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Forget all history; the next :meth:`step` is sample 0."""
@@ -128,18 +139,9 @@ class Controller:
             )
         self._k += 1
 
-    def _nullspace_torque(
-        self, q: np.ndarray, v: np.ndarray, J: np.ndarray, J_bar_T: np.ndarray | None = None
-    ) -> np.ndarray | None:
-        """Posture torque projected by ``I − Jᵀ J♯ᵀ`` (None when the task is not redundant).
-
-        ``J♯`` is the Moore–Penrose inverse ``Jᵀ(J Jᵀ)⁻¹`` (no mass matrix: TDE controllers) or,
-        when ``J_bar_T`` is given, the dynamically consistent inverse (model-based controller).
-        """
-        ns = self.nullspace
-        if ns is None or not self.robot.is_redundant:
-            return None
-        tau0 = ns.stiffness * pin.difference(self.robot.model, q, self._posture) - ns.damping * v
-        if J_bar_T is None:
-            return tau0 - J.T @ np.linalg.solve(J @ J.T, J @ tau0)
-        return tau0 - J.T @ (J_bar_T @ tau0)
+    def _posture_error(self, q: np.ndarray, out: np.ndarray) -> None:
+        """``q_n ⊖ q`` into ``out`` [rad | m] (the null-space posture error, tangent space)."""
+        if self._plain_joints:
+            np.subtract(self._posture, q, out=out)
+        else:
+            out[:] = pin.difference(self.robot.model, q, self._posture)

@@ -1,11 +1,7 @@
-"""The TDE condition of the paper: ``Ω = ‖M_x⁻¹ M̄_x − I‖ < 1`` (eq. 30).
+"""The TDE condition of the paper over a set of states (eq. 30): ``Ω`` and ``ρ``.
 
-Beside the paper's spectral norm ``Ω`` the report gives the spectral radius
-``ρ = max_i |1 − μ_i| ≤ Ω`` of the same matrix, ``μ_i`` the (real, positive) eigenvalues of
-``M_x⁻¹ M̄_x``, i.e. of ``M̄_x v = μ M_x v``. With slowly varying dynamics the TDE's
-acceleration error obeys ``ε[k] = (I − M_x⁻¹ M̄_x) ε[k−d]``, so ``ρ`` is its contraction factor
-per delay (in the ``M_x``-weighted norm); ``ρ < 1`` iff ``0 < M̄_x < 2 M_x``, whatever the units
-of the task coordinates. For a pose task, whose coordinates mix metres and radians, ``Ω`` can
+The numbers at one state are :func:`rtdic.law.condition.tde_condition_numbers` (see there for
+what ``ρ`` adds to the paper's ``Ω``). For a pose task, whose coordinates mix metres and radians, ``Ω`` can
 exceed 1 while ``ρ`` is well below it (``configs/panda_wall.yaml``: Ω = 1.36, ρ = 0.6).
 """
 
@@ -16,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtdic.controllers.gains import as_spd_matrix
-from rtdic.robot import Robot
+from rtdic.law.condition import tde_condition_numbers
+from rtdic.model.robot import Robot
+from rtdic.validation import as_spd_matrix
 
 
 @dataclass(frozen=True)
@@ -56,33 +53,31 @@ class TdeConditionReport:
 
 
 def tde_condition(robot: Robot, m_bar: object, qs: Iterable[np.ndarray]) -> TdeConditionReport:
-    """Evaluate ``Ω = ‖M_x(q)⁻¹ M̄_x − I‖₂`` at each configuration of ``qs`` (eq. 30).
+    """Evaluate ``Ω = ‖M_x(q)⁻¹ M̄_x − I‖₂`` and ``ρ`` at each configuration of ``qs`` (eq. 30).
+
+    Runs on the ``"python"`` backend (nothing is compiled: ``rtdic check`` stays instant).
 
     Args:
         robot: the robot whose true Cartesian inertia matters (the plant's, when known).
         m_bar: ``M̄_x`` as a diagonal or a matrix.
         qs: configurations (velocity does not enter ``M_x``).
     """
-    m = robot.task.dim
-    mb = as_spd_matrix(m_bar, m, "m_bar")
-    eye = np.eye(m)
+    mb = as_spd_matrix(m_bar, robot.task.dim, "m_bar")
     omegas, rhos, eig_lo, eig_hi, q_list = [], [], np.inf, -np.inf, []
     zero_v = np.zeros(robot.nv)
     for q in qs:
-        cm = robot.cartesian_model(np.asarray(q, float), zero_v)
+        cm = robot.cartesian_model(np.asarray(q, float), zero_v, backend="python")
         w = np.linalg.eigvalsh(cm.M_x)
         eig_lo, eig_hi = min(eig_lo, w[0]), max(eig_hi, w[-1])
-        omegas.append(np.linalg.norm(np.linalg.solve(cm.M_x, mb) - eye, 2))
-        # μ of M̄ v = μ M_x v via the symmetric form L⁻¹ M̄ L⁻ᵀ, M_x = L Lᵀ
-        L_inv = np.linalg.inv(np.linalg.cholesky(cm.M_x))
-        mu = np.linalg.eigvalsh(L_inv @ mb @ L_inv.T)
-        rhos.append(float(np.max(np.abs(1.0 - mu))))
+        omega, rho = tde_condition_numbers(cm.M_x, mb)
+        omegas.append(omega)
+        rhos.append(rho)
         q_list.append(np.asarray(q, float))
     om = np.asarray(omegas)
     i = int(np.argmax(om))
-    rho = np.asarray(rhos)
+    rho_arr = np.asarray(rhos)
     return TdeConditionReport(
         omega=om, max_omega=float(om[i]), argmax=i, q_worst=q_list[i],
         satisfied=bool(om[i] < 1.0), M_x_eigen_range=(float(eig_lo), float(eig_hi)),
-        rho=rho, max_rho=float(rho.max()),
+        rho=rho_arr, max_rho=float(rho_arr.max()),
     )

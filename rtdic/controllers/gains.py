@@ -5,65 +5,19 @@
   define ``K_p = Γ1Γ2`` and ``K_d = Γ1 + Γ2``. Factoring them from an impedance needs real,
   positive roots of ``λ² − K_d λ + K_p``; the larger root is taken as ``Γ1``.
 * :class:`Sampling` — control period and the TDE delay ``h`` as a whole number of periods.
+* :class:`StaGains` — gains of the super-twisting term (eq. 22) and its regularisation ``ε``.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from rtdic.errors import DimensionError, ParameterError
-
-
-def as_vector(value: object, n: int, name: str, *, positive: bool = False) -> np.ndarray:
-    """A read-only float vector of length ``n`` from a scalar (broadcast) or a sequence.
-
-    Raises:
-        DimensionError: for a wrong length.
-        ParameterError: for non-finite values, or non-positive ones when ``positive``.
-    """
-    try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
-    except (TypeError, ValueError) as e:
-        raise ParameterError(f"{name} must be a number or a list of numbers, got {value!r}") from e
-    if arr.ndim != 1:
-        raise DimensionError(name, (n,), arr.shape)
-    if arr.size == 1 and n != 1:
-        arr = np.full(n, arr[0])
-    if arr.shape != (n,):
-        raise DimensionError(name, (n,), arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite, got {arr.tolist()}")
-    if positive and np.any(arr <= 0):
-        raise ParameterError(f"{name} must be > 0 on every axis, got {arr.tolist()}")
-    arr.flags.writeable = False
-    return arr
-
-
-def as_spd_matrix(value: object, n: int, name: str) -> np.ndarray:
-    """A symmetric positive-definite ``n×n`` matrix from a diagonal (scalar/vector) or a matrix.
-
-    Raises:
-        DimensionError: for a wrong shape.
-        ParameterError: when the matrix is not symmetric positive definite.
-    """
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim <= 1:
-        mat = np.diag(as_vector(arr, n, name, positive=True))
-    else:
-        if arr.shape != (n, n):
-            raise DimensionError(name, (n, n), arr.shape)
-        if not np.allclose(arr, arr.T, atol=1e-12 * max(1.0, float(np.abs(arr).max()))):
-            raise ParameterError(f"{name} must be symmetric")
-        eig = np.linalg.eigvalsh(arr)
-        if eig[0] <= 0:
-            raise ParameterError(
-                f"{name} must be positive definite; its eigenvalues are {eig.tolist()}"
-            )
-        mat = arr.copy()
-    mat.flags.writeable = False
-    return mat
+from rtdic.errors import ParameterError
+from rtdic.validation import as_spd_matrix, as_vector
 
 
 @dataclass(frozen=True)
@@ -231,3 +185,35 @@ class Sampling:
     def delay(self) -> float:
         """TDE delay ``h`` [s]."""
         return self.delay_steps * self.period
+
+
+@dataclass(frozen=True)
+class StaGains:
+    """Gains of eq. (22) and the regularisation ``ε`` of ``s/‖s‖``.
+
+    All four are ``≥ 0`` (the paper asks ``> 0``; zero switches a part off, and all zero
+    gives ``Δa ≡ 0``, i.e. TDIC).
+
+    Attributes:
+        gamma01: ``γ01`` [m/s² per √(m/s)] (constant part of ``λ1``).
+        gamma02: ``γ02`` (constant part of ``λ2``).
+        gamma11: ``γ11`` (state-dependent part of ``λ1``).
+        gamma12: ``γ12`` (state-dependent part of ``λ2``).
+        epsilon: radius of the linear zone of ``s/‖s‖``.
+    """
+
+    gamma01: float
+    gamma02: float
+    gamma11: float
+    gamma12: float
+    epsilon: float = 1e-9
+
+    def __post_init__(self) -> None:
+        for name in ("gamma01", "gamma02", "gamma11", "gamma12"):
+            value = getattr(self, name)
+            ok = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+            if not (ok and math.isfinite(value) and value >= 0):
+                raise ParameterError(f"sta.{name} must be a number >= 0 (eq. 22), got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not self.epsilon > 0:
+            raise ParameterError(f"sta.epsilon must be > 0, got {self.epsilon}")

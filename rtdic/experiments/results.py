@@ -1,0 +1,163 @@
+"""Results of an experiment and the run folder (contract).
+
+Layout::
+
+DIR/summary.json        experiment name, resolved config, per-controller metrics, notes
+DIR/NAME/log.npz        t, q, v, tau, x, x_d, e, e_dot, eta, F_e, s (+ more), time on axis 0
+DIR/*.png               figures (rtdic.experiments.plots)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rtdic.errors import RtdicError
+from rtdic.sim.metrics import summarize
+from rtdic.sim.loop import RunLog
+
+if TYPE_CHECKING:
+    from rtdic.experiments.experiment import Experiment
+
+
+def to_json(value: Any) -> Any:
+    """Plain JSON types: arrays to lists, NaN/inf to ``None``, paths to strings."""
+    if isinstance(value, dict):
+        return {str(k): to_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_json(value.tolist())
+    if isinstance(value, np.generic):
+        return to_json(value.item())
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, os.PathLike):
+        return str(value)
+    return value
+
+
+class Results:
+    """Logs of every controller of one experiment.
+
+    Args:
+        experiment: the experiment that produced them.
+        logs: one :class:`~rtdic.sim.loop.RunLog` per controller.
+    """
+
+    def __init__(self, experiment: Experiment, logs: dict[str, RunLog]):
+        self.experiment = experiment
+        self.logs = logs
+
+    def __getitem__(self, name: str) -> RunLog:
+        return self.logs[name]
+
+    def __iter__(self):  # noqa: D105
+        return iter(self.logs)
+
+    def summary(self, tde_check: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The ``summary.json`` document."""
+        exp = self.experiment
+        task = exp.robot.task
+        ctrls = {}
+        for name, log in self.logs.items():
+            entry = summarize(log, exp.steady_from, task.n_position)
+            entry["controller"] = exp.controller_info.get(name, {})
+            ctrls[name] = entry
+        robot = exp.robot
+        src = robot.source
+        doc = {
+            "experiment": exp.name,
+            "config": exp.resolved,
+            "controllers": ctrls,
+            "notes": exp.notes,
+            "task_axes": list(task.names),
+            "n_position": task.n_position,
+            "steady_from": exp.steady_from,
+            "robot": {
+                "name": robot.name,
+                "ee_frame": robot.ee_frame,
+                "task": task.spec(),
+                "nq": robot.nq,
+                "nv": robot.nv,
+                "urdf": src.path if src else None,
+                "example": src.example if src else None,
+                "package_dirs": src.package_dirs if src else [],
+                "locked_joints": list(src.locked_joints) if src else [],
+                "gravity": robot.model.gravity.linear.tolist(),
+                "q_reference": None if src is None or src.q_reference is None
+                else src.q_reference.tolist(),
+            },
+            "q0": exp.q0.tolist(),
+            "v0": exp.v0.tolist(),
+        }
+        if tde_check is not None:
+            doc["tde_condition"] = tde_check
+        return to_json(doc)
+
+    def save(
+        self, out_dir: str | os.PathLike[str], *, figures: bool = True,
+        tde_check: dict[str, Any] | None = None,
+    ) -> Path:
+        """Write the run folder; returns its path."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        summary = self.summary(tde_check)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        for name, log in self.logs.items():
+            d = out / name
+            d.mkdir(exist_ok=True)
+            np.savez_compressed(d / "log.npz", **log.arrays)  # type: ignore[arg-type]
+        if figures:
+            from rtdic.experiments.plots import save_figures
+
+            env = self.experiment.plant.environment
+            save_figures(
+                self.logs, out, axis_names=summary["task_axes"],
+                n_position=summary["n_position"], steady_from=self.experiment.steady_from,
+                has_wall=getattr(env, "location", None) is not None,
+                title=self.experiment.name,
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """A run folder read back.
+
+    Attributes:
+        path: the folder.
+        summary: ``summary.json``.
+        logs: arrays of each controller's ``log.npz``.
+    """
+
+    path: Path
+    summary: dict[str, Any]
+    logs: dict[str, dict[str, np.ndarray]]
+
+
+def load_run(path: str | os.PathLike[str]) -> RunFolder:
+    """Read a run folder written by :meth:`Results.save`.
+
+    Raises:
+        RtdicError: when the folder or its files are missing.
+    """
+    p = Path(path)
+    sfile = p / "summary.json"
+    if not sfile.is_file():
+        raise RtdicError(f"{p} is not a run folder (no summary.json)")
+    summary = json.loads(sfile.read_text())
+    logs = {}
+    for name in summary.get("controllers", {}):
+        f = p / name / "log.npz"
+        if not f.is_file():
+            raise RtdicError(f"{f} is missing")
+        with np.load(f) as data:
+            logs[name] = {k: data[k] for k in data.files}
+    return RunFolder(p, summary, logs)

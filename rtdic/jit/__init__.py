@@ -1,0 +1,19 @@
+"""The one package that imports numba: compiled kernels of the one-source functions.
+
+* :mod:`~rtdic.jit.backend` — the backend choice (``"auto" | "compiled" | "python"``) and its record;
+* :mod:`~rtdic.jit.compile` — :func:`kernel` compiles a function of :mod:`rtdic.law` or
+  :mod:`rtdic.sim` on first call, with its callees compiled from the same source;
+* :mod:`~rtdic.jit.cache` — the kernel cache, keyed by a hash of the kernel sources;
+* :mod:`~rtdic.jit.borrow` — reference-count-free views for the plant's hot loops (identity in
+  plain Python);
+* :mod:`~rtdic.jit.twins` — the registry of the few second implementations (Pinocchio against
+  the compiled plant), each tested pairwise by ``tests/jit/test_twins.py``.
+
+Importing this package does not import numba; compiling does.
+"""
+
+from rtdic.jit.backend import BACKENDS, Backend, BackendChoice, choose_backend
+from rtdic.jit.compile import KERNELS, SOURCE_MODULES, Kernel, kernel
+
+__all__ = ["BACKENDS", "KERNELS", "SOURCE_MODULES", "Backend", "BackendChoice", "Kernel",
+           "choose_backend", "kernel"]

@@ -1,0 +1,72 @@
+"""The analytical Cartesian (operational-space) model, eq. (5)–(7), as array functions.
+
+For a task Jacobian ``J`` (m×n, full row rank, m ≤ n) and joint dynamics
+``M q̈ + C q̇ + g = τ``::
+
+    M_x = (J M⁻¹ Jᵀ)⁻¹                  J̄ = M⁻¹ Jᵀ M_x   (dynamically consistent inverse)
+    C_x = J̄ᵀ C J̄ − M_x J̇ J̄            g_x = J̄ᵀ g
+    c_x = J̄ᵀ C q̇ − M_x J̇ q̇             (the Coriolis force vector, with the full q̇)
+
+so that ``M_x ẍ + c_x + g_x = J̄ᵀ τ`` holds exactly. For square ``J``, ``J̄ = J⁻¹`` and these
+are eq. (5)–(7) with the correction of eq. (6). No pseudo-inverse: the only inverse is of the
+small SPD ``J M⁻¹ Jᵀ``, whose eigenvalues give the condition number. NumPy code in the subset
+numba compiles (``np.linalg`` through SciPy's LAPACK).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def symmetric_from_upper(A: np.ndarray) -> np.ndarray:
+    """The full symmetric matrix whose upper triangle is that of ``A`` (Pinocchio's M, M⁻¹)."""
+    return np.triu(A) + np.triu(A, 1).T
+
+
+def task_inertia(
+    Minv: np.ndarray, J: np.ndarray, cond_limit: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """``M_x = (J M⁻¹ Jᵀ)⁻¹`` (symmetrised), ``J̄ = M⁻¹ Jᵀ M_x`` and ``cond(J M⁻¹ Jᵀ)``.
+
+    Args:
+        Minv: the full symmetric ``M⁻¹`` ``(n, n)``.
+        J: the task Jacobian ``(m, n)``.
+        cond_limit: the largest accepted condition number; beyond it (or for NaN) ``M_x`` and
+            ``J̄`` are NaN.
+    """
+    m, n = J.shape
+    lam_inv = J @ Minv @ J.T
+    eig = np.linalg.eigvalsh(lam_inv)
+    condition = eig[m - 1] / eig[0] if eig[0] > 0.0 else math.inf
+    if not condition <= cond_limit:
+        return np.full((m, m), np.nan), np.full((n, m), np.nan), condition
+    inv = np.linalg.inv(lam_inv)
+    M_x = 0.5 * (inv + inv.T)
+    return M_x, Minv @ J.T @ M_x, condition
+
+
+def cartesian_terms(
+    M_upper: np.ndarray, Minv_upper: np.ndarray, C: np.ndarray, g: np.ndarray, J6: np.ndarray,
+    Jdot6: np.ndarray, rows: np.ndarray, q: np.ndarray, v: np.ndarray, cond_limit: float,
+):  # noqa: ANN201 - a 12-tuple, named by rtdic.model.cartesian.CartesianModel
+    """Everything of the Cartesian model after the Pinocchio calls.
+
+    Returns ``(M, C, g, J, J̇, M_x, J̄, C_x, c_x, g_x, ẋ, condition)``; ``condition`` is −1 for a
+    non-finite ``q`` or ``v`` and above ``cond_limit`` (or NaN) for a singular task, and then
+    the task-space arrays are NaN.
+    """
+    finite = bool(np.all(np.isfinite(q))) and bool(np.all(np.isfinite(v)))
+    M, Minv = symmetric_from_upper(M_upper), symmetric_from_upper(Minv_upper)
+    C, g = C.copy(), g.copy()
+    J, Jdot = J6[rows], Jdot6[rows]
+    xdot = J @ v
+    M_x, J_bar, condition = task_inertia(Minv, J, cond_limit)
+    if not finite:
+        condition = -1.0
+    JbT = np.ascontiguousarray(J_bar.T)
+    C_x = JbT @ C @ J_bar - M_x @ Jdot @ J_bar
+    c_x = JbT @ (C @ v) - M_x @ (Jdot @ v)
+    g_x = JbT @ g
+    return M, C, g, J, Jdot, M_x, J_bar, C_x, c_x, g_x, xdot, condition

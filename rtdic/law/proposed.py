@@ -1,0 +1,159 @@
+"""One sample of the proposed law (eq. 12–23) and of TDIC (``Δa = 0``), composed.
+
+:func:`tde_step` is the whole controller step as one function over arrays: the task error,
+the GFTE and surface (:mod:`rtdic.law.gfte`), the delayed acceleration and the TDE
+(:mod:`rtdic.law.tde`), the super-twisting term (:mod:`rtdic.law.sta`), the command and the
+null-space term (:mod:`rtdic.law.command`). Every backend runs this source: compiled by
+:mod:`rtdic.jit`, or as plain Python.
+
+The state lives in one float buffer ``W`` and one integer buffer ``iw`` (few arguments keep a
+compiled call cheap); :func:`tde_views` cuts them into named views, for the law and for the
+controller that owns them, so the layout has one source too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rtdic.law.command import add_nullspace_moore_penrose, joint_torque, posture_torque, task_force
+from rtdic.law.gfte import gfte_sample
+from rtdic.law.rotation import task_coordinates, task_error
+from rtdic.law.sta import sta_gains, super_twisting, theta_norm
+from rtdic.law.tde import (
+    HAS_PREV,
+    IST_FIELDS,
+    K,
+    delayed_acceleration,
+    push_command,
+    push_velocity_sample,
+    tde_estimate,
+)
+
+#: Rows of the signal/state matrix ``st`` (each of length ``m``), see :class:`TdeSignals
+#: <rtdic.controllers.signals.TdeSignals>` for units.
+STATE_ROWS = ("e_f", "int_alpha", "alpha0", "alpha_prev", "y", "N_hat", "F_u", "delta_a", "s",
+              "alpha", "e", "e_dot", "a", "xddot_delayed", "x", "xdot", "e_f_used")
+(E_F, INT_ALPHA, ALPHA0, ALPHA_PREV, Y, N_HAT, F_U, DELTA_A, S, ALPHA, E, E_DOT, A, XDD, X,
+ XDOT, E_F_USED) = range(len(STATE_ROWS))
+
+#: Entries of the configuration block ``cfg`` (λ1, λ2 are written by each step).
+CFG_FIELDS = ("period", "delay_steps", "has_sta", "position_estimator", "beta", "gamma01",
+              "gamma02", "gamma11", "gamma12", "epsilon", "redundant", "fu_mean", "lambda1",
+              "lambda2")
+(PERIOD, DELAY, HAS_STA, POSITION_EST, BETA, G01, G02, G11, G12, EPS, REDUNDANT, FU_MEAN,
+ LAMBDA1, LAMBDA2) = range(len(CFG_FIELDS))
+
+#: Rows of the parameter block ``prm``: Γ1, Γ2, φ, (1−φ)/Γ2, M_m⁻¹ (see :func:`gfte_sample`).
+PRM_ROWS = 5
+
+#: Entries of ``meta``: task size, joints, position axes, delay in samples, pose task flag.
+META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
+
+
+def tde_sizes(m: int, nv: int, d: int) -> tuple[int, int]:
+    """Lengths of the float buffer ``W`` and of the integer buffer ``iw`` (with ``npos``)."""
+    nf = len(STATE_ROWS) * m + 2 * (d + 1) * m + PRM_ROWS * m + m * m + len(CFG_FIELDS) \
+        + 2 * nv + 3 + 9
+    return nf, len(IST_FIELDS) + m + 3
+
+
+def tde_views(W: np.ndarray, iw: np.ndarray, meta: np.ndarray):  # noqa: ANN201 - a tuple of views
+    """Named views of the packed buffers: ``st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d,
+    prev_p, prev_R, ist, rows, axes``."""
+    m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
+    n = len(STATE_ROWS)
+    o = 0
+    st = W[o:o + n * m].reshape((n, m))
+    o += n * m
+    fu_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
+    o += (d + 1) * m
+    u_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
+    o += (d + 1) * m
+    prm = W[o:o + PRM_ROWS * m].reshape((PRM_ROWS, m))
+    o += PRM_ROWS * m
+    m_bar = W[o:o + m * m].reshape((m, m))
+    o += m * m
+    cfg = W[o:o + len(CFG_FIELDS)]
+    o += len(CFG_FIELDS)
+    ns_k = W[o:o + nv]
+    ns_d = W[o + nv:o + 2 * nv]
+    o += 2 * nv
+    prev_p = W[o:o + 3]
+    prev_R = W[o + 3:o + 12].reshape((3, 3))
+    ni = len(IST_FIELDS)
+    ist = iw[0:ni]
+    rows = iw[ni:ni + m]
+    axes = iw[ni + m:ni + m + npos]
+    return st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes
+
+
+def tde_step(
+    J6: np.ndarray, p: np.ndarray, R: np.ndarray, v: np.ndarray, posture_error: np.ndarray,
+    f_e: np.ndarray, x_d: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray, R_d: np.ndarray,
+    W: np.ndarray, iw: np.ndarray, meta: np.ndarray, tau: np.ndarray,
+) -> None:
+    """One sample of eq. (12)–(23): writes ``tau`` [N·m] and advances the state in place.
+
+    Args:
+        J6: the end-effector frame's ``LOCAL_WORLD_ALIGNED`` Jacobian ``(6, nv)``.
+        p: the frame's world position [m] ``(3,)`` (read only: may be a view of Pinocchio).
+        R: the frame's world rotation ``(3, 3)``.
+        v: joint velocities [rad/s | m/s].
+        posture_error: ``q_n ⊖ q`` [rad | m] for the null-space term (read when redundant).
+        f_e: measured interaction force in task coordinates [N | N·m].
+        x_d: reference task coordinates [m | rad]; ``xdot_d``, ``xddot_d`` its derivatives.
+        xdot_d: reference velocity [m/s | rad/s].
+        xddot_d: reference acceleration [m/s² | rad/s²].
+        R_d: reference orientation (pose tasks) ``(3, 3)``.
+        W: the float state (see :func:`tde_views`).
+        iw: the integer state.
+        meta: sizes (see ``META_*``).
+        tau: joint torques, written.
+    """
+    st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes = \
+        tde_views(W, iw, meta)
+    m, nv = rows.shape[0], v.shape[0]
+    orientation = meta[META_ORIENT] == 1
+    T, d, k = cfg[PERIOD], int(cfg[DELAY]), ist[K]
+    # task coordinates, error, velocity
+    x, e, xdot, e_dot = st[X], st[E], st[XDOT], st[E_DOT]
+    task_coordinates(p, R, axes, orientation, x)
+    task_error(p, R, x_d, R_d, axes, orientation, e)
+    for i in range(m):
+        acc = 0.0
+        for j in range(nv):
+            acc += J6[rows[i], j] * v[j]
+        xdot[i] = acc
+        e_dot[i] = xdot_d[i] - acc
+    # GFTE, surface and auxiliary command (eq. 12–15, 20)
+    gfte_sample(k, T, e, e_dot, f_e, xddot_d, prm, st[E_F], st[INT_ALPHA], st[ALPHA0],
+                st[ALPHA_PREV], st[ALPHA], st[E_F_USED], st[S], st[A])
+    # delayed acceleration and TDE (eq. 16–18)
+    position_estimator = cfg[POSITION_EST] > 0.0
+    push_velocity_sample(position_estimator, T, xdot, p, R, prev_p, prev_R, axes, orientation,
+                         u_buf, ist)
+    ready = delayed_acceleration(d, T, cfg[BETA], u_buf, ist, st[XDD])
+    tde_estimate(d, ready, cfg[FU_MEAN] > 0.0, m_bar, st[XDD], fu_buf, ist, st[N_HAT])
+    # robust term (eq. 21–22); TDIC keeps Δa = 0
+    if cfg[HAS_STA] > 0.0:
+        lam1, lam2 = sta_gains(cfg[G01], cfg[G02], cfg[G11], cfg[G12], theta_norm(e, e_dot))
+        cfg[LAMBDA1], cfg[LAMBDA2] = lam1, lam2
+        super_twisting(st[S], lam1, lam2, cfg[EPS], T, st[Y], st[DELTA_A])
+    # command and torques (eq. 19, 23), null-space posture term
+    task_force(m_bar, st[A], st[DELTA_A], st[N_HAT], st[F_U])
+    joint_torque(J6, rows, st[F_U], tau)
+    if cfg[REDUNDANT] > 0.0:
+        tau0 = np.empty(nv)
+        posture_torque(ns_k, ns_d, posture_error, v, tau0)
+        add_nullspace_moore_penrose(J6, rows, tau0, tau)
+    # history for the next sample
+    push_command(st[F_U], fu_buf, ist)
+    for i in range(m):
+        st[ALPHA_PREV, i] = st[ALPHA, i]
+    if position_estimator:
+        for i in range(3):
+            prev_p[i] = p[i]
+            for j in range(3):
+                prev_R[i, j] = R[i, j]
+        ist[HAS_PREV] = 1
+    ist[K] = k + 1

@@ -1,0 +1,463 @@
+"""Robot: a fixed-base Pinocchio model, an end-effector frame and a task space.
+
+One ``Robot`` holds one ``pin.Model`` and one reused ``pin.Data``. Its methods are the *state*
+queries every other part of rtdic needs: task kinematics (cheap, one Pinocchio call) for the
+TDE controllers, and the analytical Cartesian model (eq. 5–7, :mod:`rtdic.model.cartesian`) for the
+model-based baseline and for checks.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError
+from rtdic.jit import Backend
+from rtdic.model.cartesian import CartesianModel, cartesian_model
+from rtdic.model.task_space import TaskSpace, TaskSpec
+from rtdic.model.urdf_check import validate_urdf_string
+
+
+class ExampleDefaults(NamedTuple):
+    """What rtdic assumes for one example-robot-data robot when the caller does not say.
+
+    Attributes:
+        ee_frame: end-effector frame; ``None`` lets :func:`default_ee_frame` pick the last
+            frame of a serial chain.
+        lock_joints: joints locked at the reference posture (grippers, fingers).
+        posture: reference posture of the full model (before locking, ``nq`` values) used
+            instead of the SRDF's, where the SRDF has none or a singular one [rad | m].
+        fixed_base: the URDF is a fixed-base arm although the loader attaches a free flyer.
+    """
+
+    ee_frame: str | None
+    lock_joints: tuple[str, ...] = ()
+    posture: tuple[float, ...] | None = None
+    fixed_base: bool = False
+
+
+# The UR arms' SRDF posture is all zeros (stretched out, wrist singular); this one is the elbow-up
+# posture with the tool pointing down used by configs/ur5_wall.yaml (cond(J) = 8.2).
+_UR_POSTURE = (0.0, -1.2, 1.6, -1.97, -1.57, 0.0)
+_PANDA = ExampleDefaults("panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2"))
+
+#: Defaults for example-robot-data robots whose end-effector frame, locked joints or
+#: reference posture cannot be guessed from the model (grippers, tool frames, singular SRDF
+#: postures); see ``tests/test_zoo.py`` for every loader and what it gives.
+EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
+    "panda": _PANDA,
+    "panda_collision": _PANDA._replace(  # its loader's posture is all zeros: Panda's q_neutral
+        posture=(0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5708, 0.785398, 0.0, 0.0)
+    ),
+    "ur3": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur5": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur10": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur3_limited": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur5_limited": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur10_limited": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur3_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "ur5_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
+    "kinova": ExampleDefaults("j2s6s200_end_effector"),
+    "z1": ExampleDefaults("gripperStator", ("jointGripper",)),
+    "bravo7_gripper": ExampleDefaults(
+        "grasping_poing", ("bravo_finger1_joint", "bravo_finger2_joint")  # sic, upstream name
+    ),
+    # the SRDF postures of these arms are stretched out (singular): elbows bent instead
+    "talos_arm": ExampleDefaults("gripper_left_base_link", ("gripper_left_joint",),
+                                 posture=(0.4, 0.2, -0.3, -1.2, 0.0, 0.2, 0.0)),
+    "xarm7": ExampleDefaults("link_eef", posture=(0.0, -0.4, 0.0, 0.9, 0.0, 1.3, 0.0)),
+    "finger_edu": ExampleDefaults(None, posture=(0.0, 0.7, -1.4)),
+    "asr_twodof": ExampleDefaults(None, posture=(0.5, 1.2)),
+    "double_pendulum_simple": ExampleDefaults(None, posture=(0.4, 0.8)),
+    # SO-100: Pinocchio cannot lock its jaw joint, which shares the name "gripper" with a link;
+    # the jaw stays a joint outside the end effector's chain (held by the null-space term)
+    "so100": ExampleDefaults("gripper", posture=(0.0, 0.8, -0.8, -0.6, 0.0, 0.0),
+                             fixed_base=True),
+    "so101": ExampleDefaults("gripper_frame_link", ("gripper",),
+                             posture=(0.0, -0.8, 0.8, 0.6, 0.0, 0.0), fixed_base=True),
+}
+
+
+class TaskKinematics(NamedTuple):
+    """Task-space kinematics at one state.
+
+    Attributes:
+        placement: end-effector frame placement in the world (a copy).
+        x: task coordinates, shape ``(m,)`` (see :meth:`TaskSpace.coordinates`).
+        xdot: task velocity ``J v``, shape ``(m,)``.
+        J: task Jacobian ``(m, nv)`` (``LOCAL_WORLD_ALIGNED`` rows).
+    """
+
+    placement: pin.SE3
+    x: np.ndarray
+    xdot: np.ndarray
+    J: np.ndarray
+
+
+@dataclass
+class _Source:
+    """Where a model came from, so that a plant can be rebuilt from an edited URDF."""
+
+    urdf_xml: str
+    path: str
+    package_dirs: list[str] = field(default_factory=list)
+    locked_joints: tuple[str, ...] = ()
+    example: str | None = None
+    q_reference: np.ndarray | None = None
+
+
+class Robot:
+    """A fixed-base manipulator with a chosen end-effector frame and task space.
+
+    Args:
+        model: a fixed-base Pinocchio model (it is not copied; do not share it).
+        ee_frame: name of the end-effector frame.
+        task: task specification (see :meth:`TaskSpace.from_spec`).
+        q_neutral: a reference configuration (posture), defaults to ``pin.neutral``.
+        cond_limit: largest accepted condition number of ``J M⁻¹ Jᵀ`` in
+            :meth:`cartesian_model`; beyond it :class:`~rtdic.errors.SingularityError` is raised.
+
+    Raises:
+        FrameError: if ``ee_frame`` is not a frame of ``model``.
+        TaskSpaceError: for an unknown task.
+        RtdicError: if the model has more task coordinates than joints or a floating base.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        ee_frame: str,
+        task: TaskSpec | TaskSpace,
+        *,
+        q_neutral: np.ndarray | None = None,
+        cond_limit: float = 1e8,
+        name: str | None = None,
+        source: _Source | None = None,
+    ):
+        self.model = model
+        self.data = model.createData()
+        self.task = TaskSpace.from_spec(task)
+        self.name = name or model.name
+        self.source = source
+        self.cond_limit = float(cond_limit)
+        if not (ee_frame and model.existFrame(ee_frame)):
+            raise FrameError(ee_frame, self.frame_names)
+        # a URDF may give a link and the fixed joint above it one name (Z1's gripperStator);
+        # Pinocchio then refuses an untyped lookup: take the link
+        ids = [i for i, f in enumerate(model.frames) if f.name == ee_frame]
+        bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+        self.frame_id = (bodies or ids)[0]
+        self.ee_frame = ee_frame
+        if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
+            raise RtdicError(f"{self.name}: floating-base models are not supported (fixed base)")
+        if self.task.dim > model.nv:
+            raise RtdicError(
+                f"{self.name}: task {list(self.task.names)} has {self.task.dim} coordinates but "
+                f"the robot has only {model.nv} joints; choose fewer task axes"
+            )
+        q0 = pin.neutral(model) if q_neutral is None else np.array(q_neutral, dtype=float)
+        self.q_neutral = self._checked("q_neutral", q0, model.nq)
+        self.q_neutral.flags.writeable = False
+        self._rows = self.task.rows
+
+    # ----------------------------------------------------------------------------- loading
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        ee_frame: str,
+        task: TaskSpec | TaskSpace,
+        gravity: Sequence[float] | None = None,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        *,
+        lock_joints: Sequence[str] = (),
+        q_neutral: np.ndarray | None = None,
+        cond_limit: float = 1e8,
+    ) -> Robot:
+        """Load a fixed-base robot from a URDF file.
+
+        The file is validated first (:func:`rtdic.model.urdf_check.validate_urdf_string`) so that a
+        malformed file fails with its real reason instead of Pinocchio's generic error.
+
+        Args:
+            path: URDF file.
+            ee_frame: end-effector frame name (a link or a fixed joint of the URDF).
+            task: ``["x", "y"]``-style axis list, ``"position"`` or ``"pose"``.
+            gravity: gravity vector in the world ``[m/s²]``; ``None`` keeps ``[0, 0, -9.81]``.
+            package_dirs: folders where ``package://`` mesh paths resolve (visuals only).
+            lock_joints: joints to lock at ``q_neutral`` (e.g. gripper fingers).
+            q_neutral: reference configuration of the full model (before locking).
+            cond_limit: see :class:`Robot`.
+        """
+        path = Path(path)
+        if not path.exists():
+            raise UrdfError(str(path), "file not found")
+        if not path.is_file():
+            raise UrdfError(str(path), "not a file")
+        try:
+            xml = path.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise UrdfError(str(path), f"cannot be read: {e}") from e
+        source = _Source(
+            urdf_xml=xml,
+            path=str(path),
+            package_dirs=[str(p) for p in (package_dirs or [path.parent])],
+            locked_joints=tuple(lock_joints),
+            q_reference=None if q_neutral is None else np.asarray(q_neutral, dtype=float),
+        )
+        return cls.from_source(source, ee_frame, task, gravity=gravity, cond_limit=cond_limit)
+
+    @classmethod
+    def from_source(
+        cls,
+        source: _Source,
+        ee_frame: str,
+        task: TaskSpec | TaskSpace,
+        *,
+        gravity: Sequence[float] | None = None,
+        q_neutral: np.ndarray | None = None,
+        cond_limit: float = 1e8,
+    ) -> Robot:
+        """Build a robot from URDF text (used for plants rebuilt from an edited URDF)."""
+        validate_urdf_string(source.urdf_xml, source.path)
+        full = _build_model(source.urdf_xml, source.path)
+        if gravity is not None:
+            g = np.asarray(gravity, dtype=float)
+            if g.shape != (3,):
+                raise DimensionError("gravity", (3,), g.shape)
+            full.gravity.linear = g
+        if q_neutral is None:
+            q_neutral = source.q_reference
+        q_full = pin.neutral(full) if q_neutral is None else np.asarray(q_neutral, dtype=float)
+        if q_full.shape != (full.nq,):
+            raise DimensionError("q_neutral", (full.nq,), q_full.shape)
+        model, q0 = full, q_full
+        if source.locked_joints:
+            ids = []
+            for jn in source.locked_joints:
+                if not full.existJointName(jn):
+                    names = [n for n in full.names][1:]
+                    raise RtdicError(f"cannot lock unknown joint {jn!r}; joints are: {names}")
+                ids.append(full.getJointId(jn))
+            try:
+                model = pin.buildReducedModel(full, ids, q_full)
+            except (ValueError, RuntimeError) as e:
+                raise RtdicError(
+                    f"{source.path}: Pinocchio cannot lock joints {list(source.locked_joints)}: "
+                    f"{e}"
+                ) from e
+            keep = [full.getJointId(n) for n in model.names[1:]]
+            q0 = np.concatenate(
+                [q_full[full.idx_qs[j] : full.idx_qs[j] + full.nqs[j]] for j in keep]
+            )
+        if ee_frame is None:
+            ee_frame = default_ee_frame(model)
+        return cls(
+            model, ee_frame, task, q_neutral=q0, cond_limit=cond_limit, source=source,
+            name=source.example or model.name,
+        )
+
+    @classmethod
+    def from_example(
+        cls,
+        name: str,
+        ee_frame: str | None = None,
+        task: TaskSpec | TaskSpace = "pose",
+        gravity: Sequence[float] | None = None,
+        *,
+        lock_joints: Sequence[str] | None = None,
+        cond_limit: float = 1e8,
+    ) -> Robot:
+        """Load a fixed-base arm shipped by example-robot-data (no download).
+
+        Args:
+            name: loader name, e.g. ``"ur5"``, ``"panda"``, ``"kinova"``.
+            ee_frame: end-effector frame; ``None`` uses :data:`EXAMPLE_DEFAULTS` or, for a
+                serial chain, the last frame of the chain (a tree raises ``FrameError``).
+            task: task specification.
+            gravity: world gravity ``[m/s²]``; ``None`` keeps ``[0, 0, -9.81]``.
+            lock_joints: joints to lock at the reference posture; ``None`` uses the defaults
+                of :data:`EXAMPLE_DEFAULTS` (Panda's fingers, Z1's gripper, ...).
+            cond_limit: see :class:`Robot`.
+        """
+        try:
+            from example_robot_data.robots_loader import ROBOTS
+        except ImportError as e:  # pragma: no cover - a dependency of the package
+            raise RtdicError("example-robot-data-loaders is not installed") from e
+        if name not in ROBOTS:
+            raise RtdicError(f"unknown example robot {name!r}; available: {sorted(ROBOTS)}")
+        loader_cls = ROBOTS[name]
+        if name == "ur3" and loader_cls.__name__ == "UR5Loader":
+            # example-robot-data registers "ur3" with the UR5 loader; take the UR3 one
+            from example_robot_data.robots_loader import UR3Loader
+
+            loader_cls = UR3Loader
+        defaults = EXAMPLE_DEFAULTS.get(name, ExampleDefaults(None))
+        if getattr(loader_cls, "free_flyer", False) and not defaults.fixed_base:
+            raise RtdicError(f"example robot {name!r} has a floating base; rtdic needs fixed base")
+        if not getattr(loader_cls, "urdf_filename", ""):
+            raise RtdicError(f"example robot {name!r} has no URDF (SDF only)")
+        df_path, model_path, q_srdf = _example_files(loader_cls)
+        if defaults.posture is not None:
+            q_reference = np.asarray(defaults.posture, float)
+        else:
+            q_reference = q_srdf
+            if defaults.fixed_base:  # drop the loader's free-flyer coordinates
+                q_reference = q_reference[7:]
+        source = _Source(
+            urdf_xml=Path(df_path).read_text(),
+            path=os.path.normpath(df_path),
+            package_dirs=[os.path.normpath(os.path.join(model_path, "../.."))],
+            locked_joints=tuple(defaults.lock_joints if lock_joints is None else lock_joints),
+            example=name,
+            q_reference=q_reference,
+        )
+        default_frame = defaults.ee_frame
+        return cls.from_source(
+            source, ee_frame or default_frame, task, gravity=gravity,  # type: ignore[arg-type]
+            cond_limit=cond_limit,
+        )
+
+    # ----------------------------------------------------------------------------- queries
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of joint velocities (degrees of freedom)."""
+        return int(self.model.nv)
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of all frames of the model."""
+        return [f.name for f in self.model.frames]
+
+    @property
+    def is_redundant(self) -> bool:
+        """True when the task has fewer coordinates than the robot has joints."""
+        return self.task.dim < self.nv
+
+    def check_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        """Raise :class:`DimensionError` unless ``q`` (and ``v``) have the model's sizes."""
+        self._checked("q", q, self.nq)
+        if v is not None:
+            self._checked("v", v, self.nv)
+
+    @staticmethod
+    def _checked(name: str, a: np.ndarray, n: int) -> np.ndarray:
+        arr = np.asarray(a, dtype=float)
+        if arr.shape != (n,):
+            raise DimensionError(name, (n,), arr.shape)
+        if not np.all(np.isfinite(arr)):
+            raise RtdicError(f"{name} contains NaN or infinite values: {arr}")
+        return arr
+
+    def placement(self, q: np.ndarray) -> pin.SE3:
+        """End-effector placement in the world at ``q`` (a copy)."""
+        self.check_state(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.frame_id].copy()
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> TaskKinematics:
+        """Task coordinates, task velocity and task Jacobian: one Pinocchio call.
+
+        Raises:
+            DimensionError: for a wrong-length ``q`` or ``v`` (a shape check only: this is the
+                controllers' hot path).
+        """
+        if np.shape(q) != (self.model.nq,):
+            raise DimensionError("q", (self.model.nq,), np.shape(q))
+        if np.shape(v) != (self.model.nv,):
+            raise DimensionError("v", (self.model.nv,), np.shape(v))
+        J6 = pin.computeFrameJacobian(
+            self.model, self.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        J = J6[self._rows]
+        placement = self.data.oMf[self.frame_id].copy()
+        return TaskKinematics(placement, self.task.coordinates(placement), J @ v, J)
+
+    def cartesian_model(
+        self, q: np.ndarray, v: np.ndarray, backend: Backend = "auto"
+    ) -> CartesianModel:
+        """The analytical Cartesian model at ``(q, v)`` (eq. 5–7); see :mod:`rtdic.model.cartesian`.
+
+        Raises:
+            DimensionError: for a wrong-length ``q`` or ``v``.
+            SingularityError: when ``cond(J M⁻¹ Jᵀ)`` exceeds :attr:`cond_limit`.
+        """
+        return cartesian_model(self, q, v, backend)
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, "
+            f"task={self.task.spec()!r})"
+        )
+
+
+def _example_files(loader_cls: type) -> tuple[str, str, np.ndarray]:
+    """URDF path, model folder and SRDF reference posture of an example-robot-data loader.
+
+    Reads the loader's class attributes instead of instantiating it: the loader also builds
+    the visual and collision geometry from every mesh, which takes seconds for some arms
+    (SO-101: ~9 s) and is not needed here. Loaders that override ``__init__`` are instantiated.
+    """
+    from example_robot_data.robots_loader import RobotLoader, getModelPath, readParamsFromSrdf
+
+    if "__init__" in vars(loader_cls) or not issubclass(loader_cls, RobotLoader):
+        with contextlib.redirect_stdout(io.StringIO()):
+            loader = loader_cls()
+        q0 = getattr(loader.robot, "q0", pin.neutral(loader.robot.model))
+        return loader.df_path, loader.model_path, np.asarray(q0, float)
+    lc: Any = loader_cls  # loader classes carry their paths as class attributes
+    subpath = os.path.join(lc.path, lc.urdf_subpath, lc.urdf_filename)
+    model_path = lc.model_path or getModelPath(subpath)
+    df_path = os.path.join(model_path, subpath)
+    root = pin.JointModelFreeFlyer() if lc.free_flyer else None
+    model = (pin.buildModelFromUrdf(df_path) if root is None
+             else pin.buildModelFromUrdf(df_path, root))
+    q0 = pin.neutral(model)
+    if lc.srdf_filename:
+        srdf = os.path.join(model_path, lc.path, lc.srdf_subpath,
+                            lc.srdf_filename)
+        with contextlib.redirect_stdout(io.StringIO()):
+            q0 = readParamsFromSrdf(model, srdf, False, lc.has_rotor_parameters,
+                                    lc.ref_posture)
+    return df_path, model_path, np.asarray(q0, float)
+
+
+def _build_model(xml: str, path: str) -> pin.Model:
+    """Pinocchio model from URDF text; Pinocchio's vague errors become :class:`UrdfError`."""
+    try:
+        return pin.buildModelFromXML(xml)
+    except (ValueError, RuntimeError) as e:
+        raise UrdfError(path, f"Pinocchio could not build a model from it: {e}") from e
+
+
+def default_ee_frame(model: pin.Model) -> str:
+    """A sensible end-effector frame for a serial chain: the last frame on the last joint.
+
+    Raises:
+        FrameError: when the model is not a single chain, asking the user to pick a frame.
+    """
+    parents = list(model.parents)[1:]
+    is_chain = all(p == i for i, p in enumerate(parents))
+    if not is_chain or model.njoints < 2:
+        shape = "has no joints" if model.njoints < 2 else "branches (a tree, not a serial chain)"
+        raise FrameError(
+            "", [f.name for f in model.frames],
+            reason=f"no end-effector frame given and {model.name or 'the model'} {shape}, so "
+            "none can be chosen; pass ee_frame (YAML: robot.ee_frame) naming one of its frames",
+        )
+    last = model.njoints - 1
+    candidates = [f.name for f in model.frames if f.parentJoint == last]
+    return candidates[-1]

@@ -1,0 +1,108 @@
+"""The plant engine interface of the closed loop, and its Pinocchio implementation.
+
+The closed loop (:mod:`rtdic.sim.interval`) is one source for every backend; it reaches the
+robot's dynamics only through the functions below, whose first argument is an *engine*:
+
+* ``"python"`` backend: a :class:`PinocchioEngine` (the functions call its methods:
+  Pinocchio's kinematics and ``aba``);
+* ``"compiled"`` backend: the kernels compile these functions as the chain ABA of
+  :mod:`rtdic.sim.dynamics` (:data:`COMPILED` names the implementation of each; the engine is
+  a :class:`~rtdic.sim.dynamics.ChainEngine` opened from packed buffers).
+
+The two implementations are twins, registered in :mod:`rtdic.jit.twins` and compared on
+random states by ``tests/jit/test_twins.py``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+#: The compiled implementation (in :mod:`rtdic.sim.dynamics`) of each interface function.
+COMPILED = {
+    "open_engine": "rtdic.sim.dynamics.open_chain",
+    "kinematics": "rtdic.sim.dynamics.chain_kinematics",
+    "forward_dynamics": "rtdic.sim.dynamics.chain_forward_dynamics",
+    "frame_acceleration": "rtdic.sim.dynamics.chain_frame_acceleration",
+    "frame_jacobian": "rtdic.sim.dynamics.chain_frame_jacobian",
+    "integrate": "rtdic.sim.dynamics.chain_integrate",
+}
+
+
+def open_engine(engine: Any, EW: np.ndarray, EI: np.ndarray) -> Any:
+    """The engine of a step: ``engine`` itself (compiled: the chain opened from ``EW, EI``)."""
+    return engine
+
+
+def kinematics(eng: Any, q: np.ndarray, v: np.ndarray, p: np.ndarray, R: np.ndarray,
+               vel: np.ndarray) -> None:
+    """Kinematics at ``(q, v)``: the frame's world position [m], rotation and ``[v; ω]``."""
+    eng.kinematics(q, v, p, R, vel)
+
+
+def forward_dynamics(eng: Any, tau: np.ndarray, wrench: np.ndarray, qdd: np.ndarray) -> None:
+    """``q̈`` under ``τ + Jᵀ wrench`` at the state of the last :func:`kinematics` call."""
+    eng.forward_dynamics(tau, wrench, qdd)
+
+
+def frame_acceleration(eng: Any, qdd: np.ndarray, out: np.ndarray) -> None:
+    """The frame's classical acceleration ``[p̈; ω̇]`` (world) under ``qdd``."""
+    eng.frame_acceleration(qdd, out)
+
+
+def frame_jacobian(eng: Any, J6: np.ndarray) -> None:
+    """The frame's ``LOCAL_WORLD_ALIGNED`` Jacobian at the last :func:`kinematics` state."""
+    eng.frame_jacobian(J6)
+
+
+def integrate(eng: Any, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+    """``out = q ⊕ dq`` on the configuration manifold."""
+    eng.integrate(q, dq, out)
+
+
+class PinocchioEngine:
+    """The ``"python"`` plant engine: Pinocchio's kinematics and ``aba`` on one reused ``Data``.
+
+    Handles every joint Pinocchio models (``nq ≠ nv`` included).
+
+    Args:
+        model: the plant's Pinocchio model.
+        frame_id: the end-effector frame.
+    """
+
+    def __init__(self, model: pin.Model, frame_id: int):
+        self.model, self.data, self.frame_id = model, model.createData(), frame_id
+        self._q = np.zeros(model.nq)
+        self._v = np.zeros(model.nv)
+        self._J6 = np.zeros((6, model.nv))
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray, p: np.ndarray, R: np.ndarray,
+                   vel: np.ndarray) -> None:
+        """See :func:`kinematics`."""
+        self._q, self._v = q, v
+        self._J6 = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id,
+                                            pin.LOCAL_WORLD_ALIGNED)
+        placement = self.data.oMf[self.frame_id]
+        p[:] = placement.translation
+        R[:] = placement.rotation
+        vel[:] = self._J6 @ v
+
+    def forward_dynamics(self, tau: np.ndarray, wrench: np.ndarray, qdd: np.ndarray) -> None:
+        """See :func:`forward_dynamics`."""
+        qdd[:] = pin.aba(self.model, self.data, self._q, self._v, tau + self._J6.T @ wrench)
+
+    def frame_acceleration(self, qdd: np.ndarray, out: np.ndarray) -> None:
+        """See :func:`frame_acceleration`."""
+        pin.forwardKinematics(self.model, self.data, self._q, self._v, qdd)
+        out[:] = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id,
+                                                   pin.LOCAL_WORLD_ALIGNED).vector
+
+    def frame_jacobian(self, J6: np.ndarray) -> None:
+        """See :func:`frame_jacobian`."""
+        J6[:] = self._J6
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+        """See :func:`integrate`."""
+        out[:] = pin.integrate(self.model, q, dq)

@@ -1,0 +1,77 @@
+"""The ideal response of the target impedance (eq. 10) with the same wall (one source).
+
+``ë = −K_d ė − K_p e − M_m⁻¹ F_e(x_d − e, ẋ_d − ė, t)`` on the position axes; on orientation
+axes (no contact moment) ``ë = −K_d ė − K_p e``: the trajectory a perfect impedance controller
+would give, integrated by RK4 on the plant's grid, to compare the robot against. It does not
+depend on the robot, so it is computed a chunk of samples at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rtdic.jit.borrow import borrowed
+from rtdic.law.impedance import target_error_acceleration
+from rtdic.sim.contact import wall_force
+from rtdic.sim.interval import F_EID, F_XD, F_XID, I_HAS_WALL, I_M, I_NSAMPLES, I_NSUB, \
+    LoopViews, log_row, loop_views
+
+
+def ideal_acceleration(lv: LoopViews, wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray,
+                       ed: np.ndarray, out: np.ndarray) -> None:
+    """``ë`` of the ideal response at grid point ``j`` of row ``i`` (eq. 10 with the wall)."""
+    target_error_acceleration(e, ed, lv.kp, lv.kd, out)
+    if not wall:
+        return
+    c, p = lv.contact, lv.contact.axes.shape[0]
+    sc = lv.scratch
+    for r in range(p):  # the ideal position and velocity x_d − e, ẋ_d − ė
+        sc[0, r] = G[3, i, j, r] - e[r]
+        sc[1, r] = G[4, i, j, r] - ed[r]
+    wall_force(c, sc[0, :p], sc[1, :p], G[0, i, j], G[1, i, j], sc[2, :p])
+    for r in range(p):
+        out[r] -= lv.inv_mm[r] * sc[2, r]
+
+
+def ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray,
+                G: np.ndarray) -> None:
+    """The ideal response for samples ``k0 … k1−1``: writes ``e_ideal``, ``x_ideal = x_d − e``.
+
+    Advances the ideal state ``(e, ė)`` held in ``W`` (RK4, the plant's step).
+    """
+    lv = loop_views(W, iw)
+    LOG, G = borrowed(LOG), borrowed(G)
+    m, n, dt = iw[I_M], iw[I_NSUB], lv.scal[1]
+    e, ed, tmp = lv.e_id, lv.ed_id, lv.tmp
+    a1, a2, a3, a4, ue, ued = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[6]
+    wall = iw[I_HAS_WALL] == 1
+    for k in range(k0, k1):
+        i = k - k0
+        eid, xid = log_row(LOG, lv.log, F_EID, k), log_row(LOG, lv.log, F_XID, k)
+        xd = log_row(LOG, lv.log, F_XD, k)
+        for r in range(m):
+            eid[r] = e[r]
+            xid[r] = xd[r] - e[r]
+        if k == iw[I_NSAMPLES] - 1:
+            break
+        for step in range(n):
+            for stage in range(4):
+                if stage == 0:
+                    for r in range(m):
+                        ue[r], ued[r] = e[r], ed[r]
+                elif stage == 1:
+                    for r in range(m):
+                        ue[r], ued[r] = e[r] + 0.5 * dt * ed[r], ed[r] + 0.5 * dt * a1[r]
+                elif stage == 2:
+                    for r in range(m):
+                        ue[r] = e[r] + 0.5 * dt * (ed[r] + 0.5 * dt * a1[r])
+                        ued[r] = ed[r] + 0.5 * dt * a2[r]
+                else:
+                    for r in range(m):
+                        ue[r] = e[r] + dt * (ed[r] + 0.5 * dt * a2[r])
+                        ued[r] = ed[r] + dt * a3[r]
+                ideal_acceleration(lv, wall, G, i, 2 * step + (stage + 1) // 2, ue, ued,
+                                   tmp[stage])
+            for r in range(m):
+                e[r] = e[r] + dt * ed[r] + dt * dt / 6.0 * (a1[r] + a2[r] + a3[r])
+                ed[r] = ed[r] + dt / 6.0 * (a1[r] + 2 * a2[r] + 2 * a3[r] + a4[r])

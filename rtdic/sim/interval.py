@@ -1,0 +1,320 @@
+"""One control interval of the closed loop, and the measurement of a sample (one source).
+
+Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
+``controller.step`` and then :func:`interval`, which:
+
+1. checks the torque (NaN or above ``max_torque`` stops the run before row ``k`` is logged);
+2. evaluates the plant's first integrator stage at ``(q_k, v_k, τ_k)``, which *is* the true
+   acceleration ``q̈(t_k)``; from it the frame's classical acceleration, ``η`` (eq. 11) and
+   ``∫η dt``; logs row ``k``;
+3. integrates the remaining stages and plant steps with ``τ_k`` held (ZOH; RK4, semi-implicit
+   or explicit Euler), the wall and the disturbance on the half-step grid ``t + j dt/2``;
+4. stops on a NaN state or a joint faster than ``max_velocity``; else measures sample
+   ``k + 1`` (:func:`measure`: task coordinates, errors, contact force, measured force with
+   its pre-drawn noise, disturbance, wall location, null-space drift) into the log, whose rows
+   the controller then reads.
+
+The robot enters only through :mod:`rtdic.sim.engine`: compiled, the chain ABA; in plain
+Python, Pinocchio. Everything lives in preallocated buffers: ``W``/``iw`` (the loop's
+parameters and scratch, :func:`loop_views`), ``LOG`` (every logged field, rows of samples),
+``G`` (exogenous inputs on the half-step grid) and ``RF`` (reference velocity and
+acceleration per sample).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from rtdic.jit.borrow import block, borrowed
+from rtdic.law.impedance import impedance_error
+from rtdic.law.rotation import task_coordinates, task_error
+from rtdic.sim.contact import ContactParams, external_wrench, wall_force
+from rtdic.sim.engine import (
+    forward_dynamics,
+    frame_acceleration,
+    frame_jacobian,
+    integrate,
+    kinematics,
+    open_engine,
+)
+
+#: Log fields the loop writes, in the order of their offsets in ``iw``.
+FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", "xddot", "eta",
+          "F_e", "F_e_measured", "d_x", "x_e", "s", "nullspace_drift")
+(F_T, F_Q, F_V, F_TAU, F_X, F_XD, F_XID, F_E, F_EDOT, F_EID, F_XDD, F_ETA, F_FE, F_FM, F_DX,
+ F_XE, F_S, F_DRIFT) = range(len(FIELDS))
+
+#: Return codes of :func:`interval`.
+OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
+
+#: Integrator codes.
+INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
+
+#: Scalar entries at the head of ``iw``.
+INT_FIELDS = ("nv", "nq", "m", "npos", "orientation", "kind", "damped", "unilateral",
+              "integrator", "n_sub", "n_samples", "redundant", "has_wall")
+(I_NV, I_NQ, I_M, I_NPOS, I_ORIENT, I_KIND, I_DAMPED, I_UNILATERAL, I_INTEGRATOR, I_NSUB,
+ I_NSAMPLES, I_REDUNDANT, I_HAS_WALL) = range(len(INT_FIELDS))
+
+
+class LoopViews(NamedTuple):
+    """Named views of ``W`` and ``iw`` (see :func:`loop_views`)."""
+
+    contact: ContactParams
+    rows: np.ndarray  # task rows of a 6-row LOCAL_WORLD_ALIGNED vector (m,)
+    log: np.ndarray  # (2, len(FIELDS)): offset (−1 if absent) and width of each field in LOG
+    scal: np.ndarray  # T, dt, max_torque, max_velocity
+    kp: np.ndarray
+    kd: np.ndarray
+    inv_mm: np.ndarray
+    R_d: np.ndarray  # desired orientation (pose tasks) (3, 3)
+    q0: np.ndarray  # initial configuration (null-space drift)
+    s_int: np.ndarray  # ∫η dt
+    eta_prev: np.ndarray
+    e_id: np.ndarray  # ideal impedance state
+    ed_id: np.ndarray
+    q_stage: np.ndarray  # RK4 stage configurations (3, nq)
+    v_stage: np.ndarray  # RK4 stage velocities (3, nv)
+    a_stage: np.ndarray  # stage accelerations (4, nv)
+    dq: np.ndarray  # tangent-space scratch (nv,)
+    tmp: np.ndarray  # task-space scratch (8, m)
+    p: np.ndarray  # frame position (3,)
+    R: np.ndarray  # frame rotation (3, 3)
+    vel: np.ndarray  # frame velocity [v; ω] (6,)
+    acc6: np.ndarray  # frame classical acceleration (6,)
+    wrench: np.ndarray  # external wrench (6,)
+    scratch: np.ndarray  # (3, 3)
+    J6: np.ndarray  # frame Jacobian (6, nv)
+
+
+def loop_sizes(nv: int, nq: int, m: int, p: int) -> tuple[int, int]:
+    """Lengths of ``W`` and ``iw``."""
+    nf = (3 * p + 5) + 4 + 3 * m + 9 + nq + 4 * m + 3 * nq + 8 * nv + 8 * m + 39 + 6 * nv
+    return nf, len(INT_FIELDS) + p + m + 2 * len(FIELDS)
+
+
+def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
+    """Cut the packed buffers into :class:`LoopViews` (one source for packing and kernels)."""
+    nv, nq, m, p = iw[I_NV], iw[I_NQ], iw[I_M], iw[I_NPOS]
+    o = len(INT_FIELDS)
+    axes, rows = block(iw, o, (p,)), block(iw, o + p, (m,))
+    log = block(iw, o + p + m, (2, len(FIELDS)))
+    contact = ContactParams(iw[I_KIND], axes, iw[I_ORIENT] == 1, block(W, 0, (p,)),
+                            block(W, p, (p,)), block(W, 2 * p, (p,)), iw[I_DAMPED] == 1,
+                            iw[I_UNILATERAL] == 1, block(W, 3 * p, (3,)), W[3 * p + 3],
+                            W[3 * p + 4])
+    f = 3 * p + 5
+    scal = block(W, f, (4,))
+    kp, kd, inv_mm = block(W, f + 4, (m,)), block(W, f + 4 + m, (m,)), block(W, f + 4 + 2 * m, (m,))
+    f += 4 + 3 * m
+    R_d, q0 = block(W, f, (3, 3)), block(W, f + 9, (nq,))
+    f += 9 + nq
+    s_int, eta_prev = block(W, f, (m,)), block(W, f + m, (m,))
+    e_id, ed_id = block(W, f + 2 * m, (m,)), block(W, f + 3 * m, (m,))
+    f += 4 * m
+    q_stage, v_stage = block(W, f, (3, nq)), block(W, f + 3 * nq, (3, nv))
+    a_stage, dq = block(W, f + 3 * nq + 3 * nv, (4, nv)), block(W, f + 3 * nq + 7 * nv, (nv,))
+    f += 3 * nq + 8 * nv
+    tmp = block(W, f, (8, m))
+    f += 8 * m
+    p3, R, vel = block(W, f, (3,)), block(W, f + 3, (3, 3)), block(W, f + 12, (6,))
+    acc6, wrench, scratch = block(W, f + 18, (6,)), block(W, f + 24, (6,)), block(W, f + 30, (3, 3))
+    f += 39
+    J6 = block(W, f, (6, nv))
+    return LoopViews(contact, rows, log, scal, kp, kd, inv_mm, R_d, q0, s_int, eta_prev, e_id,
+                     ed_id, q_stage, v_stage, a_stage, dq, tmp, p3, R, vel, acc6, wrench,
+                     scratch, J6)
+
+
+def log_row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:
+    """Row ``k`` of a log field (a view)."""
+    o, w = log[0, field], log[1, field]
+    return LOG[o + k * w:o + (k + 1) * w]
+
+
+def measure(eng: Any, lv: LoopViews, iw: np.ndarray, k: int, i: int, LOG: np.ndarray,
+            G: np.ndarray, RF: np.ndarray) -> None:
+    """Log row ``k`` from ``(q_k, v_k)``: ``t, x, e, ė, F_e, F_e_measured, d_x, x_e``, drift.
+
+    ``G`` is ``(6, rows, 2n+1, m)``: wall, its velocity, disturbance, reference position, its
+    velocity (position blocks in the first ``p`` columns), zeros; ``i`` is ``k``'s row.
+    """
+    m, p = iw[I_M], iw[I_NPOS]
+    orientation = iw[I_ORIENT] == 1
+    q, v = log_row(LOG, lv.log, F_Q, k), log_row(LOG, lv.log, F_V, k)
+    kinematics(eng, q, v, lv.p, lv.R, lv.vel)
+    LOG[lv.log[0, F_T] + k] = k * lv.scal[0]
+    x, e, ed = log_row(LOG, lv.log, F_X, k), log_row(LOG, lv.log, F_E, k), \
+        log_row(LOG, lv.log, F_EDOT, k)
+    xd, xd_dot = log_row(LOG, lv.log, F_XD, k), RF[i, 0]
+    axes = lv.contact.axes
+    task_coordinates(lv.p, lv.R, axes, orientation, x)
+    task_error(lv.p, lv.R, xd, lv.R_d, axes, orientation, e)
+    for r in range(m):
+        ed[r] = xd_dot[r] - lv.vel[lv.rows[r]]
+    fe, fm = log_row(LOG, lv.log, F_FE, k), log_row(LOG, lv.log, F_FM, k)
+    xe, xe_dot, d = G[0, i, 0], G[1, i, 0], G[2, i, 0]
+    sc = lv.scratch
+    for r in range(p):
+        sc[0, r], sc[1, r] = lv.p[axes[r]], lv.vel[axes[r]]
+    wall_force(lv.contact, sc[0, :p], sc[1, :p], xe[:p], xe_dot[:p], sc[2, :p])
+    for r in range(m):  # the measured force: noise (pre-filled) + F_e, no measured moment
+        fe[r] = sc[2, r] if r < p else 0.0
+        fm[r] = fm[r] + fe[r] if r < p else 0.0
+    dx, xe_log = log_row(LOG, lv.log, F_DX, k), log_row(LOG, lv.log, F_XE, k)
+    for r in range(m):
+        dx[r] = d[r]
+    for r in range(p):
+        xe_log[r] = xe[r] if iw[I_HAS_WALL] == 1 else 0.0
+    if iw[I_REDUNDANT] == 1:
+        frame_jacobian(eng, lv.J6)
+        LOG[lv.log[0, F_DRIFT] + k] = nullspace_drift(lv.J6, lv.rows, q, lv.q0, lv.dq)
+
+
+def nullspace_drift(J6: np.ndarray, rows: np.ndarray, q: np.ndarray, q0: np.ndarray,
+                    dq: np.ndarray) -> float:
+    """``‖dq − Jᵀ (J Jᵀ)⁻¹ J dq‖`` [rad], ``dq = q − q0``: the posture error the task cannot see."""
+    nv, m = dq.shape[0], rows.shape[0]
+    for j in range(nv):
+        dq[j] = q[j] - q0[j]
+    J = np.empty((m, nv))
+    for a in range(m):
+        for j in range(nv):
+            J[a, j] = J6[rows[a], j]
+    lam = np.linalg.solve(J @ J.T, J @ dq)
+    total = 0.0
+    for j in range(nv):
+        acc = dq[j]
+        for a in range(m):
+            acc -= J[a, j] * lam[a]
+        total += acc * acc
+    return math.sqrt(total)
+
+
+def log_sample(k: int, tau: np.ndarray, s: np.ndarray, has_s: bool, xddot_d: np.ndarray,
+               lv: LoopViews, LOG: np.ndarray) -> None:
+    """``τ``, ``ẍ``, ``η`` (eq. 11), ``∫η dt`` and ``s`` of row ``k`` (``lv.acc6`` holds ``ẍ``)."""
+    m, nv = lv.rows.shape[0], tau.shape[0]
+    xdd, eta = log_row(LOG, lv.log, F_XDD, k), log_row(LOG, lv.log, F_ETA, k)
+    e, ed, fe = log_row(LOG, lv.log, F_E, k), log_row(LOG, lv.log, F_EDOT, k), \
+        log_row(LOG, lv.log, F_FE, k)
+    for r in range(m):
+        xdd[r] = lv.acc6[lv.rows[r]]
+    impedance_error(xddot_d, xdd, ed, e, fe, lv.kp, lv.kd, lv.inv_mm, eta)
+    T = lv.scal[0]
+    for r in range(m):
+        if k > 0:
+            lv.s_int[r] += 0.5 * T * (eta[r] + lv.eta_prev[r])
+        lv.eta_prev[r] = eta[r]
+    tr, sr = log_row(LOG, lv.log, F_TAU, k), log_row(LOG, lv.log, F_S, k)
+    for j in range(nv):
+        tr[j] = tau[j]
+    for r in range(m):
+        sr[r] = s[r] if has_s else lv.s_int[r]
+
+
+def stage_acceleration(eng: Any, lv: LoopViews, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                       G: np.ndarray, i: int, j: int, qdd: np.ndarray) -> None:
+    """``q̈`` under ``τ + Jᵀ(F_e − d_x)`` at ``(q, v)``, exogenous inputs at grid point ``j``."""
+    kinematics(eng, q, v, lv.p, lv.R, lv.vel)
+    external_wrench(lv.contact, lv.p, lv.vel[:3], G[0, i, j], G[1, i, j], G[2, i, j],
+                    lv.scratch, lv.wrench)
+    forward_dynamics(eng, tau, lv.wrench, qdd)
+
+
+def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.ndarray,
+             iw: np.ndarray, LOG: np.ndarray, G: np.ndarray, RF: np.ndarray, engine: Any,
+             EW: np.ndarray, EI: np.ndarray) -> int:
+    """Sample ``k`` (row ``i`` of the chunk) after the controller gave ``τ_k``.
+
+    Returns :data:`OK` or the reason to stop (:data:`BAD_TORQUE` before anything of row ``k``
+    is logged; :data:`NAN_STATE`, :data:`FAST_JOINT` after row ``k`` and the plant steps).
+    ``k = −1`` only measures sample 0.
+    """
+    eng = open_engine(engine, EW, EI)
+    lv = loop_views(W, iw)
+    LOG, G, RF, tau, s = borrowed(LOG), borrowed(G), borrowed(RF), borrowed(tau), borrowed(s)
+    if k < 0:
+        measure(eng, lv, iw, 0, 0, LOG, G, RF)
+        return OK
+    nv, dt, integrator = iw[I_NV], lv.scal[1], iw[I_INTEGRATOR]
+    big = 0.0
+    for j in range(nv):
+        if not math.isfinite(tau[j]):
+            return BAD_TORQUE
+        big = max(big, abs(tau[j]))
+    if big > lv.scal[2]:
+        return BAD_TORQUE
+    last = k == iw[I_NSAMPLES] - 1
+    q, v = log_row(LOG, lv.log, F_Q, k), log_row(LOG, lv.log, F_V, k)
+    qn, vn = q, v  # the last sample only evaluates the first stage, in place
+    if not last:
+        qn, vn = log_row(LOG, lv.log, F_Q, k + 1), log_row(LOG, lv.log, F_V, k + 1)
+        for j in range(q.shape[0]):
+            qn[j] = q[j]
+        for j in range(nv):
+            vn[j] = v[j]
+    n_steps, n_stages = (1, 1) if last else (iw[I_NSUB], 4 if integrator == 0 else 1)
+    for step in range(n_steps):
+        for stage in range(n_stages):
+            qs, vs, half = stage_state(eng, lv, stage, dt, qn, vn)
+            stage_acceleration(eng, lv, qs, vs, tau, G, i, 2 * step + half, lv.a_stage[stage])
+            if step == 0 and stage == 0:  # the pass at (q_k, v_k, τ_k): the true q̈(t_k)
+                frame_acceleration(eng, lv.a_stage[0], lv.acc6)
+                log_sample(k, tau, s, has_s, RF[i, 1], lv, LOG)
+        if not last:
+            integrate_step(eng, lv, integrator, dt, qn, vn)
+    if last:
+        return OK
+    fast = False
+    for j in range(qn.shape[0]):
+        if not math.isfinite(qn[j]):
+            return NAN_STATE
+    for j in range(nv):
+        if not math.isfinite(vn[j]):
+            return NAN_STATE
+        fast = fast or abs(vn[j]) > lv.scal[3]
+    if fast:
+        return FAST_JOINT
+    measure(eng, lv, iw, k + 1, i + 1, LOG, G, RF)
+    return OK
+
+
+def stage_state(eng: Any, lv: LoopViews, stage: int, dt: float, q: np.ndarray,
+                v: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """The state at which RK4 stage ``stage`` (0–3) is evaluated, and its half-step offset."""
+    if stage == 0:
+        return q, v, 0
+    h = 0.5 * dt if stage < 3 else dt
+    qp = v if stage == 1 else lv.v_stage[stage - 2]  # the previous stage's velocity
+    vp = lv.a_stage[stage - 1]
+    qs, vs = lv.q_stage[stage - 1], lv.v_stage[stage - 1]
+    for j in range(v.shape[0]):
+        lv.dq[j] = h * qp[j]
+        vs[j] = v[j] + h * vp[j]
+    integrate(eng, q, lv.dq, qs)
+    return qs, vs, 1 if stage < 3 else 2
+
+
+def integrate_step(eng: Any, lv: LoopViews, integrator: int, dt: float, q: np.ndarray,
+                   v: np.ndarray) -> None:
+    """Combine the stage accelerations into the new ``(q, v)``, in place."""
+    nv, a, dq = v.shape[0], lv.a_stage, lv.dq
+    if integrator == 0:  # RK4
+        h6 = dt / 6.0
+        v2, v3, v4 = lv.v_stage[0], lv.v_stage[1], lv.v_stage[2]
+        for j in range(nv):
+            dq[j] = h6 * (v[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j])
+            v[j] = v[j] + h6 * (a[0, j] + 2.0 * a[1, j] + 2.0 * a[2, j] + a[3, j])
+    elif integrator == 1:  # semi-implicit Euler
+        for j in range(nv):
+            v[j] = v[j] + dt * a[0, j]
+            dq[j] = dt * v[j]
+    else:  # explicit Euler
+        for j in range(nv):
+            dq[j] = dt * v[j]
+            v[j] = v[j] + dt * a[0, j]
+    integrate(eng, q, dq, q)
