@@ -12,7 +12,7 @@ from rtdic.experiments.config import Section, apply_overrides, check_vector, rea
 from rtdic.errors import ConfigError, RtdicError
 from rtdic.experiments.experiment import TOP_KEYS, load_experiment
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 STA = {"gamma01": 15, "gamma02": 0.1, "gamma11": 0.03, "gamma12": 0.03}

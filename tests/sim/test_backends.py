@@ -21,7 +21,7 @@ import yaml
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.loop import Plant, simulate
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 PAPER_TUNED = ROOT / "configs" / "paper_contact_tuned.yaml"
 COMPARED = ("q", "v", "tau", "x", "e", "eta", "s", "x_ideal", "F_e", "F_e_measured", "x_e",

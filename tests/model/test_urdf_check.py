@@ -14,7 +14,7 @@ from example_robot_data.robots_loader import ROBOTS, UR3Loader, getModelPath
 from rtdic.errors import UrdfError
 from rtdic.model.urdf_check import check_inertia, validate_urdf, validate_urdf_string
 
-TWO_LINK = Path(__file__).resolve().parents[1] / "robots" / "two_link" / "two_link.urdf"
+TWO_LINK = Path(__file__).resolve().parents[2] / "robots" / "two_link" / "two_link.urdf"
 
 INERTIA = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
 BASE = f'<link name="base"><inertial><mass value="1"/>{INERTIA}</inertial></link>'

@@ -23,7 +23,7 @@ from rtdic.errors import ParameterError
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.loop import LOG_FIELDS, simulate
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 STA = {"gamma01": 15, "gamma02": 0.1, "gamma11": 0.03, "gamma12": 0.03}

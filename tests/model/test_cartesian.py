@@ -18,7 +18,7 @@ import pytest
 import rtdic
 import rtdic.model.cartesian
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 EPS = 1e-6
 FD_TOL = 1e-7

@@ -12,7 +12,7 @@ from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceControl
 from rtdic.sim.environment import Disturbance, NoContact, SpringWall
 from rtdic.experiments.experiment import load_experiment
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 PAPER_FREE = ROOT / "configs" / "paper_free.yaml"

@@ -34,7 +34,7 @@ import pytest
 
 import rtdic
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 CONFIGS = {"ur5": ROOT / "configs" / "ur5_wall.yaml", "panda": ROOT / "configs" / "panda_wall.yaml"}
 FAST = ["duration=3.0", "metrics.steady_from=1.5"]
 TDE = ("proposed", "tdic")

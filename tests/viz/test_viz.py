@@ -30,7 +30,7 @@ from rtdic import viz
 from rtdic.cli import main
 from rtdic.errors import RtdicError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 SHORT = ["duration=0.2", "metrics.steady_from=0.1"]
 UR5_YAML = """\

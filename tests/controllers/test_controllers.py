@@ -17,7 +17,7 @@ from rtdic.controllers import (
 )
 from rtdic.robust import StaGains
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 M1, M2, L1, L2, G = 0.8, 0.7, 0.6, 0.5, 9.8
 TABLE1_STA = StaGains(15.0, 0.1, 0.03, 0.03)

@@ -15,7 +15,7 @@ from rtdic.controllers import (
 )
 from rtdic.controllers.gains import as_spd_matrix, as_vector
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 ULP_RTOL = 4 * np.finfo(float).eps
 

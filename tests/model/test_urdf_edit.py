@@ -16,7 +16,7 @@ from rtdic.errors import DimensionError, UrdfError
 from rtdic.model.urdf_check import validate_urdf_string
 from rtdic.model.urdf_edit import perturb_urdf
 
-TWO_LINK = Path(__file__).resolve().parents[1] / "robots" / "two_link" / "two_link.urdf"
+TWO_LINK = Path(__file__).resolve().parents[2] / "robots" / "two_link" / "two_link.urdf"
 M1, M2, L1, L2, G = 0.8, 0.7, 0.6, 0.5, 9.8
 
 

@@ -14,7 +14,7 @@ from rtdic.fastplant import FastPlantModel, aba_ext, environment_params
 from rtdic.sim.loop import INTEGRATORS, Plant, PlantSettings
 from rtdic.sim.trajectory import Cosine
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
