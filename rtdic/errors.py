@@ -96,5 +96,7 @@ class ConfigError(RtdicError, ValueError):
 
 
 class BackendError(RtdicError, ValueError):
-    """A backend that cannot run what was asked of it (e.g. ``"compiled"`` for a joint type
-    the compiled plant does not model), with the reason."""
+    """A backend that cannot run what was asked of it, with the reason.
+
+    For example ``"compiled"`` for a joint type the compiled plant does not model.
+    """

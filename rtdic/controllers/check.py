@@ -1,8 +1,9 @@
 """The TDE condition of the paper over a set of states (eq. 30): ``Ω`` and ``ρ``.
 
 The numbers at one state are :func:`rtdic.law.condition.tde_condition_numbers` (see there for
-what ``ρ`` adds to the paper's ``Ω``). For a pose task, whose coordinates mix metres and radians, ``Ω`` can
-exceed 1 while ``ρ`` is well below it (``configs/panda_wall.yaml``: Ω = 1.36, ρ = 0.6).
+what ``ρ`` adds to the paper's ``Ω``). For a pose task, whose coordinates mix metres and
+radians, ``Ω`` can exceed 1 while ``ρ`` is well below it (``configs/panda_wall.yaml``:
+Ω = 1.36, ρ = 0.6).
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtdic.errors import ParameterError
-from rtdic.validation import as_spd_matrix, as_vector
+from rtdic.validation import as_vector
 
 
 @dataclass(frozen=True)

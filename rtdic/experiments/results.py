@@ -19,8 +19,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rtdic.errors import RtdicError
-from rtdic.sim.metrics import summarize
+from rtdic.experiments.plots import save_figures
 from rtdic.sim.loop import RunLog
+from rtdic.sim.metrics import summarize
 
 if TYPE_CHECKING:
     from rtdic.experiments.experiment import Experiment
@@ -69,6 +70,7 @@ class Results:
         for name, log in self.logs.items():
             entry = summarize(log, exp.steady_from, task.n_position)
             entry["controller"] = exp.controller_info.get(name, {})
+            entry["backend"] = log.info.get("backend")  # which backend ran, and why
             ctrls[name] = entry
         robot = exp.robot
         src = robot.source
@@ -115,8 +117,6 @@ class Results:
             d.mkdir(exist_ok=True)
             np.savez_compressed(d / "log.npz", **log.arrays)  # type: ignore[arg-type]
         if figures:
-            from rtdic.experiments.plots import save_figures
-
             env = self.experiment.plant.environment
             save_figures(
                 self.logs, out, axis_names=summary["task_axes"],

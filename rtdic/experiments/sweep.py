@@ -18,8 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtdic.experiments.config import load_yaml
 from rtdic.errors import ConfigError
+from rtdic.experiments.config import load_yaml, read_experiment_file
+from rtdic.experiments.experiment import build_experiment, load_experiment
 
 
 @dataclass(frozen=True)
@@ -54,8 +55,6 @@ def parse_vary(spec: str) -> Axis:
 
 
 def _run_point(config: str, overrides: list[str]) -> dict[str, Any]:
-    from rtdic.experiments.experiment import load_experiment
-
     exp = load_experiment(config, overrides)
     res = exp.run()
     summary = res.summary()
@@ -84,9 +83,6 @@ def sweep(
             o += [f"{k}={json.dumps(v)}" for k in axis.keys]
         over.append(o)
     # validate every point before spending time on any
-    from rtdic.experiments.config import read_experiment_file
-    from rtdic.experiments.experiment import build_experiment
-
     for o in over:
         build_experiment(read_experiment_file(config, o))
     with ProcessPoolExecutor(max_workers=jobs) as pool:

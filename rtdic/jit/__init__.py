@@ -1,6 +1,7 @@
 """The one package that imports numba: compiled kernels of the one-source functions.
 
-* :mod:`~rtdic.jit.backend` — the backend choice (``"auto" | "compiled" | "python"``) and its record;
+* :mod:`~rtdic.jit.backend` — the backend choice (``"auto" | "compiled" | "python"``) and
+  its record;
 * :mod:`~rtdic.jit.compile` — :func:`kernel` compiles a function of :mod:`rtdic.law` or
   :mod:`rtdic.sim` on first call, with its callees compiled from the same source;
 * :mod:`~rtdic.jit.cache` — the kernel cache, keyed by a hash of the kernel sources;

@@ -6,7 +6,8 @@ scratch as named tuples of arrays, those counts cost about three times the arith
 arm. A *borrowed* view carries no memory record, so numba's counting reduces to a null check.
 
 :func:`borrowed` is the identity in plain Python (the ``"python"`` backend runs the same source)
-and an intrinsic when compiled (:mod:`rtdic.jit.intrinsics`). That relies on numba internals (``make_array``,
+and an intrinsic when compiled (:mod:`rtdic.jit.intrinsics`). That relies on numba internals
+(``make_array``,
 ``populate_array``), which is why ``pyproject.toml`` pins numba to a tested range and
 ``tests/jit/test_borrow.py`` checks it on the installed version.
 

@@ -19,6 +19,8 @@ from collections.abc import Callable
 from importlib import import_module
 from typing import Any
 
+from rtdic.jit.cache import cache_dir
+
 #: Modules whose functions kernels may call: all of them are compiled from their one source.
 SOURCE_MODULES = (
     "rtdic.law.rotation",
@@ -31,6 +33,7 @@ SOURCE_MODULES = (
     "rtdic.law.cartesian",
     "rtdic.law.impedance",
     "rtdic.sim.contact",
+    "rtdic.sim.aba",
     "rtdic.sim.dynamics",
     "rtdic.sim.engine",
     "rtdic.sim.interval",
@@ -112,8 +115,6 @@ def kernel(fn: Callable[..., Any]) -> Kernel:
 def _make_dispatcher(fn: Callable[..., Any]) -> Any:
     import numba
     from numba.core import config
-
-    from rtdic.jit.cache import cache_dir
 
     _register_sources()
     folder = cache_dir(SOURCE_MODULES)

@@ -58,8 +58,10 @@ def tde_sizes(m: int, nv: int, d: int) -> tuple[int, int]:
 
 
 def tde_views(W: np.ndarray, iw: np.ndarray, meta: np.ndarray):  # noqa: ANN201 - a tuple of views
-    """Named views of the packed buffers: ``st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d,
-    prev_p, prev_R, ist, rows, axes``."""
+    """Named views of the packed buffers.
+
+    Returns ``st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes``.
+    """
     m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
     n = len(STATE_ROWS)
     o = 0

@@ -13,8 +13,18 @@ import numpy as np
 from rtdic.jit.borrow import borrowed
 from rtdic.law.impedance import target_error_acceleration
 from rtdic.sim.contact import wall_force
-from rtdic.sim.interval import F_EID, F_XD, F_XID, I_HAS_WALL, I_M, I_NSAMPLES, I_NSUB, \
-    LoopViews, log_row, loop_views
+from rtdic.sim.interval import (
+    F_EID,
+    F_XD,
+    F_XID,
+    I_HAS_WALL,
+    I_M,
+    I_NSAMPLES,
+    I_NSUB,
+    LoopViews,
+    log_row,
+    loop_views,
+)
 
 
 def ideal_acceleration(lv: LoopViews, wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray,

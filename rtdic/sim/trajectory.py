@@ -13,9 +13,9 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
-from rtdic.validation import as_vector
 from rtdic.errors import ParameterError
 from rtdic.model.task_space import Reference, TaskSpace
+from rtdic.validation import as_vector
 
 
 class PathFunction(Protocol):

@@ -1,4 +1,4 @@
-"""Tests of rtdic.robust: the super-twisting term (eq. 21–22) and its gains."""
+"""Tests of rtdic.law.sta: the super-twisting term (eq. 21–22), its gains and their validation."""
 
 import math
 import re
@@ -7,7 +7,26 @@ import numpy as np
 import pytest
 
 import rtdic
-from rtdic.robust import StaGains, SuperTwisting
+from rtdic.controllers import Sampling, StaGains, TargetImpedance, TdeImpedanceController
+from rtdic.law.sta import sta_gains, super_twisting, theta_norm
+
+
+class Sta:
+    """The state a controller keeps for the robust term (``y``, ``Δa``, ``λ1``, ``λ2``)."""
+
+    def __init__(self, gains, dim, period):
+        self.gains, self.period = gains, period
+        self.y, self.delta_a = np.zeros(dim), np.zeros(dim)
+        self.lambda1 = self.lambda2 = 0.0
+
+    def step(self, s, theta):
+        """``λ1, λ2`` from ``‖Θ‖`` (eq. 22), then ``Δa[k]`` and ``y[k+1]`` (eq. 21)."""
+        g = self.gains
+        self.lambda1, self.lambda2 = sta_gains(g.gamma01, g.gamma02, g.gamma11, g.gamma12, theta)
+        super_twisting(np.asarray(s, float), self.lambda1, self.lambda2, g.epsilon, self.period,
+                       self.y, self.delta_a)
+        return self.delta_a
+
 
 # Scalar test loop ṡ = −Δa + σ with σ = 0.5 sin 3t, so |σ̇| ≤ L = 1.5. With γ1i = 0 the gains
 # are λ1 = 2γ01 = 6 and λ2 = 2γ02 = 4; the usual STA conditions (Moreno & Osorio) are
@@ -18,7 +37,7 @@ LOOP_GAINS = StaGains(gamma01=3.0, gamma02=2.0, gamma11=0.0, gamma12=0.0)
 
 def scalar_loop(period, gains, duration=3.0, s0=1.0):
     """Run ṡ = −Δa + σ sampled at ``period`` (Δa held, σ integrated exactly); return t, s, y."""
-    sta = SuperTwisting(gains, dim=1, period=period)
+    sta = Sta(gains, dim=1, period=period)
     s = np.array([s0])
     n = int(round(duration / period))
     t_end = np.arange(1, n + 1) * period
@@ -63,8 +82,8 @@ def test_without_robust_term_surface_does_not_converge():
 @pytest.mark.parametrize("s", [np.zeros(2), np.array([1e-300, 0.0]), np.array([5e-324, -5e-324])])
 def test_zero_surface_gives_finite_output(s):
     """At s = 0 (and at subnormal s) Δa and y are finite: no 0/0 in s/‖s‖^½ or s/‖s‖."""
-    sta = SuperTwisting(StaGains(15.0, 0.1, 0.03, 0.03), dim=2, period=1e-3)
-    delta_a = sta.step(s, theta_norm=0.5)
+    sta = Sta(StaGains(15.0, 0.1, 0.03, 0.03), dim=2, period=1e-3)
+    delta_a = sta.step(s, theta=0.5)
     assert np.all(np.isfinite(delta_a))
     assert np.all(np.isfinite(sta.y))
     assert np.abs(delta_a).max() < 1e-100
@@ -75,7 +94,7 @@ def test_one_step_matches_equations():
     """Δa = λ1 s/‖s‖^½ − y, then y ← y − T λ2 s/‖s‖, with λi = 2(γ0i + γ1i‖Θ‖) (eq. 21–22)."""
     gains = StaGains(15.0, 0.1, 0.03, 0.05)
     period = 1e-3
-    sta = SuperTwisting(gains, dim=2, period=period)
+    sta = Sta(gains, dim=2, period=period)
     sta.y[:] = [0.2, -0.1]
     s = np.array([0.3, -0.4])  # ‖s‖ = 0.5
     theta = 2.0
@@ -85,33 +104,81 @@ def test_one_step_matches_equations():
     assert sta.lambda2 == pytest.approx(lam2, rel=1e-15)
     np.testing.assert_allclose(delta_a, lam1 * s / math.sqrt(0.5) - [0.2, -0.1], rtol=1e-14)
     np.testing.assert_allclose(sta.y, [0.2, -0.1] - period * lam2 * s / 0.5, rtol=1e-14)
+    np.testing.assert_array_equal(s, [0.3, -0.4])  # the surface is only read
+
+
+def test_theta_norm_is_norm_of_stacked_error():
+    """‖Θ‖ = ‖[e; ė]‖ (eq. 22), for task sizes of 1 to 6 coordinates."""
+    rng = np.random.default_rng(4)
+    for m in range(1, 7):
+        e, e_dot = rng.normal(size=m), rng.normal(size=m)
+        expected = np.linalg.norm(np.concatenate([e, e_dot]))
+        assert theta_norm(e, e_dot) == pytest.approx(expected, rel=1e-15)
+    assert theta_norm(np.array([3.0]), np.array([4.0])) == 5.0
 
 
 def test_unit_vector_is_linear_inside_epsilon_ball():
     """For ‖s‖ < ε the y update uses s/ε (documented regularisation), not s/‖s‖."""
-    sta = SuperTwisting(StaGains(1.0, 1.0, 0.0, 0.0, epsilon=1e-6), dim=1, period=1e-3)
+    sta = Sta(StaGains(1.0, 1.0, 0.0, 0.0, epsilon=1e-6), dim=1, period=1e-3)
     sta.step(np.array([1e-8]), 0.0)
     np.testing.assert_allclose(sta.y, [-1e-3 * 2.0 * 1e-8 / 1e-6], rtol=1e-14)
 
 
-def test_reset_clears_state():
-    """Resetting sets y and Δa back to zero."""
-    sta = SuperTwisting(LOOP_GAINS, dim=3, period=1e-3)
-    for _ in range(5):
-        sta.step(np.array([0.1, -0.2, 0.3]), 1.0)
-    assert np.abs(sta.y).max() > 0
-    sta.reset()
-    np.testing.assert_array_equal(sta.y, 0.0)
-    np.testing.assert_array_equal(sta.delta_a, 0.0)
-
-
 def test_zero_gains_give_zero_delta_a():
     """All-zero gains give Δa ≡ 0 and y ≡ 0 whatever s (the TDIC special case)."""
-    sta = SuperTwisting(StaGains(0.0, 0.0, 0.0, 0.0), dim=2, period=1e-3)
+    sta = Sta(StaGains(0.0, 0.0, 0.0, 0.0), dim=2, period=1e-3)
     rng = np.random.default_rng(0)
     for _ in range(20):
         np.testing.assert_array_equal(sta.step(rng.standard_normal(2), 3.0), 0.0)
     np.testing.assert_array_equal(sta.y, 0.0)
+
+
+def _sta_controller(robot, backend):
+    return TdeImpedanceController(
+        robot, TargetImpedance.create(1.0, 35.0, 60.0, 2), Sampling.create(1e-3, 2e-3),
+        m_bar=0.01, sta=StaGains(15.0, 0.1, 0.03, 0.05), backend=backend,
+    )
+
+
+def _drive(ctrl, robot, n):
+    """Step ``ctrl`` ``n`` times about a fixed configuration, with a moving reference."""
+    q0 = np.array([0.4, 1.2])
+    x0 = robot.kinematics(q0, np.zeros(2)).x
+    ctrl.reset(q0, np.zeros(2))
+    for k in range(n):
+        t = k * 1e-3
+        q, v = q0 + 0.05 * np.sin([2 * t, 3 * t]), 0.05 * np.array([2 * np.cos(2 * t), 0.0])
+        ref = rtdic.Reference(x0 + [0.01, -0.02], np.array([0.1, 0.0]), np.zeros(2))
+        ctrl.step(t, q, v, np.array([1.0, -0.5]), ref)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "python"])
+def test_controller_gains_follow_theta(two_link_robot, backend):
+    """In the controller, λ1, λ2 are eq. (22) at ‖Θ‖ of its own e, ė, and Δa is eq. (21)."""
+    ctrl = _sta_controller(two_link_robot, backend)
+    _drive(ctrl, two_link_robot, 20)
+    sig = ctrl.signals
+    lam1, lam2 = sta_gains(15.0, 0.1, 0.03, 0.05, theta_norm(sig.e, sig.e_dot))
+    assert sig.lambda1[0] == pytest.approx(lam1, rel=1e-14)
+    assert sig.lambda2[0] == pytest.approx(lam2, rel=1e-14)
+    assert lam1 - 30.0 > 1e-3  # the state-dependent part γ11‖Θ‖ is exercised
+    # Δa = λ1 s/‖s‖^½ − y[k], and y[k] = y[k+1] + T λ2 s/max(‖s‖, ε)
+    s = sig.s
+    norm = np.linalg.norm(s)
+    y_k = sig.y + 1e-3 * lam2 * s / max(norm, 1e-9)
+    np.testing.assert_allclose(sig.delta_a, lam1 * s / math.sqrt(norm) - y_k, rtol=0,
+                               atol=1e-12 * np.abs(sig.delta_a).max())
+
+
+def test_controller_reset_clears_sta_state(two_link_robot):
+    """Resetting the controller sets y, Δa, λ1 and λ2 back to zero."""
+    ctrl = _sta_controller(two_link_robot, "auto")
+    _drive(ctrl, two_link_robot, 5)
+    assert np.abs(ctrl.signals.y).max() > 0
+    assert np.abs(ctrl.signals.delta_a).max() > 0
+    ctrl.reset(np.array([0.4, 1.2]), np.zeros(2))
+    for name in ("y", "delta_a", "lambda1", "lambda2"):
+        np.testing.assert_array_equal(ctrl.signals[name], 0.0, err_msg=name)
 
 
 @pytest.mark.parametrize(

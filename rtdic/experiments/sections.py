@@ -1,0 +1,312 @@
+"""Building each section of an experiment file: robot, trajectory, environment, plant, controllers.
+
+Every builder reads one :class:`~rtdic.experiments.config.Section` (strict keys, typed values)
+and returns the object it describes, with errors naming the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from rtdic.controllers import (
+    CONTROLLER_TYPES,
+    Controller,
+    GfteGains,
+    ModelBasedImpedanceController,
+    NullSpaceGains,
+    Sampling,
+    StaGains,
+    TargetImpedance,
+    TdeImpedanceController,
+)
+from rtdic.errors import FrameError, RtdicError, TaskSpaceError
+from rtdic.experiments.config import (
+    ConfigError,
+    Section,
+    resolve_path,
+)
+from rtdic.jit import BACKENDS
+from rtdic.law.tde import ESTIMATORS
+from rtdic.model.robot import Robot
+from rtdic.model.urdf_edit import perturb_urdf
+from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
+from rtdic.sim.plant import INTEGRATORS, Plant, PlantSettings
+from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
+
+
+def _robot(sec: Section, base: Path) -> Robot:
+    has_urdf, has_example = sec.has("urdf"), sec.has("example")
+    if has_urdf == has_example:
+        raise ConfigError(sec.path, "give exactly one of 'urdf' (a file) or 'example' (a name)")
+    task = sec.raw("task")
+    gravity = sec.vector("gravity", 3) if sec.has("gravity") else None
+    cond_limit = sec.number("cond_limit", 1e8, positive=True)
+    lock = sec.raw("lock_joints", None)
+    if lock is not None and not (isinstance(lock, list) and all(isinstance(j, str) for j in lock)):
+        raise ConfigError(f"{sec.path}.lock_joints", "must be a list of joint names")
+    try:
+        if has_urdf:
+            path = resolve_path(sec.string("urdf"), base, f"{sec.path}.urdf")
+            sec.resolved["urdf"] = str(path)
+            dirs = sec.raw("package_dirs", None)
+            package_dirs = None
+            if dirs is not None:
+                if not isinstance(dirs, list):
+                    raise ConfigError(f"{sec.path}.package_dirs", "must be a list of folders")
+                package_dirs = [str(resolve_path(d, base, f"{sec.path}.package_dirs"))
+                                for d in dirs]
+            return Robot.from_urdf(
+                path, sec.string("ee_frame"), task, gravity=gravity, package_dirs=package_dirs,
+                lock_joints=lock or (), cond_limit=cond_limit,
+            )
+        ee = sec.raw("ee_frame", None)
+        if ee is not None and not isinstance(ee, str):
+            raise ConfigError(f"{sec.path}.ee_frame", "must be a frame name")
+        return Robot.from_example(
+            sec.string("example"), ee, task, gravity=gravity, lock_joints=lock,
+            cond_limit=cond_limit,
+        )
+    except ConfigError:
+        raise
+    except FrameError as e:
+        raise ConfigError(f"{sec.path}.ee_frame", str(e)) from e
+    except TaskSpaceError as e:
+        raise ConfigError(f"{sec.path}.task", str(e)) from e
+    except RtdicError as e:
+        raise ConfigError(sec.path, str(e)) from e
+
+
+def _path(sec: Section, dim: int, origin: np.ndarray) -> PathFunction:
+    kind = sec.string("type", "cosine", ("cosine", "constant"))
+    relative = sec.boolean("relative", False)
+    shift = origin if relative else np.zeros(dim)
+    if kind == "constant":
+        value = np.asarray(sec.vector("value", dim), float) + shift
+        value.flags.writeable = False
+        return Constant(value)
+    offset = np.asarray(sec.vector("offset", dim), float) + shift
+    return Cosine.create(
+        offset, sec.vector("amplitude", dim, 0.0), sec.vector("omega", dim, 0.0), dim,
+        sec.vector("phase", dim, 0.0),
+    )
+
+
+def _trajectory(sec: Section, task: Any, origin: pin.SE3) -> TaskTrajectory:
+    npos = task.n_position
+    path = _path(sec, npos, origin.translation[list(task.axes)])
+    rotation = None
+    if task.orientation:
+        spec = sec.raw("orientation", "initial")
+        if spec == "initial":
+            rotation = origin.rotation.copy()
+        else:
+            osec = Section(spec, f"{sec.path}.orientation", ("rpy",))
+            rotation = pin.rpy.rpyToMatrix(np.asarray(osec.vector("rpy", 3), float))
+            sec.resolved["orientation"] = osec.resolved
+    elif sec.has("orientation"):
+        raise ConfigError(f"{sec.path}.orientation", "only 'pose' tasks take an orientation")
+    return TaskTrajectory(task, path, rotation)
+
+
+def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
+    kind = sec.string("type", "none", ("none", "spring_wall", "plane_wall"))
+    npos = task.n_position
+    if kind == "none":
+        extra = [k for k in sec.data if k != "type" and sec.data[k] is not None]
+        if extra:
+            raise ConfigError(f"{sec.path}.{extra[0]}",
+                              "is not used by environment type 'none'; remove it")
+        return NoContact(npos)
+    unilateral = sec.boolean("unilateral", True)
+    if kind == "spring_wall":
+        loc = _path(sec.section("location", ("type", "offset", "amplitude", "omega", "phase",
+                                             "value", "relative")), npos,
+                    origin.translation[list(task.axes)])
+        direction = sec.vector("direction", npos, 1.0)
+        if any(abs(d) != 1.0 for d in direction):
+            raise ConfigError(
+                f"{sec.path}.direction",
+                f"must be +1 or -1 per axis (the side the wall fills), got {direction}",
+            )
+        return SpringWall(
+            stiffness=np.asarray(sec.vector("stiffness", npos, nonneg=True)),
+            location=loc,
+            damping=np.asarray(sec.vector("damping", npos, 0.0, nonneg=True)),
+            unilateral=unilateral,
+            direction=np.asarray(direction),
+        )
+    if task.axes != (0, 1, 2):
+        raise ConfigError(f"{sec.path}.type", "a plane_wall needs a task with x, y and z")
+    loc = _path(sec.section("location", ("type", "offset", "amplitude", "omega", "phase",
+                                         "value", "relative")), 3, origin.translation)
+    try:
+        return PlaneWall(
+            normal=np.asarray(sec.vector("normal", 3)), location=loc,
+            stiffness=sec.number("stiffness", nonneg=True),
+            damping=sec.number("damping", 0.0, nonneg=True), unilateral=unilateral,
+        )
+    except RtdicError as e:
+        raise ConfigError(sec.path, str(e)) from e
+
+
+def _plant(
+    sec: Section, robot: Robot, environment: Environment, disturbance: Disturbance
+) -> Plant:
+    settings = PlantSettings(
+        dt=sec.number("dt", 0.0005, positive=True),
+        integrator=sec.string("integrator", "rk4", INTEGRATORS),
+        force_noise_std=sec.number("force_noise_std", 0.0, nonneg=True),
+        seed=sec.integer("seed", 0),
+        max_velocity=sec.number("max_velocity", 1e3, positive=True),
+        max_torque=sec.number("max_torque", 1e6, positive=True),
+        backend=sec.string("backend", "auto", BACKENDS),  # type: ignore[arg-type]
+    )
+    mass_scale = sec.number("mass_scale", 1.0, positive=True)
+    pay = sec.section("payload", ("mass", "link", "xyz"), {})
+    payload = pay.number("mass", 0.0, nonneg=True)
+    src = robot.source
+    if src is None:
+        raise ConfigError(sec.path, "the robot has no URDF source to build a plant from")
+    xml = src.urdf_xml
+    if mass_scale != 1.0 or payload > 0.0:
+        link = pay.string("link", _frame_link(robot))
+        try:
+            xml = perturb_urdf(
+                xml, mass_scale=mass_scale, payload_kg=payload, payload_link=link,
+                payload_xyz=pay.vector("xyz", 3, 0.0),
+            )
+        except RtdicError as e:
+            raise ConfigError(f"{sec.path}.payload", str(e)) from e
+    plant_source = dataclasses.replace(src, urdf_xml=xml)
+    plant_robot = Robot.from_source(
+        plant_source, robot.ee_frame, robot.task, gravity=robot.model.gravity.linear,
+        cond_limit=robot.cond_limit,
+    )
+    sec.resolved["mass_scale"] = mass_scale
+    return Plant(plant_robot, settings, environment, disturbance)
+
+
+def _frame_link(robot: Robot) -> str:
+    """The URDF link that carries the end-effector frame (the frame itself if it is a link)."""
+    frame = robot.model.frames[robot.frame_id]
+    if frame.type == pin.FrameType.BODY:
+        return frame.name
+    return robot.model.frames[frame.parentFrame].name
+
+
+def _controller(
+    raw: object, i: int, robot: Robot, impedance: TargetImpedance, plant_dt: float
+) -> tuple[Controller, dict[str, Any], Section]:
+    where = f"controllers[{i}]"
+    if not isinstance(raw, dict):
+        raise ConfigError(where, "must be a mapping with at least 'name' and 'type'")
+    kind = Section({"type": raw.get("type")}, where, ("type",)).string(
+        "type", choices=tuple(CONTROLLER_TYPES)
+    )
+    sec = Section(raw, where, CONTROLLER_TYPES[kind].keys)
+    sec.string("type")
+    name = sec.string("name", kind)
+    period = sec.number("period", 0.001, positive=True)
+    if plant_dt > period * (1 + 1e-9):
+        raise ConfigError(
+            f"{where}.period",
+            f"the plant step plant.dt = {plant_dt} s is larger than the control period "
+            f"{period} s; the plant must step at least once per control sample",
+        )
+    n_sub = round(period / plant_dt)
+    if abs(n_sub * plant_dt - period) > 1e-9 * period:
+        raise ConfigError(
+            f"{where}.period",
+            f"{period} s is not a whole multiple of plant.dt = {plant_dt} s (torque is held "
+            "over whole plant steps)",
+        )
+    m = robot.task.dim
+    ns = None
+    if sec.has("nullspace"):
+        nsec = sec.section("nullspace", ("stiffness", "damping", "posture"))
+        posture = nsec.raw("posture", "initial")
+        ns = NullSpaceGains.create(
+            robot, nsec.vector("stiffness", robot.nv, 10.0, nonneg=True, per="joint"),
+            nsec.vector("damping", robot.nv, 2.0, nonneg=True, per="joint"),
+            None if posture == "initial" else nsec.vector("posture", robot.nq, per="joint"),
+        )
+    backend = sec.string("backend", "auto", BACKENDS)
+    info: dict[str, Any] = {"type": kind, "period": period}
+    try:
+        if kind == "impedance":
+            sampling = Sampling.create(period, period)
+            ctrl: Controller = ModelBasedImpedanceController(
+                robot, impedance, sampling, nullspace=ns, name=name,
+                backend=backend,  # type: ignore[arg-type]
+            )
+            info["model"] = "nominal robot model (M_x, c_x, g_x from Pinocchio)"
+            return ctrl, info, sec
+        delay = sec.number("delay", period, positive=True)
+        try:
+            sampling = Sampling.create(period, delay)
+        except RtdicError as e:
+            raise ConfigError(f"{where}.delay", str(e)) from e
+        has_g1, has_g2 = sec.has("gamma1"), sec.has("gamma2")
+        if has_g1 != has_g2:
+            raise ConfigError(where, "give both gamma1 and gamma2, or neither (then they are "
+                                     "factored from the impedance)")
+        if has_g1:
+            gains = GfteGains.create(sec.vector("gamma1", m, positive=True),
+                                     sec.vector("gamma2", m, positive=True), m)
+        else:
+            try:
+                gains = GfteGains.from_impedance(impedance)
+            except RtdicError as e:
+                raise ConfigError(f"{where}.gamma1", str(e)) from e
+            sec.resolved["gamma1"] = gains.gamma1.tolist()
+            sec.resolved["gamma2"] = gains.gamma2.tolist()
+        m_bar = sec.matrix_or_vector("m_bar", m)
+        est = sec.raw("estimator", "velocity_difference")
+        if isinstance(est, str):
+            est_kind, cutoff = est, None
+            if est_kind not in ESTIMATORS:
+                raise ConfigError(f"{where}.estimator", f"{est!r} is not one of {ESTIMATORS}")
+        else:
+            esec = sec.section("estimator", ("type", "cutoff_hz"))
+            est_kind = esec.string("type", "velocity_difference", ESTIMATORS)
+            cutoff = esec.number("cutoff_hz", positive=True) if esec.has("cutoff_hz") else None
+        sta = None
+        if kind == "rtdic":
+            ssec = sec.section("sta", ("gamma01", "gamma02", "gamma11", "gamma12", "epsilon"))
+            sta = StaGains(
+                ssec.number("gamma01", nonneg=True), ssec.number("gamma02", nonneg=True),
+                ssec.number("gamma11", nonneg=True), ssec.number("gamma12", nonneg=True),
+                ssec.number("epsilon", 1e-9, positive=True),
+            )
+        ctrl = TdeImpedanceController(
+            robot, impedance, sampling, m_bar, gains, sta, estimator=est_kind,
+            cutoff_hz=cutoff, nullspace=ns, name=name,
+            backend=backend,  # type: ignore[arg-type]
+        )
+    except ConfigError:
+        raise
+    except RtdicError as e:
+        raise ConfigError(where, str(e)) from e
+    implied = gains.implied_impedance(impedance.M_m)
+    info.update({
+        "delay": sampling.delay, "delay_steps": sampling.delay_steps,
+        "gamma1": gains.gamma1.tolist(), "gamma2": gains.gamma2.tolist(),
+        "gains_source": "factored from impedance" if gains.factored else "explicit",
+        "K_p": gains.K_p.tolist(), "K_d": gains.K_d.tolist(),
+        "implied_K_m": implied.K_m.tolist(), "implied_D_m": implied.D_m.tolist(),
+        "gain_mismatch": gains.mismatch(impedance),
+        "m_bar": np.asarray(ctrl.m_bar).tolist(),
+        "estimator": est_kind, "estimator_cutoff_hz": cutoff,
+        "integrators": {
+            "e_f": "exact ZOH (F_e held over the period)",
+            "int_alpha": "trapezoidal",
+            "y": "forward Euler" if kind == "rtdic" else None,
+        },
+        "startup": "N_hat = 0 until F_u(t-h) and the estimator's samples exist",
+    })
+    return ctrl, info, sec

@@ -1,0 +1,55 @@
+"""The registry of twins: the only places where one algorithm has two implementations.
+
+Every equation and algorithm of rtdic has one source that every backend runs
+(:data:`rtdic.jit.compile.SOURCE_MODULES`). A second implementation exists only where a
+backend cannot run the first: the compiled plant cannot call Pinocchio, and the plain-Python
+plant should not run an ABA written for the compiler. Each such pair is listed here, and
+``tests/jit/test_twins.py`` runs every pair on random inputs and states (≤ 1e-12 relative).
+That test also fails for a compiled entry point whose source is not a kernel source module,
+for a compiled interface function without a twin entry, and for numba used outside
+:mod:`rtdic.jit`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Twin:
+    """Two implementations of one algorithm.
+
+    Attributes:
+        name: the algorithm.
+        reference: dotted path of the reference implementation.
+        implementation: dotted path of the second implementation (a kernel source).
+        why: why two are needed.
+    """
+
+    name: str
+    reference: str
+    implementation: str
+    why: str
+
+
+_PLANT = ("the compiled loop cannot call Pinocchio; the python loop uses Pinocchio, which "
+          "handles every joint type")
+
+#: Every pair of implementations in rtdic.
+TWINS: tuple[Twin, ...] = (
+    Twin("forward dynamics (ABA) with an end-effector wrench",
+         "rtdic.sim.engine.PinocchioEngine.forward_dynamics",
+         "rtdic.sim.dynamics.chain_forward_dynamics", _PLANT),
+    Twin("frame kinematics (position, rotation, velocity)",
+         "rtdic.sim.engine.PinocchioEngine.kinematics",
+         "rtdic.sim.dynamics.chain_kinematics", _PLANT),
+    Twin("frame classical acceleration", "rtdic.sim.engine.PinocchioEngine.frame_acceleration",
+         "rtdic.sim.dynamics.chain_frame_acceleration", _PLANT),
+    Twin("frame Jacobian", "rtdic.sim.engine.PinocchioEngine.frame_jacobian",
+         "rtdic.sim.dynamics.chain_frame_jacobian", _PLANT),
+    Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
+         "rtdic.sim.dynamics.chain_integrate", _PLANT),
+    Twin("log3", "pinocchio.log3", "rtdic.law.rotation.log3",
+         "TaskSpace works on Pinocchio SE3 objects in Python (IK, checks, plots); the law needs "
+         "log3 inside compiled code"),
+)

@@ -1,0 +1,261 @@
+"""Featherstone's articulated-body algorithm in Pinocchio's conventions (one source).
+
+The passes of the compiled plant's forward dynamics for chains and trees of 1-DoF joints
+(:class:`~rtdic.sim.dynamics.ChainModel`): pass 1 (placements, velocities, bias terms), the
+end-effector state, an external wrench at the end effector, passes 2–3 (articulated inertias,
+accelerations) and the frame's classical acceleration. Explicit scalar loops throughout,
+indexing the per-joint arrays directly (``w.X[i, r, c]``) rather than through per-joint
+views, which numba would reference-count.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from rtdic.sim.dynamics import ChainModel
+
+
+class Work(NamedTuple):
+    """Scratch arrays of the forward dynamics (allocated once per call of a kernel)."""
+
+    X: np.ndarray  # motion transform parent -> joint, [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]] (nj, 6, 6)
+    oR: np.ndarray  # oMi rotation (nj, 3, 3)
+    op: np.ndarray  # oMi translation (nj, 3)
+    vel: np.ndarray  # spatial velocity, local (nj, 6)
+    acc: np.ndarray  # velocity-product, then spatial acceleration; acc[0] = −g (nj, 6)
+    pA: np.ndarray  # articulated bias force (nj, 6)
+    Ia: np.ndarray  # articulated inertia (nj, 6, 6)
+    U: np.ndarray  # Ia S (nj, 6)
+    Dinv: np.ndarray  # 1 / (Sᵀ Ia S + armature) (nj,)
+    u: np.ndarray  # τ − Sᵀ pA (nj,)
+    mat: np.ndarray  # 6×6 scratch (3, 6, 6)
+    vec: np.ndarray  # 6-vector scratch (4, 6)
+    ee: np.ndarray  # EE world position, then world linear velocity (2, 3)
+    wrench: np.ndarray  # external wrench at the EE, LOCAL_WORLD_ALIGNED (6,)
+
+
+def new_work(nj: int) -> Work:
+    """Scratch arrays for a tree of ``nj`` joints."""
+    return Work(np.zeros((nj, 6, 6)), np.zeros((nj, 3, 3)), np.zeros((nj, 3)),
+                 np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6, 6)),
+                 np.zeros((nj, 6)), np.zeros(nj), np.zeros(nj), np.zeros((3, 6, 6)),
+                 np.zeros((4, 6)), np.zeros((2, 3)), np.zeros(6))
+
+
+def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> None:
+    """ABA pass 1: placements, velocities, velocity-product accelerations, bias forces."""
+    for r in range(3):
+        w.op[0, r] = 0.0
+        for c in range(3):
+            w.oR[0, r, c] = 1.0 if r == c else 0.0
+    for r in range(6):
+        w.vel[0, r] = 0.0
+    R, rj, p, sv, iv = w.mat[0], w.mat[1], w.vec[0], w.vec[1], w.vec[2]
+    for i in range(1, m.parents.shape[0]):
+        par, k = m.parents[i], m.idx_v[i]
+        # liMi = jointPlacement · M_joint(q): rotation R, translation p
+        if m.prismatic[i]:
+            for r in range(3):
+                for c in range(3):
+                    R[r, c] = m.rotation[i, r, c]
+                p[r] = m.translation[i, r] + (m.rotation[i, r, 0] * m.axis[i, 0]
+                                              + m.rotation[i, r, 1] * m.axis[i, 1]
+                                              + m.rotation[i, r, 2] * m.axis[i, 2]) * q[k]
+        else:  # Rodrigues: cos I + sin [a]× + (1 − cos) a aᵀ
+            s, co = math.sin(q[k]), math.cos(q[k])
+            for r in range(3):
+                for c in range(3):
+                    rj[r, c] = (1.0 - co) * m.axis[i, r] * m.axis[i, c]
+                rj[r, r] += co
+            rj[0, 1] -= s * m.axis[i, 2]
+            rj[0, 2] += s * m.axis[i, 1]
+            rj[1, 0] += s * m.axis[i, 2]
+            rj[1, 2] -= s * m.axis[i, 0]
+            rj[2, 0] -= s * m.axis[i, 1]
+            rj[2, 1] += s * m.axis[i, 0]
+            for r in range(3):
+                for c in range(3):
+                    R[r, c] = (m.rotation[i, r, 0] * rj[0, c] + m.rotation[i, r, 1] * rj[1, c]
+                               + m.rotation[i, r, 2] * rj[2, c])
+                p[r] = m.translation[i, r]
+        for r in range(3):
+            for c in range(3):
+                w.X[i, r, c] = R[c, r]
+                w.X[i, 3 + r, 3 + c] = R[c, r]
+                w.X[i, 3 + r, c] = 0.0
+            w.X[i, r, 3] = R[2, r] * p[1] - R[1, r] * p[2]
+            w.X[i, r, 4] = R[0, r] * p[2] - R[2, r] * p[0]
+            w.X[i, r, 5] = R[1, r] * p[0] - R[0, r] * p[1]
+        for r in range(3):
+            t = w.op[par, r]
+            for c in range(3):
+                w.oR[i, r, c] = (w.oR[par, r, 0] * R[0, c] + w.oR[par, r, 1] * R[1, c]
+                                 + w.oR[par, r, 2] * R[2, c])
+                t += w.oR[par, r, c] * p[c]
+            w.op[i, r] = t
+        # spatial velocity X v_parent + S q̇
+        off = 0 if m.prismatic[i] else 3
+        for r in range(6):
+            sv[r] = 0.0
+        for r in range(3):
+            sv[off + r] = m.axis[i, r] * v[k]
+        for r in range(6):  # X[s, c] = 0 for s >= 3 > c
+            t = 0.0
+            for c in range(0 if r < 3 else 3, 6):
+                t += w.X[i, r, c] * w.vel[par, c]
+            w.vel[i, r] = t
+        for r in range(3):
+            w.vel[i, off + r] += sv[off + r]
+        a0, a1, a2 = w.vel[i, 0], w.vel[i, 1], w.vel[i, 2]
+        a3, a4, a5 = w.vel[i, 3], w.vel[i, 4], w.vel[i, 5]
+        # velocity-product acceleration v × (S q̇), motions [v; ω]
+        w.acc[i, 0] = a4 * sv[2] - a5 * sv[1] + a1 * sv[5] - a2 * sv[4]
+        w.acc[i, 1] = a5 * sv[0] - a3 * sv[2] + a2 * sv[3] - a0 * sv[5]
+        w.acc[i, 2] = a3 * sv[1] - a4 * sv[0] + a0 * sv[4] - a1 * sv[3]
+        w.acc[i, 3] = a4 * sv[5] - a5 * sv[4]
+        w.acc[i, 4] = a5 * sv[3] - a3 * sv[5]
+        w.acc[i, 5] = a3 * sv[4] - a4 * sv[3]
+        for r in range(6):
+            t = 0.0
+            for c in range(6):
+                w.Ia[i, r, c] = m.inertia[i, r, c]
+                t += m.inertia[i, r, c] * w.vel[i, c]
+            iv[r] = t
+        # bias force v ×* (I v), forces [f; n]: [ω×f; ω×n + v×f]
+        w.pA[i, 0] = a4 * iv[2] - a5 * iv[1]
+        w.pA[i, 1] = a5 * iv[0] - a3 * iv[2]
+        w.pA[i, 2] = a3 * iv[1] - a4 * iv[0]
+        w.pA[i, 3] = a4 * iv[5] - a5 * iv[4] + a1 * iv[2] - a2 * iv[1]
+        w.pA[i, 4] = a5 * iv[3] - a3 * iv[5] + a2 * iv[0] - a0 * iv[2]
+        w.pA[i, 5] = a3 * iv[4] - a4 * iv[3] + a0 * iv[1] - a1 * iv[0]
+
+
+def ee_state(m: ChainModel, w: Work) -> None:
+    """World position and linear velocity of the end-effector frame origin into ``w.ee``."""
+    j, pf = m.ee_joint, m.ee_translation
+    lin0 = w.vel[j, 0] + w.vel[j, 4] * pf[2] - w.vel[j, 5] * pf[1]
+    lin1 = w.vel[j, 1] + w.vel[j, 5] * pf[0] - w.vel[j, 3] * pf[2]
+    lin2 = w.vel[j, 2] + w.vel[j, 3] * pf[1] - w.vel[j, 4] * pf[0]
+    for r in range(3):
+        t = w.op[j, r]
+        for c in range(3):
+            t += w.oR[j, r, c] * pf[c]
+        w.ee[0, r] = t
+        t = 0.0
+        t += w.oR[j, r, 0] * lin0
+        t += w.oR[j, r, 1] * lin1
+        t += w.oR[j, r, 2] * lin2
+        w.ee[1, r] = t
+
+
+def apply_wrench(m: ChainModel, w: Work) -> None:
+    """Subtract ``w.wrench`` (world axes, at the EE origin) from the EE joint's bias force."""
+    j, pf, fw, f = m.ee_joint, m.ee_translation, w.wrench, w.vec[3]
+    if j == 0:
+        return
+    for r in range(6):  # rotate into the joint frame: [oRᵀ F; oRᵀ M]
+        b = 3 if r >= 3 else 0
+        f[r] = (w.oR[j, 0, r - b] * fw[b] + w.oR[j, 1, r - b] * fw[b + 1]
+                + w.oR[j, 2, r - b] * fw[b + 2])
+    f[3] += pf[1] * f[2] - pf[2] * f[1]  # moment about the joint origin: + p_f × f
+    f[4] += pf[2] * f[0] - pf[0] * f[2]
+    f[5] += pf[0] * f[1] - pf[1] * f[0]
+    for r in range(6):
+        w.pA[j, r] -= f[r]
+
+
+def dynamics_passes(m: ChainModel, tau: np.ndarray, w: Work, qdd: np.ndarray) -> None:
+    """ABA passes 2 (articulated inertias, backward) and 3 (accelerations, forward)."""
+    nj = m.parents.shape[0]
+    ia_a, t6, pa = w.mat[0], w.mat[1], w.vec[0]
+    # locals, not namedtuple fields, in the loops (each field access may cost a refcount)
+    parents, idx_v, prismatic, axis, armature = m.parents, m.idx_v, m.prismatic, m.axis, \
+        m.armature
+    Ia, U, X, pA, acc, Dinv, u = w.Ia, w.U, w.X, w.pA, w.acc, w.Dinv, w.u
+    for i in range(nj - 1, 0, -1):
+        par, k, off = parents[i], idx_v[i], 0 if prismatic[i] else 3
+        x0, x1, x2 = axis[i, 0], axis[i, 1], axis[i, 2]
+        for r in range(6):
+            U[i, r] = Ia[i, r, off] * x0 + Ia[i, r, off + 1] * x1 + Ia[i, r, off + 2] * x2
+        d = x0 * U[i, off] + x1 * U[i, off + 1] + x2 * U[i, off + 2] + armature[k]
+        Dinv[i] = 1.0 / d
+        u[i] = tau[k] - (x0 * pA[i, off] + x1 * pA[i, off + 1] + x2 * pA[i, off + 2])
+        if par == 0:
+            continue
+        dinv = Dinv[i]
+        ud = u[i] * dinv
+        for r in range(6):
+            for c in range(6):
+                ia_a[r, c] = Ia[i, r, c] - U[i, r] * dinv * U[i, c]
+        for r in range(6):
+            t = pA[i, r] + U[i, r] * ud
+            for c in range(6):
+                t += ia_a[r, c] * acc[i, c]
+            pa[r] = t
+        for r in range(6):  # t6 = Ia_a X (X[s, c] = 0 for s >= 3 > c)
+            for c in range(6):
+                t = 0.0
+                for s in range(3 if c < 3 else 6):
+                    t += ia_a[r, s] * X[i, s, c]
+                t6[r, c] = t
+        for r in range(6):  # Ia_par += Xᵀ Ia_a X (symmetric), pA_par += Xᵀ pa
+            lo = 3 if r < 3 else 6
+            for c in range(r, 6):
+                t = 0.0
+                for s in range(lo):
+                    t += X[i, s, r] * t6[s, c]
+                Ia[par, r, c] += t
+                if c != r:
+                    Ia[par, c, r] += t
+            t = pA[par, r]
+            for s in range(lo):
+                t += X[i, s, r] * pa[s]
+            pA[par, r] = t
+    for r in range(6):
+        acc[0, r] = -m.gravity[r]
+    for i in range(1, nj):
+        par, k, off = parents[i], idx_v[i], 0 if prismatic[i] else 3
+        for r in range(6):  # a = c + X a_parent (acc[i] holds the velocity product c)
+            t = acc[i, r]
+            for c in range(0 if r < 3 else 3, 6):
+                t += X[i, r, c] * acc[par, c]
+            acc[i, r] = t
+        ua = 0.0
+        for r in range(6):
+            ua += U[i, r] * acc[i, r]
+        qdd[k] = Dinv[i] * (u[i] - ua)
+        for r in range(3):
+            acc[i, off + r] += axis[i, r] * qdd[k]
+
+
+def ee_acceleration(mdl: ChainModel, oR: np.ndarray, op: np.ndarray, acc: np.ndarray,
+                     vel: np.ndarray, a: np.ndarray,
+                     out: np.ndarray) -> None:
+    """World classical acceleration ``[p̈; ω̇]`` of the frame after a forward-dynamics pass.
+
+    ``acc`` (the ABA's ``work.acc``) then holds the spatial accelerations plus the transported
+    ``−g`` of the root (the ABA's gravity trick); adding ``X_{0→j} g`` back gives Pinocchio's
+    ``data.a``, and the classical acceleration of the frame origin ``p_f`` is
+    ``a + α × p_f + ω × (v + ω × p_f)``. ``a`` is scratch.
+    """
+    j, pf, g = mdl.ee_joint, mdl.ee_translation, mdl.gravity
+    gl0 = g[0] - (op[j, 1] * g[5] - op[j, 2] * g[4])  # linear part of g at the joint
+    gl1 = g[1] - (op[j, 2] * g[3] - op[j, 0] * g[5])
+    gl2 = g[2] - (op[j, 0] * g[4] - op[j, 1] * g[3])
+    for r in range(3):
+        a[r] = acc[j, r] + oR[j, 0, r] * gl0 + oR[j, 1, r] * gl1 + oR[j, 2, r] * gl2
+        a[3 + r] = acc[j, 3 + r] + oR[j, 0, r] * g[3] + oR[j, 1, r] * g[4] + oR[j, 2, r] * g[5]
+    wx, wy, wz = vel[j, 3], vel[j, 4], vel[j, 5]
+    vp0 = vel[j, 0] + wy * pf[2] - wz * pf[1]
+    vp1 = vel[j, 1] + wz * pf[0] - wx * pf[2]
+    vp2 = vel[j, 2] + wx * pf[1] - wy * pf[0]
+    ap0 = a[0] + a[4] * pf[2] - a[5] * pf[1] + wy * vp2 - wz * vp1
+    ap1 = a[1] + a[5] * pf[0] - a[3] * pf[2] + wz * vp0 - wx * vp2
+    ap2 = a[2] + a[3] * pf[1] - a[4] * pf[0] + wx * vp1 - wy * vp0
+    for r in range(3):
+        out[r] = oR[j, r, 0] * ap0 + oR[j, r, 1] * ap1 + oR[j, r, 2] * ap2
+        out[3 + r] = oR[j, r, 0] * a[3] + oR[j, r, 1] * a[4] + oR[j, r, 2] * a[5]

@@ -1,0 +1,160 @@
+"""The twin registry: every second implementation is listed and equals its reference."""
+
+import ast
+import importlib
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import rtdic
+import rtdic.controllers  # noqa: F401 - creates the controllers' kernels
+import rtdic.model.cartesian  # noqa: F401
+import rtdic.sim.loop  # noqa: F401
+from rtdic.jit import KERNELS, SOURCE_MODULES
+from rtdic.jit.twins import TWINS
+from rtdic.law.rotation import log3
+from rtdic.sim import dynamics, engine
+from rtdic.sim.dynamics import ChainModel, chain_engine, pack_chain
+
+PACKAGE = Path(rtdic.__file__).parent
+RTOL = 1e-12
+
+
+def _resolve(path):
+    """The object at a dotted path (module attribute or class method)."""
+    parts = path.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for p in parts[i:]:
+            obj = getattr(obj, p)
+        return obj
+    raise ImportError(path)
+
+
+def _close(a, b, scale=1.0):
+    return np.linalg.norm(np.asarray(a) - np.asarray(b)) <= RTOL * max(scale, np.linalg.norm(b))
+
+
+def _engines(robot):
+    """The two engines of one robot: Pinocchio's and the chain ABA's (plain Python)."""
+    frame = robot.model.frames[robot.frame_id]
+    EW, EI = pack_chain(ChainModel.from_robot(robot), np.asarray(frame.placement.rotation))
+    return engine.PinocchioEngine(robot.model, robot.frame_id), chain_engine(EW, EI)
+
+
+def _frame_pair(robot, rng):
+    """Random state: frame kinematics, q̈ under a wrench, acceleration, Jacobian of both."""
+    pe, ce = _engines(robot)
+    q = rng.uniform(-np.pi, np.pi, robot.nq)
+    v, tau, w = rng.normal(size=robot.nv), rng.normal(size=robot.nv) * 5, rng.normal(size=6)
+    out = []
+    for kin, fd, acc, jac in (
+        (pe.kinematics, pe.forward_dynamics, pe.frame_acceleration, pe.frame_jacobian),
+        (lambda *a: dynamics.chain_kinematics(ce, *a),
+         lambda *a: dynamics.chain_forward_dynamics(ce, *a),
+         lambda *a: dynamics.chain_frame_acceleration(ce, *a),
+         lambda *a: dynamics.chain_frame_jacobian(ce, *a)),
+    ):
+        p, R, vel, qdd = np.zeros(3), np.zeros((3, 3)), np.zeros(6), np.zeros(robot.nv)
+        a6, J6 = np.zeros(6), np.zeros((6, robot.nv))
+        kin(q, v, p, R, vel)
+        jac(J6)
+        fd(tau, w, qdd)
+        acc(qdd, a6)
+        out.append({"p": p, "R": R, "vel": vel, "qdd": qdd, "acc": a6, "J6": J6})
+    return out
+
+
+@pytest.fixture(scope="module", params=["two_link", "ur5", "panda"])
+def robot(request, two_link_robot, ur5_robot, panda_robot):
+    """Each test robot in turn."""
+    return {"two_link": two_link_robot, "ur5": ur5_robot, "panda": panda_robot}[request.param]
+
+
+CASES = {
+    "forward dynamics (ABA) with an end-effector wrench": ("qdd",),
+    "frame kinematics (position, rotation, velocity)": ("p", "R", "vel"),
+    "frame classical acceleration": ("acc",),
+    "frame Jacobian": ("J6",),
+}
+
+
+@pytest.mark.parametrize("twin", [t for t in TWINS if t.name in CASES], ids=lambda t: t.name)
+def test_plant_twins_agree_on_random_states(twin, robot):
+    """Each plant twin equals Pinocchio on 20 random states and wrenches."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        ref, impl = _frame_pair(robot, rng)
+        for key in CASES[twin.name]:
+            assert _close(impl[key], ref[key]), (twin.name, key, impl[key], ref[key])
+
+
+def test_integration_twin_agrees(robot):
+    """``chain_integrate`` equals ``pin.integrate`` for 1-DoF joints."""
+    rng = np.random.default_rng(3)
+    pe, ce = _engines(robot)
+    for _ in range(20):
+        q, dq = rng.uniform(-3, 3, robot.nq), rng.normal(size=robot.nv)
+        a, b = np.zeros(robot.nq), np.zeros(robot.nq)
+        pe.integrate(q, dq, a)
+        dynamics.chain_integrate(ce, q, dq, b)
+        assert _close(b, a)
+
+
+def test_log3_twin_agrees_with_pinocchio_everywhere():
+    """``law.rotation.log3`` equals ``pin.log3`` at random, near-zero and near-pi angles."""
+    rng = np.random.default_rng(11)
+    out = np.zeros(3)
+    for scale in (1e-9, 1e-4, 1.0, np.pi - 1e-3, np.pi - 1e-7, np.pi):
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            R = pin.exp3(scale * axis / np.linalg.norm(axis))
+            log3(R, out)
+            assert _close(out, pin.log3(R)), (scale, out, pin.log3(R))
+
+
+def test_every_twin_resolves_and_is_tested():
+    """Every registry entry names two importable objects and has a test above."""
+    tested = set(CASES) | {"configuration integration", "log3"}
+    for twin in TWINS:
+        _resolve(twin.reference), _resolve(twin.implementation)
+        assert twin.name in tested, f"twin {twin.name!r} has no equality test"
+
+
+def test_every_compiled_interface_function_has_a_twin():
+    """A function the kernels compile as something else is a twin, listed in the registry."""
+    listed = {t.implementation for t in TWINS}
+    for name, target in engine.COMPILED.items():
+        if name == "open_engine":
+            continue
+        assert target in listed, f"engine.{name} compiles as {target}, which is not a twin"
+
+
+def test_every_kernel_is_compiled_from_a_source_module():
+    """Every compiled entry point is a function of a kernel source module (one source)."""
+    assert KERNELS, "no kernels were created"
+    for k in KERNELS:
+        assert k.py_func.__module__ in SOURCE_MODULES, k.name
+
+
+def test_numba_is_imported_only_by_rtdic_jit():
+    """No module outside ``rtdic/jit`` imports numba (the law and sim are plain Python)."""
+    offenders = []
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE)
+        if rel.parts[0] == "jit":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            if any(n == "numba" or n.startswith("numba.") for n in names):
+                offenders.append(str(rel))
+    assert not offenders, offenders
