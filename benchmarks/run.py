@@ -9,13 +9,16 @@ Measures, in one run (so that every ratio compares numbers taken minutes apart o
   ``panda_wall.yaml``; beside it the *floor*, the Pinocchio call the step needs
   (``computeFrameJacobian``) timed back to back on the same states;
 * ``cartesian_model`` on the same states, beside its Pinocchio calls back to back and the NumPy
-  reference implementation;
-* one plant step (RK4, ``dt`` = 0.5 ms, no contact) of rtdic's compiled ABA, of MuJoCo
+  reference (``cartesian_model(..., backend="python")``);
+* one plant step (RK4, ``dt`` = 0.5 ms, no contact) of rtdic's compiled ABA (timed as the
+  compiled closed loop with a zero-torque controller at control period = plant dt, so it
+  includes the loop's per-sample overhead), of MuJoCo
   (``mj_step``, RK4, the same URDF, constraints off since rtdic's plant has none) and the
   Pinocchio floor (4 × ``computeFrameJacobian`` + ``aba`` from Python), for 2, 6, 7 and 12
   joints, with the controller step on the same robots;
 * the closed loop as a real-time factor: the paper's study (``configs/paper_contact.yaml``
-  with a 1 kHz control rate) and the Panda study, each controller and the whole study;
+  with a 1 kHz control rate) and the Panda study, each controller and the whole study; and
+  the python backend (plant and controllers ``backend="python"``) on a short run;
 * run time and peak memory (``tracemalloc``) against simulated duration, and the memory the
   controller holds before and after 10⁵ steps.
 
@@ -27,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import io
 import json
 import os
@@ -50,9 +52,13 @@ import rtdic  # noqa: E402
 from rtdic.controllers import Sampling, TargetImpedance, TdeImpedanceController  # noqa: E402
 from rtdic.sim.environment import NoContact  # noqa: E402
 from rtdic.experiments.experiment import load_experiment  # noqa: E402
-from rtdic.fastplant import INTEGRATOR_CODES, FastPlant, fast_advance  # noqa: E402
-from rtdic.robust import StaGains  # noqa: E402
-from rtdic.sim.loop import Plant, simulate  # noqa: E402
+from rtdic.controllers import StaGains  # noqa: E402
+from rtdic.jit import BackendChoice  # noqa: E402
+from rtdic.model.cartesian import cartesian_model  # noqa: E402
+from rtdic.sim.environment import Disturbance  # noqa: E402
+from rtdic.sim.loop import simulate  # noqa: E402
+from rtdic.sim.plant import Plant, PlantSettings  # noqa: E402
+from rtdic.sim.trajectory import Constant, TaskTrajectory  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 AT_1KHZ = ["controllers.*.period=0.001", "controllers.proposed.delay=0.001",
@@ -140,8 +146,10 @@ def controller_steps(repeats: int, duration: float) -> dict:
         qs = [(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED) for _, q, _, _, _ in inputs]
         floor = per_call_us(pin.computeFrameJacobian, qs, repeats)
         qv = [(robot, q, v) for _, q, v, _, _ in inputs]
-        cm = per_call_us(rtdic.cartesian_model, qv, repeats)
-        cm_ref = per_call_us(rtdic.model.cartesian.cartesian_model_reference, qv[:300], 1)
+        cm = per_call_us(cartesian_model, qv, repeats)
+        # "before (NumPy)": the same law function run uncompiled (backend="python")
+        qv_py = [(robot, q, v, "python") for _, q, v, _, _ in inputs[:300]]
+        cm_ref = per_call_us(cartesian_model, qv_py, 1)
         cm_floor = per_call_us(_cartesian_pinocchio_calls, qv, repeats)
         out[robot_name] = {
             "robot": what, "config": config.name, "states": len(inputs),
@@ -275,16 +283,27 @@ def plant_vs_mujoco(robot: rtdic.Robot, repeats: int, steps: int) -> dict:
     q0 = robot.q_neutral + rng.uniform(-0.1, 0.1, robot.nv)
     v0 = rng.uniform(-0.2, 0.2, robot.nv)
     tau = pin.computeGeneralizedGravity(robot.model, robot.data, q0)
-    fast = FastPlant.build(robot, NoContact(robot.task.n_position))
-    p, m_task = robot.task.n_position, robot.task.dim
-    zeros = np.zeros((2 * steps + 1, max(p, m_task)))
-    xe, d = zeros[:, :p].copy(), zeros[:, :m_task].copy()
-    code = INTEGRATOR_CODES["rk4"]
+    # rtdic no longer has a standalone plant kernel: time the compiled closed loop with a
+    # zero-torque controller at control period = plant dt (one RK4 step per sample), so the
+    # figure is one plant step *including* the loop's per-sample overhead.
+    task = robot.task
+    plant = Plant(robot, PlantSettings(dt=DT, integrator="rk4", backend="compiled"),
+                  NoContact(task.dim), Disturbance("none", task.dim))
+    placement = robot.placement(q0)
+    x0 = placement.translation[list(task.axes)]
+    traj = TaskTrajectory(task, Constant(np.array(x0, float)),
+                          placement.rotation.copy() if task.orientation else None)
+    impedance = TargetImpedance.create(1.0, 35.0, 60.0, task.dim)
+    ctrl = _ZeroTorque(robot.nv, DT)
+    T_run = steps * DT
 
     def rtdic_steps():
-        fast_advance(fast.model, fast.contact, q0, v0, tau, steps, DT, code, xe, xe, d)
+        log = simulate(plant, ctrl, traj, impedance, T_run, q0, v0)
+        rtdic_steps.log = log
 
     rt = median_of(rtdic_steps, repeats) / steps * 1e6
+    if rtdic_steps.log.diverged:
+        raise RuntimeError(f"zero-torque plant run diverged: {rtdic_steps.log.reason}")
     mj, notes = load_mujoco(robot)
     dd = mujoco.MjData(mj)
 
@@ -309,6 +328,24 @@ def plant_vs_mujoco(robot: rtdic.Robot, repeats: int, steps: int) -> dict:
     floor = median_of(lambda: [pinocchio_step() for _ in range(n_floor)], repeats) / n_floor * 1e6
     return {"joints": robot.nv, "rtdic_us": rt, "mujoco_us": mu, "pinocchio_floor_us": floor,
             "rtdic_over_mujoco": rt / mu, "qdd_rel_diff": qdd_diff, "mujoco_notes": notes}
+
+
+class _ZeroTorque:
+    """A controller that commands zero torque (to time the plant inside the loop)."""
+
+    name = "zero"
+    signals: dict = {}
+    backend = BackendChoice("auto", "compiled", "n/a")
+
+    def __init__(self, nv: int, period: float):
+        self.period = period
+        self._tau = np.zeros(nv)
+
+    def reset(self, q, v) -> None:
+        pass
+
+    def step(self, t, q, v, f_e, ref) -> np.ndarray:
+        return self._tau
 
 
 def joint_scaling(repeats: int, steps: int, n_states: int) -> list[dict]:
@@ -382,16 +419,15 @@ def closed_loop(config: Path, overrides: list[str], repeats: int,
 
 
 def reference_path(config: Path, overrides: list[str], duration: float) -> dict:
-    """The plain reference loop (NumPy steps, Python plant) on a short run, for context."""
-    exp = load_experiment(config, overrides)
-    p = exp.plant
-    plant = Plant(p.robot, dataclasses.replace(p.settings, fast=False),
-                                   p.environment, p.disturbance)
+    """The python backend (NumPy steps, Python plant on Pinocchio), a short run, for context."""
+    exp = load_experiment(config, [*overrides, "plant.backend=python",
+                                   "controllers.*.backend=python"])
+    plant = exp.plant
+    assert plant.backend.used == "python", plant.backend
     out = {}
     for name, ctrl in exp.controllers.items():
-        ctrl.compiled = False
-        log = simulate(plant, ctrl, exp.trajectory, exp.impedance, duration, exp.q0, exp.v0,
-                       reference=True)
+        assert ctrl.backend.used == "python", (name, ctrl.backend)
+        log = simulate(plant, ctrl, exp.trajectory, exp.impedance, duration, exp.q0, exp.v0)
         out[name] = {"wall_s": log.wall_time, "rtf": duration / log.wall_time}
     return out
 
@@ -499,7 +535,12 @@ def print_tables(res: dict) -> None:
               f" | {r['cartesian_model']['median_us']:.1f} / {r['cartesian_model']['p99_us']:.1f}"
               f" | {r['cartesian_floor']['median_us']:.1f}"
               f" | {r['cartesian_reference_numpy']['median_us']:.0f} |")
-    print("\n| robot | joints | plant RK4 step rtdic [µs] | MuJoCo mj_step RK4 [µs] | rtdic/MuJoCo "
+    print("\nplant step: rtdic has no standalone plant kernel any more, so its column is the "
+          "compiled closed loop with a zero-torque controller at control period = plant dt "
+          "(per sample: one RK4 step incl. loop overhead); MuJoCo and the Pinocchio floor are "
+          "timed as before")
+    print("\n| robot | joints | plant RK4 step incl. loop overhead, rtdic [µs] "
+          "| MuJoCo mj_step RK4 [µs] | rtdic/MuJoCo "
           "| Pinocchio floor, 4×(J + aba) [µs] | proposed step median [µs] | q̈ rtdic vs MuJoCo |")
     print("|---|---|---|---|---|---|---|---|")
     for r in res["joint_scaling"]:
@@ -516,8 +557,9 @@ def print_tables(res: dict) -> None:
               f"**{loop['study_rtf']:.0f}×** | |")
     if res.get("reference_path"):
         ref = res["reference_path"]
-        print(f"\nplain reference loop (NumPy steps, Python plant), paper study at 1 kHz, "
-              f"{ref['duration_s']:g} s: " + ", ".join(
+        print("\npython backend (plant and controllers backend=\"python\"), paper study at "
+              f"1 kHz, short run of {ref['duration_s']:g} s (not the full 10 s study): "
+              + ", ".join(
                   f"{n} {c['rtf']:.1f}×" for n, c in ref["controllers"].items()))
     print("\n| simulated duration [s] | wall [s] | real-time factor | peak memory [MB] "
           "| log [MB] | peak bytes per sample |")

@@ -62,9 +62,11 @@ def cartesian_terms(
     C, g = C.copy(), g.copy()
     J, Jdot = J6[rows], Jdot6[rows]
     xdot = J @ v
-    M_x, J_bar, condition = task_inertia(Minv, J, cond_limit)
-    if not finite:
-        condition = -1.0
+    if finite:
+        M_x, J_bar, condition = task_inertia(Minv, J, cond_limit)
+    else:  # LAPACK rejects NaN: flag the state, the caller raises the typed error
+        m, n = J.shape
+        M_x, J_bar, condition = np.full((m, m), np.nan), np.full((n, m), np.nan), -1.0
     JbT = np.ascontiguousarray(J_bar.T)
     C_x = JbT @ C @ J_bar - M_x @ Jdot @ J_bar
     c_x = JbT @ (C @ v) - M_x @ (Jdot @ v)

@@ -13,7 +13,7 @@ from rtdic.controllers import (
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.controllers.gains import as_spd_matrix, as_vector
+from rtdic.validation import as_spd_matrix, as_vector
 
 ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"

@@ -85,7 +85,7 @@ def test_unknown_controller_key_names_the_controller_by_index(tmp_path):
         load_with(tmp_path, lambda d: d["controllers"][1].update(gama1=10))
     assert str(info.value) == (
         "controllers[1].gama1: unknown key; did you mean 'gamma1'? (valid keys: name, type, "
-        "period, delay, m_bar, gamma1, gamma2, estimator, nullspace)"
+        "period, nullspace, backend, delay, m_bar, gamma1, gamma2, estimator)"
     )
 
 

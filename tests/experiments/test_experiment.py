@@ -59,8 +59,8 @@ def test_paper_config_builds_the_three_controllers(paper):
     ctrls = paper.controllers
     assert list(ctrls) == ["proposed", "tdic", "impedance"]
     assert isinstance(ctrls["proposed"], TdeImpedanceController)
-    assert ctrls["proposed"].robust is not None
-    assert isinstance(ctrls["tdic"], TdeImpedanceController) and ctrls["tdic"].robust is None
+    assert ctrls["proposed"].sta is not None
+    assert isinstance(ctrls["tdic"], TdeImpedanceController) and ctrls["tdic"].sta is None
     assert isinstance(ctrls["impedance"], ModelBasedImpedanceController)
     assert all(c.period == 0.005 for c in ctrls.values())
     assert paper.controller_info["proposed"]["delay_steps"] == 1

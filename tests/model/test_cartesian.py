@@ -280,16 +280,16 @@ FIELDS = ("x", "xdot", "J", "Jdot", "M_x", "C_x", "g_x", "c_x", "J_bar", "M", "C
 
 
 @pytest.mark.parametrize("key", ALL, ids=FD_IDS)
-def test_compiled_model_equals_the_numpy_reference(robots, key):
-    """cartesian_model equals cartesian_model_reference to 1e-12 relative (1e-15·cond beyond).
+def test_compiled_model_equals_the_python_backend(robots, key):
+    """The compiled and the python backend (one source) agree to 1e-12 (1e-15·cond beyond).
 
-    The two invert J M⁻¹ Jᵀ differently (Cholesky vs LU), so they agree to ~1e-16·cond; the
-    two-link arm and the position tasks have cond ≤ 50 here, the pose tasks 6e2–6e3.
+    Both run ``law.cartesian.cartesian_terms``; NumPy's and numba's LAPACK calls may round
+    differently, so they agree to ~1e-16·cond.
     """
     robot = robots[key]
     for q, v in random_states(robot, n=12, seed=3):
-        ref = rtdic.model.cartesian.cartesian_model_reference(robot, q, v)
-        fast = rtdic.cartesian_model(robot, q, v)
+        ref = rtdic.cartesian_model(robot, q, v, backend="python")
+        fast = rtdic.cartesian_model(robot, q, v, backend="compiled")
         tol = max(1e-12, 1e-15 * ref.condition)
         for name in FIELDS:
             expected = getattr(ref, name)

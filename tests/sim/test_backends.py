@@ -1,16 +1,16 @@
-"""Tests of rtdic.fastloop: the compiled closed loop gives the plain reference loop's results.
+"""Tests of the two backends of the closed loop: compiled and plain Python give the same run.
 
-The *reference* path is the per-sample Python loop of ``simulate(..., reference=True)`` with the
-Python/Pinocchio plant (``PlantSettings.fast=False``) and the NumPy controller steps
-(``compiled=False``); the *optimised* path is every default (compiled loop, plant and
-controllers). Signals agree to 1e-9 relative to their largest magnitude over durations where the
-comparison means something: the proposed law's discrete super-twisting term amplifies round-off
-(the Table I run is chaotic after ~3 s; the tuned run's chattering bursts near 3 s, 6.5 s and
-9.5 s grow a 1e-15 perturbation of ``q0`` to 1e-3 rad by 10 s, see README "Speed"), so the
-proposed law is compared before its first burst and the smooth controllers over the full runs.
+The *python* path is the one source of :mod:`rtdic.sim.interval` run uncompiled on the
+Pinocchio engine (``plant.backend="python"``) with the laws run uncompiled
+(``controllers.*.backend="python"``); the *compiled* path is every default (compiled loop, chain
+ABA and controller kernels). Signals agree to 1e-9 relative to their largest magnitude over
+durations where the comparison means something: the proposed law's discrete super-twisting term
+amplifies round-off (the Table I run is chaotic after ~3 s; the tuned run's chattering bursts
+near 3 s, 6.5 s and 9.5 s grow a 1e-15 perturbation of ``q0`` to 1e-3 rad by 10 s, see README
+"Speed"), so the proposed law is compared before its first burst and the smooth controllers
+over the full runs.
 """
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -19,11 +19,12 @@ import pytest
 import yaml
 
 from rtdic.experiments.experiment import load_experiment
-from rtdic.sim.loop import Plant, simulate
+from rtdic.sim.loop import simulate
 
 ROOT = Path(__file__).parents[2]
 PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 PAPER_TUNED = ROOT / "configs" / "paper_contact_tuned.yaml"
+PYTHON = ("plant.backend=python", "controllers.*.backend=python")
 COMPARED = ("q", "v", "tau", "x", "e", "eta", "s", "x_ideal", "F_e", "F_e_measured", "x_e",
             "d_x", "nullspace_drift")
 PANDA_MBAR = [
@@ -34,24 +35,24 @@ PANDA_MBAR = [
     [1.1203, -0.0226, 0.2255, 0.0073, 0.2542, -0.0004],
     [0.0016, 0.0002, 0.0, -0.0001, -0.0004, 0.0033],
 ]
+COMPILED = {"requested": "auto", "used": "compiled", "reason": "auto: the compiled kernels apply"}
+REQUESTED_PYTHON = {"requested": "python", "used": "python", "reason": "requested"}
 
 
 def _pair(path, overrides=()):
-    """The experiment twice: optimised (defaults) and reference (NumPy steps, Python plant)."""
-    fast = load_experiment(path, overrides)
-    ref = load_experiment(path, overrides)
-    p = ref.plant
-    ref.plant = Plant(p.robot, dataclasses.replace(p.settings, fast=False), p.environment,
-                      p.disturbance)
-    for ctrl in ref.controllers.values():
-        ctrl.compiled = False
-    assert fast.plant.fast and not ref.plant.fast
-    return fast, ref
+    """The experiment twice: compiled (defaults) and python (plant and controllers)."""
+    compiled = load_experiment(path, list(overrides))
+    python = load_experiment(path, [*overrides, *PYTHON])
+    assert compiled.plant.backend.used == "compiled" and python.plant.backend.used == "python"
+    assert compiled.plant.chain is not None and python.plant.chain is None
+    for exp, used in ((compiled, "compiled"), (python, "python")):
+        assert {c.backend.used for c in exp.controllers.values()} == {used}
+    return compiled, python
 
 
-def _run(exp, name, duration, reference):
+def _run(exp, name, duration, progress=None):
     return simulate(exp.plant, exp.controllers[name], exp.trajectory, exp.impedance, duration,
-                    exp.q0, exp.v0, reference=reference)
+                    exp.q0, exp.v0, progress=progress)
 
 
 def _orientation_as_rotation(x, task):
@@ -63,11 +64,13 @@ def _orientation_as_rotation(x, task):
     return np.hstack([x[:, :p], rot])
 
 
-def _assert_same(fast, ref, name, duration, rtol=1e-9):
-    a, b = _run(fast, name, duration, False), _run(ref, name, duration, True)
+def _assert_same(compiled, python, name, duration, rtol=1e-9):
+    a, b = _run(compiled, name, duration), _run(python, name, duration)
+    assert a.info["backend"] == {"controller": COMPILED, "plant": COMPILED}
+    assert b.info["backend"] == {"controller": REQUESTED_PYTHON, "plant": REQUESTED_PYTHON}
     assert (a.diverged, a.reason) == (b.diverged, b.reason)
     assert set(a.arrays) == set(b.arrays)
-    task = fast.robot.task
+    task = compiled.robot.task
     for key in COMPARED:
         if key not in b.arrays:
             continue
@@ -78,6 +81,7 @@ def _assert_same(fast, ref, name, duration, rtol=1e-9):
         scale = max(1.0, float(np.abs(y).max()))
         np.testing.assert_allclose(x, y, rtol=0.0, atol=rtol * scale, err_msg=f"{name}: {key}")
     np.testing.assert_array_equal(a.arrays["t"], b.arrays["t"])
+    return a, b
 
 
 @pytest.fixture(scope="module")
@@ -91,26 +95,25 @@ def tuned():
 
 
 @pytest.mark.parametrize("name", ["proposed", "tdic", "impedance"])
-def test_paper_study_matches_reference_for_its_first_2s(table1, name):
+def test_paper_study_backends_agree_for_its_first_2s(table1, name):
     """Table I (5 ms): q, v, τ, x, η, s, x_ideal agree to 1e-9 over 0–2 s (before the chaos)."""
     _assert_same(*table1, name, 2.0)
 
 
 @pytest.mark.parametrize(("name", "duration"),
                          [("tdic", 10.0), ("impedance", 10.0), ("proposed", 2.5)])
-def test_tuned_study_matches_reference(tuned, name, duration):
+def test_tuned_study_backends_agree(tuned, name, duration):
     """Tuned study (1 ms): TDIC and model-based over all 10 s, the proposed law until 2.5 s."""
     _assert_same(*tuned, name, duration)
 
 
 @pytest.mark.slow
 def test_tuned_proposed_differs_only_as_much_as_rounding_does(tuned):
-    """Over 10 s, fast vs reference differ no more than the reference vs itself with q0(1+1e-15)."""
-    fast, ref = tuned
-    a, b = _run(fast, "proposed", 10.0, False), _run(ref, "proposed", 10.0, True)
-    ctrl = ref.controllers["proposed"]
-    c = simulate(ref.plant, ctrl, ref.trajectory, ref.impedance, 10.0, ref.q0 * (1 + 1e-15),
-                 ref.v0, reference=True)
+    """Over 10 s, compiled vs python differ no more than python vs itself with q0(1+1e-15)."""
+    compiled, python = tuned
+    a, b = _run(compiled, "proposed", 10.0), _run(python, "proposed", 10.0)
+    c = simulate(python.plant, python.controllers["proposed"], python.trajectory,
+                 python.impedance, 10.0, python.q0 * (1 + 1e-15), python.v0)
     gap = np.abs(a.arrays["q"] - b.arrays["q"]).max()
     sensitivity = np.abs(c.arrays["q"] - b.arrays["q"]).max()
     assert sensitivity > 1e-6  # the run is this sensitive to a 1e-15 perturbation
@@ -152,35 +155,37 @@ def panda(tmp_path_factory):
 
 @pytest.mark.parametrize(("name", "duration"),
                          [("tdic", 1.0), ("impedance", 1.0), ("proposed", 0.06)])
-def test_panda_pose_on_a_plane_wall_matches_reference(panda, name, duration):
+def test_panda_pose_on_a_plane_wall_backends_agree(panda, name, duration):
     """Panda (7 joints, pose, null space, plane wall, disturbance) agrees to 1e-9 as well."""
-    fast, _ = panda
-    assert fast.robot.is_redundant
-    _assert_same(*panda, name, duration)
+    compiled, _ = panda
+    assert compiled.robot.is_redundant
+    a, _ = _assert_same(*panda, name, duration)
+    assert np.any(a.arrays["F_e"][:, 2] > 0.0)  # the wall was pressed
 
 
-def test_force_noise_is_the_reference_sequence(tmp_path):
-    """With force noise the measured force (and so the run) equals the reference's draws."""
-    fast, ref = _pair(PAPER_TUNED, ["plant.force_noise_std=0.2", "plant.seed=3"])
-    _assert_same(fast, ref, "tdic", 1.3)  # 1.3 s: the noise is drawn in chunks of 1024
+def test_force_noise_is_the_same_sequence_on_both_backends():
+    """With force noise the measured force (and so the run) is the same draws on both paths."""
+    compiled, python = _pair(PAPER_TUNED, ["plant.force_noise_std=0.2", "plant.seed=3"])
+    a, _ = _assert_same(compiled, python, "tdic", 1.3)  # 1.3 s: noise is drawn in chunks of 1024
+    noise = a.arrays["F_e_measured"] - a.arrays["F_e"]
+    assert 0.15 < noise.std() < 0.25
 
 
 @pytest.mark.parametrize("override", ["plant.max_velocity=2.0", "plant.max_torque=1.0"])
 def test_divergence_stops_at_the_same_sample_with_the_same_reason(override):
     """A speed or torque limit stops both paths at the same sample with the same message."""
-    fast, ref = _pair(PAPER_CONTACT, [override])
-    a = _run(fast, "proposed", 2.0, False)
-    b = _run(ref, "proposed", 2.0, True)
+    compiled, python = _pair(PAPER_CONTACT, [override])
+    a = _run(compiled, "proposed", 2.0)
+    b = _run(python, "proposed", 2.0)
     assert a.diverged and b.diverged
     assert a.reason == b.reason
     assert len(a.arrays["t"]) == len(b.arrays["t"])
 
 
-def test_progress_is_reported_as_by_the_reference_loop():
+def test_progress_is_reported_alike_on_both_backends():
     """The progress callback sees the same fractions on both paths."""
-    fast, ref = _pair(PAPER_TUNED)
-    seen = {True: [], False: []}
-    for reference, exp in ((False, fast), (True, ref)):
-        simulate(exp.plant, exp.controllers["tdic"], exp.trajectory, exp.impedance, 0.5,
-                 exp.q0, exp.v0, progress=seen[reference].append, reference=reference)
-    assert seen[True] == seen[False] and len(seen[True]) >= 99
+    compiled, python = _pair(PAPER_TUNED)
+    seen = {"compiled": [], "python": []}
+    for key, exp in (("compiled", compiled), ("python", python)):
+        _run(exp, "tdic", 0.5, progress=seen[key].append)
+    assert seen["compiled"] == seen["python"] and len(seen["compiled"]) >= 99
