@@ -49,13 +49,19 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import rtdic  # noqa: E402
-from rtdic.controllers import Sampling, TargetImpedance, TdeImpedanceController  # noqa: E402
-from rtdic.sim.environment import NoContact  # noqa: E402
+from rtdic.controllers import (  # noqa: E402
+    Sampling,
+    StaGains,  # noqa: E402
+    TargetImpedance,
+    TdeImpedanceController,
+)
 from rtdic.experiments.experiment import load_experiment  # noqa: E402
-from rtdic.controllers import StaGains  # noqa: E402
 from rtdic.jit import BackendChoice  # noqa: E402
 from rtdic.model.cartesian import cartesian_model  # noqa: E402
-from rtdic.sim.environment import Disturbance  # noqa: E402
+from rtdic.sim.environment import (
+    Disturbance,  # noqa: E402
+    NoContact,  # noqa: E402
+)
 from rtdic.sim.loop import simulate  # noqa: E402
 from rtdic.sim.plant import Plant, PlantSettings  # noqa: E402
 from rtdic.sim.trajectory import Constant, TaskTrajectory  # noqa: E402
@@ -507,7 +513,8 @@ def targets(res: dict) -> list[dict]:
          TARGETS["rtf_panda"]),
     ]
     for row in res["joint_scaling"]:
-        rows.append((f"plant step / MuJoCo step, {row['robot']}", row["rtdic_over_mujoco"],
+        rows.append((f"plant step incl. loop overhead / MuJoCo step, {row['robot']}",
+                     row["rtdic_over_mujoco"],
                      "<=", TARGETS["plant_over_mujoco"]))
     rows.append(("marginal peak memory per sample / log bytes per sample (longest two runs)",
                  res["duration_scaling"]["marginal_over_log"], "<=", 1.05))
