@@ -16,7 +16,7 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import Sampling, TargetImpedance
 from rtdic.controllers.signals import ImpedanceSignals
-from rtdic.errors import ParameterError, SingularityError
+from rtdic.errors import ParameterError, TaskSpaceError, SingularityError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import model_based as law
 from rtdic.model.robot import Robot
@@ -109,6 +109,8 @@ class ModelBasedImpedanceController(Controller):
         Jdot6 = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
+        if ref.rotation is None and self.robot.task.orientation:
+            raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
         tau = np.empty(self._vshape)
         condition = self._step_fn(
             Minv, J6, Jdot6, nle, self._p_view, self._R_view, v, q, self._perr, f_e, ref.x,

@@ -15,7 +15,7 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import GfteGains, Sampling, StaGains, TargetImpedance
 from rtdic.controllers.signals import TdeSignals
-from rtdic.errors import ParameterError
+from rtdic.errors import ParameterError, TaskSpaceError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import proposed as law
 from rtdic.law.gfte import filter_coefficients
@@ -186,6 +186,8 @@ class TdeImpedanceController(Controller):
         J6 = pin.computeFrameJacobian(robot.model, data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
+        if ref.rotation is None and self.robot.task.orientation:
+            raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
         tau = np.empty(self._vshape)
         self._step_fn(
             J6, self._p_view, self._R_view, v, self._perr, f_e, ref.x, ref.xdot, ref.xddot,
