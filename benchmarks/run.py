@@ -51,17 +51,14 @@ sys.path.insert(0, str(ROOT))
 import rtdic  # noqa: E402
 from rtdic.controllers import (  # noqa: E402
     Sampling,
-    StaGains,  # noqa: E402
+    StaGains,
     TargetImpedance,
     TdeImpedanceController,
 )
 from rtdic.experiments.experiment import load_experiment  # noqa: E402
 from rtdic.jit import BackendChoice  # noqa: E402
 from rtdic.model.cartesian import cartesian_model  # noqa: E402
-from rtdic.sim.environment import (
-    Disturbance,  # noqa: E402
-    NoContact,  # noqa: E402
-)
+from rtdic.sim.environment import Disturbance, NoContact  # noqa: E402
 from rtdic.sim.loop import simulate  # noqa: E402
 from rtdic.sim.plant import Plant, PlantSettings  # noqa: E402
 from rtdic.sim.trajectory import Constant, TaskTrajectory  # noqa: E402

@@ -61,7 +61,7 @@ def _layer(module):
 
 
 def test_layers_import_only_what_they_may():
-    """law and jit import nothing of rtdic but errors/validation; sim never imports I/O, etc."""
+    """Law and jit import nothing of rtdic but errors/validation; sim never imports I/O, etc."""
     bad = []
     for mod, deps in _graph().items():
         layer = _layer(mod)
@@ -75,10 +75,9 @@ def test_layers_import_only_what_they_may():
 
 
 def test_no_import_cycles():
-    """The run-time import graph of rtdic's modules has no cycle (a package's own
-    ``__init__`` re-exports aside)."""
-    graph = _graph()
-    graph = {m: {d for d in deps if not m.startswith(d + ".") and d != m} for m, deps in graph.items()}
+    """The run-time import graph of rtdic's modules has no cycle (``__init__`` re-exports aside)."""
+    graph = {m: {d for d in deps if not m.startswith(d + ".") and d != m}
+             for m, deps in _graph().items()}
     state, stack, cycles = {}, [], []
 
     def visit(m):
@@ -99,8 +98,7 @@ def test_no_import_cycles():
 
 
 def test_no_late_imports_inside_functions():
-    """Imports of rtdic sit at module level (no cycle hidden behind a late import), but for
-    the optional layers that the CLI loads on demand."""
+    """Imports of rtdic sit at module level: no cycle hides behind a late import (CLI aside)."""
     lazy_ok = {"rtdic.cli"}
     bad = []
     for path in PACKAGE.rglob("*.py"):

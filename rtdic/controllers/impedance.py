@@ -16,7 +16,7 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import Sampling, TargetImpedance
 from rtdic.controllers.signals import ImpedanceSignals
-from rtdic.errors import ParameterError, TaskSpaceError, SingularityError
+from rtdic.errors import ParameterError, SingularityError, TaskSpaceError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import model_based as law
 from rtdic.model.robot import Robot

@@ -1,4 +1,4 @@
-"""Tests of rtdic.experiments.config: strict YAML reading, clear errors naming the key, --set overrides."""
+"""Tests of rtdic.experiments.config: strict YAML, errors naming the key, --set overrides."""
 
 import copy
 import re
@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rtdic.experiments.config import Section, apply_overrides, check_vector, read_experiment_file
 from rtdic.errors import ConfigError, RtdicError
+from rtdic.experiments.config import Section, apply_overrides, check_vector, read_experiment_file
 from rtdic.experiments.experiment import TOP_KEYS, load_experiment
 
 ROOT = Path(__file__).parents[2]

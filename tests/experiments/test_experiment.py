@@ -1,4 +1,4 @@
-"""Tests of rtdic.experiments.experiment: a YAML file turned into robot, plant, reference and controllers."""
+"""Tests of rtdic.experiments.experiment: a YAML file turned into a runnable experiment."""
 
 import json
 from pathlib import Path
@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceController
-from rtdic.sim.environment import Disturbance, NoContact, SpringWall
 from rtdic.experiments.experiment import load_experiment
+from rtdic.sim.environment import Disturbance, NoContact, SpringWall
 
 ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"

@@ -1,4 +1,4 @@
-"""Tests of rtdic.experiments.plots: every figure is written as a PNG, headless, without pyplot state.
+"""Tests of rtdic.experiments.plots: every figure is a PNG, headless, without pyplot state.
 
 The logs are synthetic (no robot): a well-behaved run and a diverging one whose arrays grow
 to huge values and end in NaN, as a truncated diverged run does.

@@ -50,12 +50,18 @@ import pytest
 from example_robot_data.robots_loader import ROBOTS
 
 import rtdic
-from rtdic.controllers import NullSpaceGains, Sampling, TargetImpedance, TdeImpedanceController
-from rtdic.sim.environment import Disturbance, NoContact
+from rtdic.controllers import (
+    NullSpaceGains,
+    Sampling,
+    StaGains,
+    TargetImpedance,
+    TdeImpedanceController,
+)
 from rtdic.errors import FrameError, RtdicError, SingularityError, UrdfError
 from rtdic.model.robot import EXAMPLE_DEFAULTS, ExampleDefaults
-from rtdic.robust import StaGains
-from rtdic.sim.loop import Plant, PlantSettings, simulate
+from rtdic.sim.environment import Disturbance, NoContact
+from rtdic.sim.loop import simulate
+from rtdic.sim.plant import Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, TaskTrajectory
 
 HOLD_S = 1.0
@@ -214,6 +220,9 @@ def test_robot_holds_its_pose_for_one_second(name):
     assert (robot.nv, robot.ee_frame) == (dof, frame)
     log = hold_pose(robot)
     assert not log.diverged, log.reason
+    plant = log.info["backend"]["plant"]  # the chain ABA wherever every joint is 1-DoF
+    assert plant["used"] == ("compiled" if robot.nq == robot.nv else "python"), plant
+    assert robot.nq == robot.nv or "joint" in plant["reason"]
     e, npos = log.arrays["e"], robot.task.n_position
     assert log.arrays["t"][-1] == pytest.approx(HOLD_S)
     assert np.linalg.norm(e[-1, :npos]) < FINAL_POS_M

@@ -5,8 +5,17 @@ import re
 import numpy as np
 import pytest
 
-from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
-from rtdic.errors import ParameterError
+from rtdic.errors import ParameterError, RtdicError
+from rtdic.model.task_space import TaskSpace
+from rtdic.sim.contact import NO_CONTACT, PLANE_WALL, SPRING_WALL
+from rtdic.sim.environment import (
+    Disturbance,
+    NoContact,
+    PlaneWall,
+    SpringWall,
+    environment_params,
+)
+from rtdic.sim.plant import Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine
 
 K_E = np.array([50.0, 80.0])
@@ -157,6 +166,58 @@ def test_no_contact_is_zero_and_has_no_wall():
     f[0] = 1.0  # the returned array is a copy
     np.testing.assert_array_equal(env.force_from(np.ones(2), np.ones(2), None, None), np.zeros(2))
     assert env.location is None and env.location_at(0.3) is None
+
+
+# ----------------------------------------------------------------------------- loop params
+def test_environment_params_put_a_spring_wall_on_the_task_axes():
+    """A two-axis wall on an x-z task acts on world axes 0 and 2, with its own parameters."""
+    w = wall(damping=np.array([1.0, 0.0]), unilateral=False, direction=np.array([1.0, -1.0]))
+    c = environment_params(w, TaskSpace.from_spec(["x", "z"]))
+    assert (c.kind, c.orientation, c.damped, c.unilateral) == (SPRING_WALL, False, True, False)
+    np.testing.assert_array_equal(c.axes, [0, 2])
+    np.testing.assert_array_equal(c.stiffness, K_E)
+    np.testing.assert_array_equal(c.damping, [1.0, 0.0])
+    np.testing.assert_array_equal(c.direction, [1.0, -1.0])
+
+
+def test_environment_params_of_a_plane_on_a_pose_task_and_of_free_motion():
+    """A plane keeps its unit normal and gains; free motion is sized to the task's axes."""
+    pose = TaskSpace.from_spec("pose")
+    c = environment_params(plane(damping=3.0), pose)
+    assert (c.kind, c.orientation, c.unilateral) == (PLANE_WALL, True, True)
+    assert (c.plane_stiffness, c.plane_damping) == (100.0, 3.0)
+    np.testing.assert_array_equal(c.normal, [0.0, 0.0, 1.0])
+    free = environment_params(NoContact(2), pose)
+    assert free.kind == NO_CONTACT and free.axes.tolist() == [0, 1, 2] and free.orientation
+
+
+def test_environment_over_other_axes_than_the_task_is_refused():
+    """A wall over two axes cannot act on a task with three position axes."""
+    with pytest.raises(RtdicError,
+                       match="^a SpringWall over 2 axes on a task with 3 position axes$"):
+        environment_params(wall(), TaskSpace.from_spec("position"))
+
+
+class Sticky:
+    """A custom environment without ``.params``: the closed loop has no law for it."""
+
+    dim = 2
+    location = None
+
+    def force_from(self, x, xdot, xe, xe_dot):
+        """A pull towards the origin."""
+        return -np.asarray(x, float)
+
+
+@pytest.mark.xfail(
+    strict=True, raises=AttributeError,
+    reason="rtdic bug: environment_params reads env.params unchecked, so a custom environment "
+    "gives AttributeError: 'Sticky' object has no attribute 'params' instead of a typed error",
+)
+def test_custom_environment_is_refused_with_a_clear_error(two_link_robot):
+    """An environment class that is not NoContact, SpringWall or PlaneWall is a typed error."""
+    with pytest.raises(RtdicError, match="Sticky"):
+        Plant(two_link_robot, PlantSettings(backend="python"), Sticky(), Disturbance("none", 2))
 
 
 # ----------------------------------------------------------------------------- disturbance
