@@ -237,6 +237,8 @@ def test_log_has_every_field_with_consistent_shapes(unilateral):
     np.testing.assert_allclose(a["x_ideal"], a["x_d"] - a["e_ideal"], atol=1e-12)
     np.testing.assert_array_equal(a["x_e"], np.tile(X_E, (n, 1)))
     assert not results["tdic"].diverged and results["tdic"].reason == ""
+    backend = results["tdic"].info["backend"]  # the defaults: compiled plant and controller
+    assert backend["plant"]["used"] == backend["controller"]["used"] == "compiled"
 
 
 def test_logged_disturbance_is_the_configured_one(free_motion):
