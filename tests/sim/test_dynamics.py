@@ -14,7 +14,7 @@ import pytest
 
 import rtdic
 from rtdic.controllers import Controller, TargetImpedance
-from rtdic.errors import BackendError, RtdicError
+from rtdic.errors import BackendError, ParameterError, RtdicError
 from rtdic.sim.dynamics import (
     ChainModel,
     chain_engine,
@@ -235,6 +235,13 @@ def continuous_robot(tmp_path_factory):
     return rtdic.Robot.from_urdf(path, "tip", ["x", "y"], gravity=[0, -9.8, 0])
 
 
+def test_unknown_plant_backend_is_refused():
+    """A backend name other than auto, compiled or python is a ParameterError."""
+    message = "plant: unknown backend 'gpu'; use one of ('auto', 'compiled', 'python')"
+    with pytest.raises(ParameterError, match=f"^{re.escape(message)}$"):
+        PlantSettings(backend="gpu")
+
+
 def test_continuous_joint_is_not_a_chain(continuous_robot):
     """A continuous joint (nq = 2, nv = 1) is refused by the chain model with the joint named."""
     assert (continuous_robot.nq, continuous_robot.nv) == (3, 2)
@@ -251,7 +258,7 @@ def test_continuous_joint_refuses_the_compiled_plant(continuous_robot):
 
 
 def test_continuous_joint_auto_plant_uses_pinocchio_and_says_why(continuous_robot):
-    """"auto" falls back to Pinocchio, records why, and moves as the revolute arm does."""
+    """The "auto" plant falls back to Pinocchio, says why, and moves as the revolute arm."""
     plant = Plant(continuous_robot, PlantSettings(), NoContact(2), Disturbance("none", 2))
     assert (plant.backend.requested, plant.backend.used) == ("auto", "python")
     assert plant.backend.reason == f"compiled backend not applicable: {CHAIN_ONLY}"
