@@ -15,16 +15,22 @@ import numpy as np
 
 
 class _ByName:
-    """Mapping-style access to the fields of a signal record."""
+    """Mapping-style access to the fields of a signal record (cheap: the loop's hot path)."""
+
+    _names: frozenset[str] = frozenset()
+
+    def __init_subclass__(cls) -> None:
+        super().__init_subclass__()
+        cls._names = frozenset()  # filled by _register once the dataclass exists
 
     def __getitem__(self, name: str) -> np.ndarray:
-        if name not in self.keys():
+        if name not in self._names:
             raise KeyError(name)
         return getattr(self, name)
 
     def get(self, name: str, default: object = None) -> object:
         """The signal ``name``, or ``default``."""
-        return getattr(self, name) if name in self.keys() else default
+        return getattr(self, name) if name in self._names else default
 
     def keys(self) -> tuple[str, ...]:
         """The signal names."""
@@ -34,9 +40,16 @@ class _ByName:
         return iter(self.keys())
 
     def __contains__(self, name: object) -> bool:
-        return name in self.keys()
+        return name in self._names
 
 
+def _register(cls: type[_ByName]) -> type[_ByName]:
+    """Record the field names of a signal dataclass for the fast lookups."""
+    cls._names = frozenset(f.name for f in fields(cls))  # type: ignore[arg-type]
+    return cls
+
+
+@_register
 @dataclass(frozen=True)
 class TdeSignals(_ByName):
     """Signals of the TDE controllers (proposed law, TDIC) at the last step, task coordinates.
@@ -76,6 +89,7 @@ class TdeSignals(_ByName):
     lambda2: np.ndarray
 
 
+@_register
 @dataclass(frozen=True)
 class ImpedanceSignals(_ByName):
     """Signals of the model-based impedance controller at the last step.

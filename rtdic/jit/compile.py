@@ -3,8 +3,9 @@
 A *kernel* is an entry point compiled with numba: :func:`kernel` wraps a plain function of
 :mod:`rtdic.law` or :mod:`rtdic.sim` (its Python source stays the one source) in a
 :class:`Kernel`, which compiles it on first call. Every function of the
-:data:`SOURCE_MODULES` is registered with numba first (``register_jitable``), so that the
-kernel's callees are compiled from the same functions that the ``"python"`` backend calls.
+:data:`SOURCE_MODULES` gets a numba dispatcher made from its own code object, in a copy of its
+module's namespace (:func:`_register_sources`), so that the kernel's callees are compiled from
+the same functions that the ``"python"`` backend calls.
 Nothing is compiled on import; the first call of a kernel announces the compilation on
 stderr when numba really compiles (not when it loads from the cache).
 """
@@ -15,6 +16,7 @@ import inspect
 import sys
 import threading
 import time
+import types
 from collections.abc import Callable
 from importlib import import_module
 from typing import Any
@@ -33,6 +35,7 @@ SOURCE_MODULES = (
     "rtdic.law.cartesian",
     "rtdic.law.impedance",
     "rtdic.sim.contact",
+    "rtdic.sim.chain",
     "rtdic.sim.aba",
     "rtdic.sim.dynamics",
     "rtdic.sim.engine",
@@ -48,28 +51,55 @@ _registered = False
 KERNELS: list[Kernel] = []  # noqa: F821 - every kernel created, for tests and warm-up
 
 
+_NAMESPACES: dict[str, dict[str, Any]] = {}  # per source module: its globals, compiled
+_DISPATCHERS: dict[tuple[str, str], Any] = {}  # (module, function) -> numba dispatcher
+
+
+def _clone(fn: Callable[..., Any], namespace: dict[str, Any]) -> Callable[..., Any]:
+    """``fn``'s code with ``namespace`` as its globals (the compiled world's view of names)."""
+    clone = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__,
+                               fn.__closure__)
+    clone.__qualname__, clone.__module__, clone.__doc__ = fn.__qualname__, fn.__module__, \
+        fn.__doc__
+    clone.__kwdefaults__ = fn.__kwdefaults__
+    return clone
+
+
 def _register_sources() -> None:
-    """``register_jitable`` every function of :data:`SOURCE_MODULES` (once per process)."""
+    """Build the compiled world once per process: a dispatcher for every source function.
+
+    Each kernel source module gets a copy of its globals in which every name bound to a
+    function of a source module is bound to that function's numba dispatcher instead (for an
+    interface function named in a module's ``COMPILED``, the dispatcher of its compiled
+    implementation). The dispatchers are made from the very same code objects, so the plain
+    modules that the ``"python"`` backend runs are untouched and the two cannot drift.
+    """
     global _registered
     if _registered:
         return
-    from numba.extending import overload, register_jitable
+    import numba
 
     import rtdic.jit.intrinsics  # noqa: F401 - compiled borrowed() and block()
 
-    for name in SOURCE_MODULES:
-        module = import_module(name)
-        # an interface module names, per function, the function that implements it compiled
-        compiled_as: dict[str, str] = getattr(module, "COMPILED", {})
+    modules = {name: import_module(name) for name in SOURCE_MODULES}
+    for name, module in modules.items():
+        _NAMESPACES[name] = dict(vars(module))
+    for name, module in modules.items():
+        compiled_as = getattr(module, "COMPILED", {})
         for fname, fn in vars(module).items():
             if inspect.isfunction(fn) and fn.__module__ == name and fname not in compiled_as:
-                register_jitable(**JIT_OPTIONS)(fn)
-        for fname, target in compiled_as.items():
-            mod_name, _, impl_name = target.rpartition(".")
-            impl = getattr(import_module(mod_name), impl_name)
-            overload(getattr(module, fname), jit_options=JIT_OPTIONS, strict=False)(
-                lambda *args, _impl=impl, **kwargs: _impl
-            )
+                _DISPATCHERS[(name, fname)] = numba.njit(**JIT_OPTIONS)(
+                    _clone(fn, _NAMESPACES[name])
+                )
+    for namespace in _NAMESPACES.values():
+        for key, value in list(namespace.items()):
+            if inspect.isfunction(value) and value.__module__ in modules:
+                target = getattr(modules[value.__module__], "COMPILED", {}).get(value.__name__)
+                if target is not None:
+                    mod_name, _, impl_name = target.rpartition(".")
+                    namespace[key] = _DISPATCHERS[(mod_name, impl_name)]
+                else:
+                    namespace[key] = _DISPATCHERS[(value.__module__, value.__name__)]
     _install_announcer()
     _registered = True
 
@@ -120,8 +150,11 @@ def _make_dispatcher(fn: Callable[..., Any]) -> Any:
     folder = cache_dir(SOURCE_MODULES)
     previous = config.CACHE_DIR
     config.CACHE_DIR = str(folder)  # read once, when the dispatcher's cache is created
+    namespace = _NAMESPACES.get(fn.__module__)
     try:
-        return numba.njit(cache=True, **JIT_OPTIONS)(fn)
+        return numba.njit(cache=True, **JIT_OPTIONS)(
+            fn if namespace is None else _clone(fn, namespace)
+        )
     finally:
         config.CACHE_DIR = previous
 
@@ -158,8 +191,8 @@ def _kernel_name(ev: Any) -> str | None:
     """The name of the kernel an event compiles, or ``None`` for a callee."""
     data = ev.data or {}
     disp = data.get("dispatcher")
-    fn = getattr(disp, "py_func", None)
+    code = getattr(getattr(disp, "py_func", None), "__code__", None)
     for k in KERNELS:
-        if k.py_func is fn:
+        if k.py_func.__code__ is code:
             return k.name.rsplit(".", 1)[-1]
     return None

@@ -1,7 +1,7 @@
 """Featherstone's articulated-body algorithm in Pinocchio's conventions (one source).
 
 The passes of the compiled plant's forward dynamics for chains and trees of 1-DoF joints
-(:class:`~rtdic.sim.dynamics.ChainModel`): pass 1 (placements, velocities, bias terms), the
+(:class:`~rtdic.sim.chain.ChainModel`): pass 1 (placements, velocities, bias terms), the
 end-effector state, an external wrench at the end effector, passes 2–3 (articulated inertias,
 accelerations) and the frame's classical acceleration. Explicit scalar loops throughout,
 indexing the per-joint arrays directly (``w.X[i, r, c]``) rather than through per-joint
@@ -11,39 +11,10 @@ views, which numba would reference-count.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from rtdic.sim.dynamics import ChainModel
-
-
-class Work(NamedTuple):
-    """Scratch arrays of the forward dynamics (allocated once per call of a kernel)."""
-
-    X: np.ndarray  # motion transform parent -> joint, [[Rᵀ, −Rᵀ[p]×], [0, Rᵀ]] (nj, 6, 6)
-    oR: np.ndarray  # oMi rotation (nj, 3, 3)
-    op: np.ndarray  # oMi translation (nj, 3)
-    vel: np.ndarray  # spatial velocity, local (nj, 6)
-    acc: np.ndarray  # velocity-product, then spatial acceleration; acc[0] = −g (nj, 6)
-    pA: np.ndarray  # articulated bias force (nj, 6)
-    Ia: np.ndarray  # articulated inertia (nj, 6, 6)
-    U: np.ndarray  # Ia S (nj, 6)
-    Dinv: np.ndarray  # 1 / (Sᵀ Ia S + armature) (nj,)
-    u: np.ndarray  # τ − Sᵀ pA (nj,)
-    mat: np.ndarray  # 6×6 scratch (3, 6, 6)
-    vec: np.ndarray  # 6-vector scratch (4, 6)
-    ee: np.ndarray  # EE world position, then world linear velocity (2, 3)
-    wrench: np.ndarray  # external wrench at the EE, LOCAL_WORLD_ALIGNED (6,)
-
-
-def new_work(nj: int) -> Work:
-    """Scratch arrays for a tree of ``nj`` joints."""
-    return Work(np.zeros((nj, 6, 6)), np.zeros((nj, 3, 3)), np.zeros((nj, 3)),
-                 np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6)), np.zeros((nj, 6, 6)),
-                 np.zeros((nj, 6)), np.zeros(nj), np.zeros(nj), np.zeros((3, 6, 6)),
-                 np.zeros((4, 6)), np.zeros((2, 3)), np.zeros(6))
+from rtdic.sim.chain import ChainModel, Work
 
 
 def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> None:
@@ -54,15 +25,15 @@ def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> Non
             w.oR[0, r, c] = 1.0 if r == c else 0.0
     for r in range(6):
         w.vel[0, r] = 0.0
-    R, rj, p, sv, iv = w.mat[0], w.mat[1], w.vec[0], w.vec[1], w.vec[2]
+    Rj, rj, pj, sv, iv = w.mat[0], w.mat[1], w.vec[0], w.vec[1], w.vec[2]
     for i in range(1, m.parents.shape[0]):
         par, k = m.parents[i], m.idx_v[i]
-        # liMi = jointPlacement · M_joint(q): rotation R, translation p
+        # liMi = jointPlacement · M_joint(q): rotation Rj, translation pj
         if m.prismatic[i]:
             for r in range(3):
                 for c in range(3):
-                    R[r, c] = m.rotation[i, r, c]
-                p[r] = m.translation[i, r] + (m.rotation[i, r, 0] * m.axis[i, 0]
+                    Rj[r, c] = m.rotation[i, r, c]
+                pj[r] = m.translation[i, r] + (m.rotation[i, r, 0] * m.axis[i, 0]
                                               + m.rotation[i, r, 1] * m.axis[i, 1]
                                               + m.rotation[i, r, 2] * m.axis[i, 2]) * q[k]
         else:  # Rodrigues: cos I + sin [a]× + (1 − cos) a aᵀ
@@ -79,23 +50,23 @@ def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> Non
             rj[2, 1] += s * m.axis[i, 0]
             for r in range(3):
                 for c in range(3):
-                    R[r, c] = (m.rotation[i, r, 0] * rj[0, c] + m.rotation[i, r, 1] * rj[1, c]
+                    Rj[r, c] = (m.rotation[i, r, 0] * rj[0, c] + m.rotation[i, r, 1] * rj[1, c]
                                + m.rotation[i, r, 2] * rj[2, c])
-                p[r] = m.translation[i, r]
+                pj[r] = m.translation[i, r]
         for r in range(3):
             for c in range(3):
-                w.X[i, r, c] = R[c, r]
-                w.X[i, 3 + r, 3 + c] = R[c, r]
+                w.X[i, r, c] = Rj[c, r]
+                w.X[i, 3 + r, 3 + c] = Rj[c, r]
                 w.X[i, 3 + r, c] = 0.0
-            w.X[i, r, 3] = R[2, r] * p[1] - R[1, r] * p[2]
-            w.X[i, r, 4] = R[0, r] * p[2] - R[2, r] * p[0]
-            w.X[i, r, 5] = R[1, r] * p[0] - R[0, r] * p[1]
+            w.X[i, r, 3] = Rj[2, r] * pj[1] - Rj[1, r] * pj[2]
+            w.X[i, r, 4] = Rj[0, r] * pj[2] - Rj[2, r] * pj[0]
+            w.X[i, r, 5] = Rj[1, r] * pj[0] - Rj[0, r] * pj[1]
         for r in range(3):
             t = w.op[par, r]
             for c in range(3):
-                w.oR[i, r, c] = (w.oR[par, r, 0] * R[0, c] + w.oR[par, r, 1] * R[1, c]
-                                 + w.oR[par, r, 2] * R[2, c])
-                t += w.oR[par, r, c] * p[c]
+                w.oR[i, r, c] = (w.oR[par, r, 0] * Rj[0, c] + w.oR[par, r, 1] * Rj[1, c]
+                                 + w.oR[par, r, 2] * Rj[2, c])
+                t += w.oR[par, r, c] * pj[c]
             w.op[i, r] = t
         # spatial velocity X v_parent + S q̇
         off = 0 if m.prismatic[i] else 3
@@ -232,16 +203,15 @@ def dynamics_passes(m: ChainModel, tau: np.ndarray, w: Work, qdd: np.ndarray) ->
             acc[i, off + r] += axis[i, r] * qdd[k]
 
 
-def ee_acceleration(mdl: ChainModel, oR: np.ndarray, op: np.ndarray, acc: np.ndarray,
-                     vel: np.ndarray, a: np.ndarray,
-                     out: np.ndarray) -> None:
+def ee_acceleration(mdl: ChainModel, w: Work, a: np.ndarray, out: np.ndarray) -> None:
     """World classical acceleration ``[p̈; ω̇]`` of the frame after a forward-dynamics pass.
 
     ``acc`` (the ABA's ``work.acc``) then holds the spatial accelerations plus the transported
     ``−g`` of the root (the ABA's gravity trick); adding ``X_{0→j} g`` back gives Pinocchio's
     ``data.a``, and the classical acceleration of the frame origin ``p_f`` is
-    ``a + α × p_f + ω × (v + ω × p_f)``. ``a`` is scratch.
+    ``a + α × p_f + ω × (v + ω × p_f)``. ``a`` is 6-vector scratch.
     """
+    oR, op, acc, vel = w.oR, w.op, w.acc, w.vel
     j, pf, g = mdl.ee_joint, mdl.ee_translation, mdl.gravity
     gl0 = g[0] - (op[j, 1] * g[5] - op[j, 2] * g[4])  # linear part of g at the joint
     gl1 = g[1] - (op[j, 2] * g[3] - op[j, 0] * g[5])

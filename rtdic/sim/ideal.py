@@ -12,7 +12,7 @@ import numpy as np
 
 from rtdic.jit.borrow import borrowed
 from rtdic.law.impedance import target_error_acceleration
-from rtdic.sim.contact import wall_force
+from rtdic.sim.contact import ContactParams, wall_force
 from rtdic.sim.interval import (
     F_EID,
     F_XD,
@@ -21,26 +21,25 @@ from rtdic.sim.interval import (
     I_M,
     I_NSAMPLES,
     I_NSUB,
-    LoopViews,
     log_row,
     loop_views,
 )
 
 
-def ideal_acceleration(lv: LoopViews, wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray,
-                       ed: np.ndarray, out: np.ndarray) -> None:
+def ideal_acceleration(kp: np.ndarray, kd: np.ndarray, inv_mm: np.ndarray, c: ContactParams,
+                       wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray, ed: np.ndarray,
+                       scratch: np.ndarray, out: np.ndarray) -> None:
     """``ë`` of the ideal response at grid point ``j`` of row ``i`` (eq. 10 with the wall)."""
-    target_error_acceleration(e, ed, lv.kp, lv.kd, out)
+    target_error_acceleration(e, ed, kp, kd, out)
     if not wall:
         return
-    c, p = lv.contact, lv.contact.axes.shape[0]
-    sc = lv.scratch
+    p = c.axes.shape[0]
     for r in range(p):  # the ideal position and velocity x_d − e, ẋ_d − ė
-        sc[0, r] = G[3, i, j, r] - e[r]
-        sc[1, r] = G[4, i, j, r] - ed[r]
-    wall_force(c, sc[0, :p], sc[1, :p], G[0, i, j], G[1, i, j], sc[2, :p])
+        scratch[0, r] = G[3, i, j, r] - e[r]
+        scratch[1, r] = G[4, i, j, r] - ed[r]
+    wall_force(c, scratch[0, :p], scratch[1, :p], G[0, i, j], G[1, i, j], scratch[2, :p])
     for r in range(p):
-        out[r] -= lv.inv_mm[r] * sc[2, r]
+        out[r] -= inv_mm[r] * scratch[2, r]
 
 
 def ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray,
@@ -50,7 +49,7 @@ def ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray
     Advances the ideal state ``(e, ė)`` held in ``W`` (RK4, the plant's step).
     """
     lv = loop_views(W, iw)
-    LOG, G = borrowed(LOG), borrowed(G)
+    LOG, G, W, iw = borrowed(LOG), borrowed(G), borrowed(W), borrowed(iw)
     m, n, dt = iw[I_M], iw[I_NSUB], lv.scal[1]
     e, ed, tmp = lv.e_id, lv.ed_id, lv.tmp
     a1, a2, a3, a4, ue, ued = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[6]
@@ -80,8 +79,8 @@ def ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray
                     for r in range(m):
                         ue[r] = e[r] + dt * (ed[r] + 0.5 * dt * a2[r])
                         ued[r] = ed[r] + dt * a3[r]
-                ideal_acceleration(lv, wall, G, i, 2 * step + (stage + 1) // 2, ue, ued,
-                                   tmp[stage])
+                ideal_acceleration(lv.kp, lv.kd, lv.inv_mm, lv.contact, wall, G, i,
+                                   2 * step + (stage + 1) // 2, ue, ued, lv.scratch, tmp[stage])
             for r in range(m):
                 e[r] = e[r] + dt * ed[r] + dt * dt / 6.0 * (a1[r] + a2[r] + a3[r])
                 ed[r] = ed[r] + dt / 6.0 * (a1[r] + 2 * a2[r] + 2 * a3[r] + a4[r])

@@ -16,8 +16,9 @@ Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
 
 The robot enters only through :mod:`rtdic.sim.engine`: compiled, the chain ABA; in plain
 Python, Pinocchio. Everything lives in preallocated buffers: ``W``/``iw`` (the loop's
-parameters and scratch, :func:`loop_views`), ``LOG`` (every logged field, rows of samples),
-``G`` (exogenous inputs on the half-step grid) and ``RF`` (reference velocity and
+parameters and scratch, cut into views by :func:`loop_views`), ``LOG``
+(every logged field, rows of samples), ``G`` (exogenous inputs on the half-step grid) and
+``RF`` (reference velocity and
 acceleration per sample).
 """
 
@@ -195,34 +196,42 @@ def nullspace_drift(J6: np.ndarray, rows: np.ndarray, q: np.ndarray, q0: np.ndar
 
 
 def log_sample(k: int, tau: np.ndarray, s: np.ndarray, has_s: bool, xddot_d: np.ndarray,
-               lv: LoopViews, LOG: np.ndarray) -> None:
-    """``τ``, ``ẍ``, ``η`` (eq. 11), ``∫η dt`` and ``s`` of row ``k`` (``lv.acc6`` holds ``ẍ``)."""
-    m, nv = lv.rows.shape[0], tau.shape[0]
-    xdd, eta = log_row(LOG, lv.log, F_XDD, k), log_row(LOG, lv.log, F_ETA, k)
-    e, ed, fe = log_row(LOG, lv.log, F_E, k), log_row(LOG, lv.log, F_EDOT, k), \
-        log_row(LOG, lv.log, F_FE, k)
+               acc6: np.ndarray, LOG: np.ndarray, log: np.ndarray, rows: np.ndarray,
+               kp: np.ndarray, kd: np.ndarray, inv_mm: np.ndarray, s_int: np.ndarray,
+               eta_prev: np.ndarray, T: float) -> None:
+    """``τ``, ``ẍ`` (from the frame acceleration ``acc6``), ``η`` (eq. 11), ``∫η dt`` and ``s``.
+
+    Plain arrays rather than :class:`LoopViews`: a compiled call is cheap only with few
+    arguments.
+    """
+    m, nv = rows.shape[0], tau.shape[0]
+    xdd, eta = log_row(LOG, log, F_XDD, k), log_row(LOG, log, F_ETA, k)
+    e, ed, fe = log_row(LOG, log, F_E, k), log_row(LOG, log, F_EDOT, k), log_row(LOG, log, F_FE, k)
     for r in range(m):
-        xdd[r] = lv.acc6[lv.rows[r]]
-    impedance_error(xddot_d, xdd, ed, e, fe, lv.kp, lv.kd, lv.inv_mm, eta)
-    T = lv.scal[0]
+        xdd[r] = acc6[rows[r]]
+    impedance_error(xddot_d, xdd, ed, e, fe, kp, kd, inv_mm, eta)
     for r in range(m):
         if k > 0:
-            lv.s_int[r] += 0.5 * T * (eta[r] + lv.eta_prev[r])
-        lv.eta_prev[r] = eta[r]
-    tr, sr = log_row(LOG, lv.log, F_TAU, k), log_row(LOG, lv.log, F_S, k)
+            s_int[r] += 0.5 * T * (eta[r] + eta_prev[r])
+        eta_prev[r] = eta[r]
+    tr, sr = log_row(LOG, log, F_TAU, k), log_row(LOG, log, F_S, k)
     for j in range(nv):
         tr[j] = tau[j]
     for r in range(m):
-        sr[r] = s[r] if has_s else lv.s_int[r]
+        sr[r] = s[r] if has_s else s_int[r]
 
 
-def stage_acceleration(eng: Any, lv: LoopViews, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                       G: np.ndarray, i: int, j: int, qdd: np.ndarray) -> None:
-    """``q̈`` under ``τ + Jᵀ(F_e − d_x)`` at ``(q, v)``, exogenous inputs at grid point ``j``."""
-    kinematics(eng, q, v, lv.p, lv.R, lv.vel)
-    external_wrench(lv.contact, lv.p, lv.vel[:3], G[0, i, j], G[1, i, j], G[2, i, j],
-                    lv.scratch, lv.wrench)
-    forward_dynamics(eng, tau, lv.wrench, qdd)
+def stage_acceleration(eng: Any, c: ContactParams, p: np.ndarray, R: np.ndarray,
+                       vel: np.ndarray, scratch: np.ndarray, wrench: np.ndarray, q: np.ndarray,
+                       v: np.ndarray, tau: np.ndarray, G: np.ndarray, i: int, j: int,
+                       qdd: np.ndarray) -> None:
+    """``q̈`` under ``τ + Jᵀ(F_e − d_x)`` at ``(q, v)``, exogenous inputs at grid point ``j``.
+
+    ``p, R, vel, scratch, wrench`` are the frame and contact scratch of :class:`LoopViews`.
+    """
+    kinematics(eng, q, v, p, R, vel)
+    external_wrench(c, p, vel[:3], G[0, i, j], G[1, i, j], G[2, i, j], scratch, wrench)
+    forward_dynamics(eng, tau, wrench, qdd)
 
 
 def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.ndarray,
@@ -237,6 +246,7 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
     eng = open_engine(engine, EW, EI)
     lv = loop_views(W, iw)
     LOG, G, RF, tau, s = borrowed(LOG), borrowed(G), borrowed(RF), borrowed(tau), borrowed(s)
+    W, iw = borrowed(W), borrowed(iw)
     if k < 0:
         measure(eng, lv, iw, 0, 0, LOG, G, RF)
         return OK
@@ -260,13 +270,16 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
     n_steps, n_stages = (1, 1) if last else (iw[I_NSUB], 4 if integrator == 0 else 1)
     for step in range(n_steps):
         for stage in range(n_stages):
-            qs, vs, half = stage_state(eng, lv, stage, dt, qn, vn)
-            stage_acceleration(eng, lv, qs, vs, tau, G, i, 2 * step + half, lv.a_stage[stage])
+            qs, vs, half = stage_state(eng, stage, dt, qn, vn, lv.q_stage, lv.v_stage,
+                                       lv.a_stage, lv.dq)
+            stage_acceleration(eng, lv.contact, lv.p, lv.R, lv.vel, lv.scratch, lv.wrench, qs,
+                               vs, tau, G, i, 2 * step + half, lv.a_stage[stage])
             if step == 0 and stage == 0:  # the pass at (q_k, v_k, τ_k): the true q̈(t_k)
                 frame_acceleration(eng, lv.a_stage[0], lv.acc6)
-                log_sample(k, tau, s, has_s, RF[i, 1], lv, LOG)
+                log_sample(k, tau, s, has_s, RF[i, 1], lv.acc6, LOG, lv.log, lv.rows, lv.kp,
+                           lv.kd, lv.inv_mm, lv.s_int, lv.eta_prev, lv.scal[0])
         if not last:
-            integrate_step(eng, lv, integrator, dt, qn, vn)
+            integrate_step(eng, integrator, dt, qn, vn, lv.v_stage, lv.a_stage, lv.dq)
     if last:
         return OK
     fast = False
@@ -283,29 +296,34 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
     return OK
 
 
-def stage_state(eng: Any, lv: LoopViews, stage: int, dt: float, q: np.ndarray,
-                v: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """The state at which RK4 stage ``stage`` (0–3) is evaluated, and its half-step offset."""
+def stage_state(eng: Any, stage: int, dt: float, q: np.ndarray, v: np.ndarray,
+                q_stage: np.ndarray, v_stage: np.ndarray, a_stage: np.ndarray,
+                dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """The state at which RK4 stage ``stage`` (0–3) is evaluated, and its half-step offset.
+
+    Stage ``s`` is written to row ``s − 1`` of ``q_stage``, ``v_stage`` from the previous
+    stage's acceleration ``a_stage[s − 1]``; ``dq`` is scratch.
+    """
     if stage == 0:
         return q, v, 0
     h = 0.5 * dt if stage < 3 else dt
-    qp = v if stage == 1 else lv.v_stage[stage - 2]  # the previous stage's velocity
-    vp = lv.a_stage[stage - 1]
-    qs, vs = lv.q_stage[stage - 1], lv.v_stage[stage - 1]
+    qp = v if stage == 1 else v_stage[stage - 2]  # the previous stage's velocity
+    vp = a_stage[stage - 1]
+    qs, vs = q_stage[stage - 1], v_stage[stage - 1]
     for j in range(v.shape[0]):
-        lv.dq[j] = h * qp[j]
+        dq[j] = h * qp[j]
         vs[j] = v[j] + h * vp[j]
-    integrate(eng, q, lv.dq, qs)
+    integrate(eng, q, dq, qs)
     return qs, vs, 1 if stage < 3 else 2
 
 
-def integrate_step(eng: Any, lv: LoopViews, integrator: int, dt: float, q: np.ndarray,
-                   v: np.ndarray) -> None:
-    """Combine the stage accelerations into the new ``(q, v)``, in place."""
-    nv, a, dq = v.shape[0], lv.a_stage, lv.dq
+def integrate_step(eng: Any, integrator: int, dt: float, q: np.ndarray, v: np.ndarray,
+                   v_stage: np.ndarray, a: np.ndarray, dq: np.ndarray) -> None:
+    """Combine the stage accelerations ``a`` into the new ``(q, v)``, in place."""
+    nv = v.shape[0]
     if integrator == 0:  # RK4
         h6 = dt / 6.0
-        v2, v3, v4 = lv.v_stage[0], lv.v_stage[1], lv.v_stage[2]
+        v2, v3, v4 = v_stage[0], v_stage[1], v_stage[2]
         for j in range(nv):
             dq[j] = h6 * (v[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j])
             v[j] = v[j] + h6 * (a[0, j] + 2.0 * a[1, j] + 2.0 * a[2, j] + a[3, j])

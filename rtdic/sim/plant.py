@@ -15,8 +15,8 @@ import numpy as np
 from rtdic.errors import ParameterError, RtdicError
 from rtdic.jit import Backend, BackendChoice, choose_backend
 from rtdic.model.robot import Robot
+from rtdic.sim.chain import ChainModel, pack_chain
 from rtdic.sim.contact import ContactParams
-from rtdic.sim.dynamics import ChainModel, pack_chain
 from rtdic.sim.engine import PinocchioEngine
 from rtdic.sim.environment import Disturbance, Environment, environment_params
 from rtdic.sim.interval import INTEGRATOR_CODES

@@ -16,7 +16,7 @@ from rtdic.jit import KERNELS, SOURCE_MODULES
 from rtdic.jit.twins import TWINS
 from rtdic.law.rotation import log3
 from rtdic.sim import dynamics, engine
-from rtdic.sim.dynamics import ChainModel, chain_engine, pack_chain
+from rtdic.sim.dynamics import ChainHandle, ChainModel, pack_chain
 
 PACKAGE = Path(rtdic.__file__).parent
 RTOL = 1e-12
@@ -44,7 +44,7 @@ def _engines(robot):
     """The two engines of one robot: Pinocchio's and the chain ABA's (plain Python)."""
     frame = robot.model.frames[robot.frame_id]
     EW, EI = pack_chain(ChainModel.from_robot(robot), np.asarray(frame.placement.rotation))
-    return engine.PinocchioEngine(robot.model, robot.frame_id), chain_engine(EW, EI)
+    return engine.PinocchioEngine(robot.model, robot.frame_id), ChainHandle(EW, EI)
 
 
 def _frame_pair(robot, rng):

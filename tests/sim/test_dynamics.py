@@ -16,8 +16,8 @@ import rtdic
 from rtdic.controllers import Controller, TargetImpedance
 from rtdic.errors import BackendError, ParameterError, RtdicError
 from rtdic.sim.dynamics import (
+    ChainHandle,
     ChainModel,
-    chain_engine,
     chain_forward_dynamics,
     chain_frame_acceleration,
     chain_frame_jacobian,
@@ -72,7 +72,7 @@ def _engine(robot):
     """The chain engine of ``robot`` on freshly packed buffers (uncompiled)."""
     chain = ChainModel.from_robot(robot)
     frame = robot.model.frames[robot.frame_id]
-    return chain_engine(*pack_chain(chain, np.asarray(frame.placement.rotation)))
+    return ChainHandle(*pack_chain(chain, np.asarray(frame.placement.rotation)))
 
 
 def _check_chain(robot, rng, n_states=20):
