@@ -46,6 +46,9 @@ class TdeImpedanceController(Controller):
             ``"python"`` (the same law, uncompiled).
     """
 
+    #: ``"rtdic"`` (the proposed law); an instance without ``sta`` is ``"tdic"``.
+    type_name = "rtdic"
+
     def __init__(
         self,
         robot: Robot,

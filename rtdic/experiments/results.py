@@ -10,7 +10,6 @@ DIR/*.png               figures (rtdic.experiments.plots)
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,28 +19,11 @@ import numpy as np
 
 from rtdic.errors import RtdicError
 from rtdic.experiments.plots import save_figures
+from rtdic.experiments.summary import ControllerSummary, RunSummary
 from rtdic.sim.loop import RunLog
-from rtdic.sim.metrics import summarize
 
 if TYPE_CHECKING:
     from rtdic.experiments.experiment import Experiment
-
-
-def to_json(value: Any) -> Any:
-    """Plain JSON types: arrays to lists, NaN/inf to ``None``, paths to strings."""
-    if isinstance(value, dict):
-        return {str(k): to_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_json(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_json(value.tolist())
-    if isinstance(value, np.generic):
-        return to_json(value.item())
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, os.PathLike):
-        return str(value)
-    return value
 
 
 class Results:
@@ -62,27 +44,24 @@ class Results:
     def __iter__(self):  # noqa: D105
         return iter(self.logs)
 
-    def summary(self, tde_check: dict[str, Any] | None = None) -> dict[str, Any]:
-        """The ``summary.json`` document."""
+    def run_summary(self, tde_check: dict[str, Any] | None = None) -> RunSummary:
+        """The typed summary of the run (see :class:`~rtdic.experiments.summary.RunSummary`)."""
         exp = self.experiment
-        task = exp.robot.task
-        ctrls = {}
-        for name, log in self.logs.items():
-            entry = summarize(log, exp.steady_from, task.n_position)
-            entry["controller"] = exp.controller_info.get(name, {})
-            entry["backend"] = log.info.get("backend")  # which backend ran, and why
-            ctrls[name] = entry
-        robot = exp.robot
+        task, robot = exp.robot.task, exp.robot
         src = robot.source
-        doc = {
-            "experiment": exp.name,
-            "config": exp.resolved,
-            "controllers": ctrls,
-            "notes": exp.notes,
-            "task_axes": list(task.names),
-            "n_position": task.n_position,
-            "steady_from": exp.steady_from,
-            "robot": {
+        return RunSummary(
+            experiment=exp.name,
+            config=exp.resolved,
+            controllers={
+                name: ControllerSummary.from_log(log, exp.steady_from, task.n_position,
+                                                 exp.controller_info.get(name, {}))
+                for name, log in self.logs.items()
+            },
+            notes=list(exp.notes),
+            task_axes=list(task.names),
+            n_position=task.n_position,
+            steady_from=exp.steady_from,
+            robot={
                 "name": robot.name,
                 "ee_frame": robot.ee_frame,
                 "task": task.spec(),
@@ -96,12 +75,14 @@ class Results:
                 "q_reference": None if src is None or src.q_reference is None
                 else src.q_reference.tolist(),
             },
-            "q0": exp.q0.tolist(),
-            "v0": exp.v0.tolist(),
-        }
-        if tde_check is not None:
-            doc["tde_condition"] = tde_check
-        return to_json(doc)
+            q0=exp.q0.tolist(),
+            v0=exp.v0.tolist(),
+            tde_condition=tde_check,
+        )
+
+    def summary(self, tde_check: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The ``summary.json`` document (:meth:`run_summary` serialised)."""
+        return self.run_summary(tde_check).to_json()
 
     def save(
         self, out_dir: str | os.PathLike[str], *, figures: bool = True,

@@ -172,8 +172,16 @@ def environment_params(env: Environment, task: TaskSpace) -> ContactParams:
     """The contact model of ``env`` on the task's position axes, for the closed loop.
 
     Raises:
+        ParameterError: for an environment class other than the three built-in ones (a
+            subclass too: the loop evaluates the built-in force law, not an override).
         RtdicError: for an environment whose size differs from the task's position axes.
     """
+    if type(env) not in (NoContact, SpringWall, PlaneWall):
+        # a subclass may override force_from, which the loop's one-source contact law ignores
+        raise ParameterError(
+            f"environment {type(env).__name__} is not one the plant simulates: use NoContact, "
+            "SpringWall or PlaneWall (their force laws are rtdic.sim.contact)"
+        )
     p = task.n_position
     if env.dim != p and not isinstance(env, NoContact):
         raise RtdicError(

@@ -178,3 +178,25 @@ def test_run_selects_controllers_by_name(tmp_path):
     results = exp.run(["mb"])
     assert list(results) == ["mb"]
     assert results["mb"].arrays["t"].shape == (21,)
+
+
+def test_summary_is_typed_and_serialises_to_the_run_folder_document(tmp_path):
+    """``Results.run_summary()`` is typed; its JSON is ``summary.json`` (contract keys first)."""
+    from rtdic.experiments.summary import ControllerSummary, RunSummary
+
+    exp = load_experiment(ROOT / "configs" / "paper_contact.yaml",
+                          ["duration=0.2", "metrics.steady_from=0.1"])
+    results = exp.run()
+    typed = results.run_summary()
+    assert isinstance(typed, RunSummary)
+    assert all(isinstance(c, ControllerSummary) for c in typed.controllers.values())
+    doc = typed.to_json()
+    entry = doc["controllers"]["proposed"]
+    assert list(entry)[:6] == ["rms_eta", "rms_e", "max_abs_e", "mean_F_e", "max_abs_tau",
+                               "diverged"]
+    assert entry["backend"]["controller"]["used"] == "compiled"
+    assert entry["backend"]["plant"]["used"] == "compiled"
+    results.save(tmp_path, figures=False)
+    import json
+
+    assert json.loads((tmp_path / "summary.json").read_text()) == doc

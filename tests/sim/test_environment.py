@@ -209,15 +209,21 @@ class Sticky:
         return -np.asarray(x, float)
 
 
-@pytest.mark.xfail(
-    strict=True, raises=AttributeError,
-    reason="rtdic bug: environment_params reads env.params unchecked, so a custom environment "
-    "gives AttributeError: 'Sticky' object has no attribute 'params' instead of a typed error",
-)
 def test_custom_environment_is_refused_with_a_clear_error(two_link_robot):
     """An environment class that is not NoContact, SpringWall or PlaneWall is a typed error."""
-    with pytest.raises(RtdicError, match="Sticky"):
+    with pytest.raises(RtdicError, match="environment Sticky is not one the plant simulates"):
         Plant(two_link_robot, PlantSettings(backend="python"), Sticky(), Disturbance("none", 2))
+
+
+def test_environment_subclass_is_refused(two_link_robot):
+    """A subclass of a built-in wall is refused: its force_from override would be ignored."""
+
+    class Softer(NoContact):
+        def force_from(self, x, xdot, xe, xe_dot):
+            return np.ones(2)
+
+    with pytest.raises(RtdicError, match="environment Softer is not one the plant simulates"):
+        Plant(two_link_robot, PlantSettings(backend="python"), Softer(2), Disturbance("none", 2))
 
 
 # ----------------------------------------------------------------------------- disturbance
