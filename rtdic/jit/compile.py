@@ -25,6 +25,7 @@ from rtdic.jit.cache import cache_dir
 
 #: Modules whose functions kernels may call: all of them are compiled from their one source.
 SOURCE_MODULES = (
+    "rtdic.law.linalg",
     "rtdic.law.rotation",
     "rtdic.law.gfte",
     "rtdic.law.tde",
@@ -97,7 +98,10 @@ def _register_sources() -> None:
                 target = getattr(modules[value.__module__], "COMPILED", {}).get(value.__name__)
                 if target is not None:
                     mod_name, _, impl_name = target.rpartition(".")
-                    namespace[key] = _DISPATCHERS[(mod_name, impl_name)]
+                    namespace[key] = _DISPATCHERS.get(
+                        (mod_name, impl_name),
+                        getattr(import_module(mod_name), impl_name),  # an overloaded function
+                    )
                 else:
                     namespace[key] = _DISPATCHERS[(value.__module__, value.__name__)]
     _install_announcer()

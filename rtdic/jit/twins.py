@@ -49,6 +49,9 @@ TWINS: tuple[Twin, ...] = (
          "rtdic.sim.dynamics.chain_frame_jacobian", _PLANT),
     Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
          "rtdic.sim.dynamics.chain_integrate", _PLANT),
+    Twin("a held argument", "rtdic.law.proposed.held", "rtdic.jit.borrow.borrowed",
+         "compiled, the law's views of its buffers skip reference counting (an intrinsic, "
+         "rtdic.jit.intrinsics); in Python both are the identity"),
     Twin("log3", "pinocchio.log3", "rtdic.law.rotation.log3",
          "TaskSpace works on Pinocchio SE3 objects in Python (IK, checks, plots); the law needs "
          "log3 inside compiled code"),

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rtdic.law.linalg import gram_solve
+
 
 def task_force(
     m_bar: np.ndarray, a: np.ndarray, delta_a: np.ndarray, N_hat: np.ndarray, F_u: np.ndarray
@@ -44,17 +46,17 @@ def posture_torque(
 def add_nullspace_moore_penrose(
     J6: np.ndarray, rows: np.ndarray, tau0: np.ndarray, tau: np.ndarray
 ) -> None:
-    """``τ += τ0 − Jᵀ (J Jᵀ)⁻¹ J τ0`` (Moore–Penrose null-space projection)."""
+    """``τ += τ0 − Jᵀ (J Jᵀ)⁻¹ J τ0`` (Moore–Penrose null-space projection).
+
+    A singular ``J Jᵀ`` gives NaN torques (the run stops with a reason).
+    """
     m, nv = rows.shape[0], tau0.shape[0]
-    J = np.empty((m, nv))
-    for i in range(m):
-        for j in range(nv):
-            J[i, j] = J6[rows[i], j]
-    lam = np.linalg.solve(J @ J.T, J @ tau0)
+    lam = np.empty(m)
+    gram_solve(J6, rows, tau0, lam)
     for j in range(nv):
         acc = 0.0
         for i in range(m):
-            acc += J[i, j] * lam[i]
+            acc += J6[rows[i], j] * lam[i]
         tau[j] += tau0[j] - acc
 
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from rtdic.law.cartesian import symmetric_from_upper, task_inertia
 from rtdic.law.command import add_nullspace_dynamically_consistent, posture_torque
+from rtdic.law.proposed import held
 from rtdic.law.rotation import task_coordinates, task_error
 
 #: Rows of the signal block (each of length ``m``).
@@ -41,6 +42,11 @@ def model_based_step(
     pose flag``, the task rows and the position axes. Returns ``cond(J M⁻¹ Jᵀ)`` (``tau``
     untouched when it exceeds the limit) or −1 for a non-finite state.
     """
+    Minv_upper, J6, Jdot6, nle, p, R = held(Minv_upper), held(J6), held(Jdot6), held(nle), \
+        held(p), held(R)
+    v, q, posture_error, f_e = held(v), held(q), held(posture_error), held(f_e)
+    x_d, xdot_d, xddot_d, R_d = held(x_d), held(xdot_d), held(xddot_d), held(R_d)
+    W, iw, tau = held(W), held(iw), held(tau)
     m, nv, npos, orientation = iw[0], iw[1], iw[2], iw[3] == 1
     rows, axes = iw[4:4 + m], iw[4 + m:4 + m + npos]
     kp, kd, inv_mm = W[0:m], W[m:2 * m], W[2 * m:3 * m]

@@ -49,6 +49,18 @@ PRM_ROWS = 5
 #: Entries of ``meta``: task size, joints, position axes, delay in samples, pose task flag.
 META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
 
+#: Compiled, :func:`held` is :func:`rtdic.jit.borrow.borrowed` (see :mod:`rtdic.jit.compile`).
+COMPILED = {"held": "rtdic.jit.borrow.borrowed"}
+
+
+def held(a: np.ndarray) -> np.ndarray:
+    """``a`` itself: an argument the caller holds for the whole step.
+
+    Compiled, a view of it without reference counting (a step makes some forty views of its
+    buffers; counting them cost as much as the arithmetic of a small arm).
+    """
+    return a
+
 
 def tde_sizes(m: int, nv: int, d: int) -> tuple[int, int]:
     """Lengths of the float buffer ``W`` and of the integer buffer ``iw`` (with ``npos``)."""
@@ -112,8 +124,11 @@ def tde_step(
         meta: sizes (see ``META_*``).
         tau: joint torques, written.
     """
+    J6, p, R, v, posture_error, f_e = held(J6), held(p), held(R), held(v), \
+        held(posture_error), held(f_e)
+    x_d, xdot_d, xddot_d, R_d, tau = held(x_d), held(xdot_d), held(xddot_d), held(R_d), held(tau)
     st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes = \
-        tde_views(W, iw, meta)
+        tde_views(held(W), held(iw), held(meta))
     m, nv = rows.shape[0], v.shape[0]
     orientation = meta[META_ORIENT] == 1
     T, d, k = cfg[PERIOD], int(cfg[DELAY]), ist[K]

@@ -31,6 +31,7 @@ import numpy as np
 
 from rtdic.jit.borrow import block, borrowed
 from rtdic.law.impedance import impedance_error
+from rtdic.law.linalg import gram_solve
 from rtdic.law.rotation import task_coordinates, task_error
 from rtdic.sim.contact import ContactParams, external_wrench, wall_force
 from rtdic.sim.engine import (
@@ -181,16 +182,14 @@ def nullspace_drift(J6: np.ndarray, rows: np.ndarray, q: np.ndarray, q0: np.ndar
     nv, m = dq.shape[0], rows.shape[0]
     for j in range(nv):
         dq[j] = q[j] - q0[j]
-    J = np.empty((m, nv))
-    for a in range(m):
-        for j in range(nv):
-            J[a, j] = J6[rows[a], j]
-    lam = np.linalg.solve(J @ J.T, J @ dq)
+    lam = np.empty(m)
+    if not gram_solve(J6, rows, dq, lam):
+        return math.nan
     total = 0.0
     for j in range(nv):
         acc = dq[j]
         for a in range(m):
-            acc -= J[a, j] * lam[a]
+            acc -= J6[rows[a], j] * lam[a]
         total += acc * acc
     return math.sqrt(total)
 

@@ -120,7 +120,7 @@ def test_log3_twin_agrees_with_pinocchio_everywhere():
 
 def test_every_twin_resolves_and_is_tested():
     """Every registry entry names two importable objects and has a test above."""
-    tested = set(CASES) | {"configuration integration", "log3"}
+    tested = set(CASES) | {"configuration integration", "log3", "a held argument"}
     for twin in TWINS:
         _resolve(twin.reference), _resolve(twin.implementation)
         assert twin.name in tested, f"twin {twin.name!r} has no equality test"
@@ -129,10 +129,24 @@ def test_every_twin_resolves_and_is_tested():
 def test_every_compiled_interface_function_has_a_twin():
     """A function the kernels compile as something else is a twin, listed in the registry."""
     listed = {t.implementation for t in TWINS}
-    for name, target in engine.COMPILED.items():
-        if name == "open_engine":
-            continue
-        assert target in listed, f"engine.{name} compiles as {target}, which is not a twin"
+    for module_name in SOURCE_MODULES:
+        compiled_as = getattr(importlib.import_module(module_name), "COMPILED", {})
+        for name, target in compiled_as.items():
+            if name == "open_engine":  # opens the packed buffers: no algorithm
+                continue
+            assert target in listed, f"{module_name}.{name} compiles as {target}, not a twin"
+
+
+def test_a_held_argument_is_the_array_itself():
+    """``held`` and ``borrowed`` return the array itself in plain Python.
+
+    Compiled, see ``test_borrowed_views_compiled_equal_plain_python`` (tests/jit).
+    """
+    from rtdic.jit.borrow import borrowed
+    from rtdic.law.proposed import held
+
+    a = np.arange(3.0)
+    assert held(a) is a and borrowed(a) is a
 
 
 def test_every_kernel_is_compiled_from_a_source_module():
