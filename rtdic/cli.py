@@ -80,17 +80,25 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from rtdic.experiments import warmup
     from rtdic.experiments.experiment import load_experiment
+    from rtdic.jit.compile import mark_warm
 
     exp = load_experiment(args.config, args.set or ())
     names = args.controller or list(exp.controllers)
     unknown = [n for n in names if n not in exp.controllers]
     if unknown:
         raise RtdicError(f"unknown controller(s) {unknown}; the file has {list(exp.controllers)}")
+    # first run after an install or an edit: the controllers' kernels compile in a second
+    # process while this one compiles the closed loop
+    warming = warmup.start(args.config, args.set or (), names)
     tde = exp.tde_check()
     _print_check(exp, tde)
     progress = None if args.quiet else _Progress(names)
     results = exp.run(names, progress=progress)
+    if warming is not None:
+        warming.join(timeout=60)
+    mark_warm()
     out = Path(args.out) if args.out else Path("runs") / exp.name
     results.save(out, figures=not args.no_plots, tde_check=tde)
     summary = json.loads((out / "summary.json").read_text())

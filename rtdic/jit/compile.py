@@ -13,6 +13,7 @@ stderr when numba really compiles (not when it loads from the cache).
 from __future__ import annotations
 
 import inspect
+import os
 import sys
 import threading
 import time
@@ -44,6 +45,9 @@ SOURCE_MODULES = (
     "rtdic.sim.ideal",
 )
 
+#: Set (to anything) to keep the compile messages off stderr (background compilation).
+QUIET_ENV = "RTDIC_QUIET_COMPILE"
+
 #: numba options of every kernel and callee (``numpy``: 1/0 gives inf, as Pinocchio does).
 JIT_OPTIONS: dict[str, Any] = {"error_model": "numpy"}
 
@@ -74,6 +78,9 @@ def _register_sources() -> None:
     interface function named in a module's ``COMPILED``, the dispatcher of its compiled
     implementation). The dispatchers are made from the very same code objects, so the plain
     modules that the ``"python"`` backend runs are untouched and the two cannot drift.
+    Functions a module names in ``INLINE`` are inlined by numba into their callers (the glue
+    of the closed loop: a compiled call that passes tuples of views costs more than the
+    arithmetic of a small function).
     """
     global _registered
     if _registered:
@@ -87,9 +94,11 @@ def _register_sources() -> None:
         _NAMESPACES[name] = dict(vars(module))
     for name, module in modules.items():
         compiled_as = getattr(module, "COMPILED", {})
+        inline = getattr(module, "INLINE", ())
         for fname, fn in vars(module).items():
             if inspect.isfunction(fn) and fn.__module__ == name and fname not in compiled_as:
-                _DISPATCHERS[(name, fname)] = numba.njit(**JIT_OPTIONS)(
+                mode = "always" if fname in inline else "never"
+                _DISPATCHERS[(name, fname)] = numba.njit(inline=mode, **JIT_OPTIONS)(
                     _clone(fn, _NAMESPACES[name])
                 )
     for namespace in _NAMESPACES.values():
@@ -176,7 +185,7 @@ def _install_announcer() -> None:
 
         def on_start(self, ev: Any) -> None:
             name = _kernel_name(ev)
-            if name is None or name in _announced:
+            if name is None or name in _announced or os.environ.get(QUIET_ENV):
                 return
             if not _announced:
                 _compile_started.append(time.perf_counter())
@@ -200,3 +209,19 @@ def _kernel_name(ev: Any) -> str | None:
         if k.py_func.__code__ is code:
             return k.name.rsplit(".", 1)[-1]
     return None
+
+
+# ------------------------------------------------------------------------------ warm marker
+_WARM_MARK = "complete"
+
+
+def is_warm() -> bool:
+    """Whether this install's kernels were all compiled into the cache by an earlier run."""
+    return (cache_dir(SOURCE_MODULES) / _WARM_MARK).exists()
+
+
+def mark_warm() -> None:
+    """Record that a run compiled (or loaded) every kernel it needed (see :func:`is_warm`)."""
+    folder = cache_dir(SOURCE_MODULES)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / _WARM_MARK).write_text("compiled by a complete run\n")

@@ -22,7 +22,13 @@ import numpy as np
 
 def symmetric_from_upper(A: np.ndarray) -> np.ndarray:
     """The full symmetric matrix whose upper triangle is that of ``A`` (Pinocchio's M, M⁻¹)."""
-    return np.triu(A) + np.triu(A, 1).T
+    n = A.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = A[i, j]
+            out[j, i] = A[i, j]
+    return out
 
 
 def task_inertia(

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Inlined by the compiled backend into their callers (see rtdic.jit.compile).
+INLINE = ("impedance_error", "target_error_acceleration")
+
 
 def impedance_error(
     xddot_d: np.ndarray, xddot: np.ndarray, e_dot: np.ndarray, e: np.ndarray, f_e: np.ndarray,

@@ -16,6 +16,9 @@ import numpy as np
 
 from rtdic.sim.chain import ChainModel, Work
 
+#: Inlined by the compiled backend into the engine functions (see rtdic.jit.compile).
+INLINE = ("kinematics_pass", "ee_state", "apply_wrench", "dynamics_passes", "ee_acceleration")
+
 
 def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> None:
     """ABA pass 1: placements, velocities, velocity-product accelerations, bias forces."""

@@ -31,6 +31,11 @@ ALIGNED_JOINTS = {
 UNALIGNED_JOINTS = {"JointModelRevoluteUnaligned": 0, "JointModelPrismaticUnaligned": 1}
 
 
+#: Inlined by the compiled backend into the engine functions (see rtdic.jit.compile): the
+#: views a function does not use then cost nothing.
+INLINE = ("chain_engine",)
+
+
 class ChainModel(NamedTuple):
     """Arrays of a fixed-base tree of 1-DoF joints (index 0 is the universe, unused).
 

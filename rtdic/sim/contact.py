@@ -23,6 +23,10 @@ import numpy as np
 NO_CONTACT, SPRING_WALL, PLANE_WALL = 0, 1, 2
 
 
+#: Inlined by the compiled backend into their callers (see rtdic.jit.compile).
+INLINE = ("wall_force", "external_wrench")
+
+
 class ContactParams(NamedTuple):
     """A contact model in arrays, on the task's position axes (``p`` of them).
 

@@ -35,6 +35,11 @@ __all__ = ["ALIGNED_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle", "
            "new_work", "open_chain", "pack_chain", "spatial_inertia"]
 
 
+#: Inlined by the compiled backend into its callers (see rtdic.jit.compile); the others are
+#: compiled once each (with the ABA passes inlined) and called with a handle and a few arrays.
+INLINE = ("chain_integrate", "chain_kinematics", "chain_forward_dynamics")
+
+
 def chain_kinematics(h: ChainHandle, q: np.ndarray, v: np.ndarray, p: np.ndarray,
                      R: np.ndarray, vel: np.ndarray) -> None:
     """ABA pass 1 at ``(q, v)``; the frame's world position, rotation and velocity ``[v; ω]``."""

@@ -25,6 +25,9 @@ from rtdic.sim.interval import (
     loop_views,
 )
 
+#: Inlined by the compiled backend into :func:`ideal_chunk` (see rtdic.jit.compile).
+INLINE = ("ideal_acceleration",)
+
 
 def ideal_acceleration(kp: np.ndarray, kd: np.ndarray, inv_mm: np.ndarray, c: ContactParams,
                        wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray, ed: np.ndarray,

@@ -52,6 +52,9 @@ FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", 
 #: Return codes of :func:`interval`.
 OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
 
+#: Inlined by the compiled backend into :func:`interval` (see rtdic.jit.compile).
+INLINE = ("log_row", "log_sample", "stage_state", "integrate_step")
+
 #: Integrator codes.
 INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
 
@@ -247,7 +250,7 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
     LOG, G, RF, tau, s = borrowed(LOG), borrowed(G), borrowed(RF), borrowed(tau), borrowed(s)
     W, iw = borrowed(W), borrowed(iw)
     if k < 0:
-        measure(eng, lv, iw, 0, 0, LOG, G, RF)
+        measure(eng, lv, iw, k + 1, i, LOG, G, RF)  # not the literals 0, 0: one compilation
         return OK
     nv, dt, integrator = iw[I_NV], lv.scal[1], iw[I_INTEGRATOR]
     big = 0.0

@@ -17,6 +17,7 @@ plus a constant.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable
@@ -159,8 +160,17 @@ def simulate(
     q, v = np.array(q0, float), np.array(v0, float)
     controller.reset(q, v)
     start = time.perf_counter()
-    arrays, diverged, reason = _run(plant, controller, trajectory, impedance, n_samples, n_sub,
-                                    q, v, shapes, progress)
+    # the loop allocates only small, short-lived objects (references, torques); a cyclic
+    # collection triggered by them would walk the whole heap, numba's loaded kernels included
+    # (measured: 4 µs per sample on the paper study), so it waits until the run ends
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        arrays, diverged, reason = _run(plant, controller, trajectory, impedance, n_samples,
+                                        n_sub, q, v, shapes, progress)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     info = {"backend": {"controller": controller.backend.as_dict(),
                         "plant": plant.backend.as_dict()}}
     return RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)

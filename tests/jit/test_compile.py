@@ -1,5 +1,6 @@
 """The compile layer: borrowed views, the cache key, lazy compilation, backend choices."""
 
+import os
 import subprocess
 import sys
 
@@ -33,16 +34,34 @@ def test_borrowed_views_compiled_equal_plain_python():
 
 
 def test_cache_key_changes_with_any_kernel_source(tmp_path, monkeypatch):
-    """The cache folder is keyed by the bytes of every kernel source module."""
+    """The cache folder is keyed by the code of every kernel source module, as imported."""
+    import importlib
+
     module = tmp_path / "rtdic_probe_source.py"
-    module.write_text("def f(x):\n    return x\n")
+    module.write_text("LIMIT = 3\n\n\ndef f(x):\n    return x\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     names = (*SOURCE_MODULES, "rtdic_probe_source")
+    probe = importlib.import_module("rtdic_probe_source")
     before = source_digest(names)
     assert before == source_digest(names)
-    module.write_text("def f(x):\n    return x + 0\n")
-    assert source_digest(names) != before
-    assert source_digest(SOURCE_MODULES) != before
+    module.write_text("LIMIT = 3\n\n\ndef f(x):\n    return x + 0\n")
+    assert source_digest(names) == before, "an edit not yet imported is not the running code"
+    importlib.reload(probe)
+    after_code = source_digest(names)
+    assert after_code != before
+    module.write_text("LIMIT = 4\n\n\ndef f(x):\n    return x + 0\n")
+    importlib.reload(probe)
+    assert source_digest(names) not in (before, after_code), "constants are frozen in kernels"
+
+
+def test_cache_key_is_the_same_in_every_process():
+    """Two processes compute the same key (no hash seed, no reference counts in it)."""
+    code = ("from rtdic.jit.cache import source_digest;"
+            "from rtdic.jit.compile import SOURCE_MODULES; print(source_digest(SOURCE_MODULES))")
+    keys = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env={**os.environ, "PYTHONHASHSEED": seed}).stdout
+            for seed in ("1", "2")}
+    assert len(keys) == 1 and len(next(iter(keys)).strip()) == 16
 
 
 def test_import_and_check_compile_nothing():

@@ -1,0 +1,51 @@
+"""Compiling the controllers' kernels in a second process while the first compiles the loop.
+
+The first run of an experiment after an install or an edit compiles the closed-loop kernel
+(the biggest) and each controller type's step. Compiled one after the other that takes longer
+than running the study; on a machine with two or more cores :func:`start` compiles the
+controllers' steps in a background process (into the shared, source-keyed kernel cache) while
+the caller goes on and compiles the loop, then loads the steps from the cache. Nothing is
+started when the cache already holds this install's kernels (:func:`rtdic.jit.compile.is_warm`).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Sequence
+from multiprocessing.process import BaseProcess
+
+import numpy as np
+
+from rtdic.experiments.experiment import load_experiment
+from rtdic.jit.compile import QUIET_ENV, is_warm
+from rtdic.model.task_space import Reference
+
+
+def start(config: str | os.PathLike[str], overrides: Sequence[str],
+          names: Sequence[str]) -> BaseProcess | None:
+    """Start compiling the steps of controllers ``names`` of ``config`` in the background.
+
+    Returns the process (join it when done), or ``None`` when the cache is warm or the
+    machine has a single core.
+    """
+    if is_warm() or (os.cpu_count() or 1) < 2:
+        return None
+    ctx = multiprocessing.get_context("spawn")
+    proc = ctx.Process(target=_compile_steps, args=(str(config), list(overrides), list(names)),
+                       daemon=True)
+    proc.start()
+    return proc
+
+
+def _compile_steps(config: str, overrides: list[str], names: list[str]) -> None:
+    """One step of each controller, with the argument types of the closed loop."""
+    os.environ[QUIET_ENV] = "1"
+    exp = load_experiment(config, overrides)
+    m = exp.robot.task.dim
+    ref0 = exp.trajectory.sample(0.0)
+    ref = Reference(*(np.array(a, dtype=float) for a in ref0[:3]), exp.trajectory.rotation)
+    for name in names:
+        ctrl = exp.controllers[name]
+        ctrl.reset(exp.q0.copy(), exp.v0.copy())
+        ctrl.step(0.0, exp.q0.copy(), exp.v0.copy(), np.zeros(m), ref)
