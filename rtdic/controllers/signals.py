@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 
-class _ByName:
+class SignalRecord:
     """Mapping-style access to the fields of a signal record (cheap: the loop's hot path)."""
 
     _names: frozenset[str] = frozenset()
@@ -43,7 +43,7 @@ class _ByName:
         return name in self._names
 
 
-def _register(cls: type[_ByName]) -> type[_ByName]:
+def _register(cls: type[SignalRecord]) -> type[SignalRecord]:
     """Record the field names of a signal dataclass for the fast lookups."""
     cls._names = frozenset(f.name for f in fields(cls))  # type: ignore[arg-type]
     return cls
@@ -51,7 +51,7 @@ def _register(cls: type[_ByName]) -> type[_ByName]:
 
 @_register
 @dataclass(frozen=True)
-class TdeSignals(_ByName):
+class TdeSignals(SignalRecord):
     """Signals of the TDE controllers (proposed law, TDIC) at the last step, task coordinates.
 
     Attributes:
@@ -91,7 +91,7 @@ class TdeSignals(_ByName):
 
 @_register
 @dataclass(frozen=True)
-class ImpedanceSignals(_ByName):
+class ImpedanceSignals(SignalRecord):
     """Signals of the model-based impedance controller at the last step.
 
     Attributes:

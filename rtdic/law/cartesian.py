@@ -9,8 +9,8 @@ For a task Jacobian ``J`` (m×n, full row rank, m ≤ n) and joint dynamics
 
 so that ``M_x ẍ + c_x + g_x = J̄ᵀ τ`` holds exactly. For square ``J``, ``J̄ = J⁻¹`` and these
 are eq. (5)–(7) with the correction of eq. (6). No pseudo-inverse: the only inverse is of the
-small SPD ``J M⁻¹ Jᵀ``, whose eigenvalues give the condition number. NumPy code in the subset
-numba compiles (``np.linalg`` through SciPy's LAPACK).
+small SPD ``J M⁻¹ Jᵀ`` (Cholesky), whose eigenvalues (Jacobi) give the condition number: the
+small-matrix routines of :mod:`rtdic.law.linalg`, faster than ``np.linalg`` here.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from rtdic.law.linalg import matmul, matvec, spd_inverse, symmetric_eigenvalues
 
 
 def symmetric_from_upper(A: np.ndarray) -> np.ndarray:
@@ -43,14 +45,22 @@ def task_inertia(
             ``J̄`` are NaN.
     """
     m, n = J.shape
-    lam_inv = J @ Minv @ J.T
-    eig = np.linalg.eigvalsh(lam_inv)
+    JT = np.ascontiguousarray(J.T)
+    lam_inv = matmul(matmul(J, Minv), JT)
+    eig = np.empty(m)
+    symmetric_eigenvalues(lam_inv, eig)
     condition = eig[m - 1] / eig[0] if eig[0] > 0.0 else math.inf
+    nan_mx, nan_jbar = np.full((m, m), np.nan), np.full((n, m), np.nan)
     if not condition <= cond_limit:
-        return np.full((m, m), np.nan), np.full((n, m), np.nan), condition
-    inv = np.linalg.inv(lam_inv)
-    M_x = 0.5 * (inv + inv.T)
-    return M_x, Minv @ J.T @ M_x, condition
+        return nan_mx, nan_jbar, condition
+    inv = np.empty((m, m))
+    if not spd_inverse(lam_inv, inv):
+        return nan_mx, nan_jbar, math.inf
+    M_x = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            M_x[i, j] = 0.5 * (inv[i, j] + inv[j, i])
+    return M_x, matmul(matmul(Minv, JT), M_x), condition
 
 
 def cartesian_terms(
@@ -65,16 +75,20 @@ def cartesian_terms(
     """
     finite = bool(np.all(np.isfinite(q))) and bool(np.all(np.isfinite(v)))
     M, Minv = symmetric_from_upper(M_upper), symmetric_from_upper(Minv_upper)
-    C, g = C.copy(), g.copy()
-    J, Jdot = J6[rows], Jdot6[rows]
-    xdot = J @ v
+    C, g = np.ascontiguousarray(C), g.copy()
+    m, n = rows.shape[0], v.shape[0]
+    J, Jdot = np.empty((m, n)), np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            J[i, j] = J6[rows[i], j]
+            Jdot[i, j] = Jdot6[rows[i], j]
+    xdot = matvec(J, v)
     if finite:
         M_x, J_bar, condition = task_inertia(Minv, J, cond_limit)
-    else:  # LAPACK rejects NaN: flag the state, the caller raises the typed error
-        m, n = J.shape
+    else:  # flag the state, the caller raises the typed error
         M_x, J_bar, condition = np.full((m, m), np.nan), np.full((n, m), np.nan), -1.0
     JbT = np.ascontiguousarray(J_bar.T)
-    C_x = JbT @ C @ J_bar - M_x @ Jdot @ J_bar
-    c_x = JbT @ (C @ v) - M_x @ (Jdot @ v)
-    g_x = JbT @ g
-    return M, C, g, J, Jdot, M_x, J_bar, C_x, c_x, g_x, xdot, condition
+    C_x = matmul(matmul(JbT, C), J_bar) - matmul(matmul(M_x, Jdot), J_bar)
+    c_x = matvec(JbT, matvec(C, v)) - matvec(M_x, matvec(Jdot, v))
+    g_x = matvec(JbT, g)
+    return M, C.copy(), g, J, Jdot, M_x, J_bar, C_x, c_x, g_x, xdot, condition

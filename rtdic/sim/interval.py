@@ -53,7 +53,7 @@ FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", 
 OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
 
 #: Inlined by the compiled backend into :func:`interval` (see rtdic.jit.compile).
-INLINE = ("log_row", "log_sample", "stage_state", "integrate_step")
+INLINE = ("loop_views", "log_row", "log_sample", "stage_state", "integrate_step")
 
 #: Integrator codes.
 INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
@@ -140,13 +140,14 @@ def log_row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:
     return LOG[o + k * w:o + (k + 1) * w]
 
 
-def measure(eng: Any, lv: LoopViews, iw: np.ndarray, k: int, i: int, LOG: np.ndarray,
+def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.ndarray,
             G: np.ndarray, RF: np.ndarray) -> None:
     """Log row ``k`` from ``(q_k, v_k)``: ``t, x, e, ė, F_e, F_e_measured, d_x, x_e``, drift.
 
     ``G`` is ``(6, rows, 2n+1, m)``: wall, its velocity, disturbance, reference position, its
     velocity (position blocks in the first ``p`` columns), zeros; ``i`` is ``k``'s row.
     """
+    lv = loop_views(W, iw)
     m, p = iw[I_M], iw[I_NPOS]
     orientation = iw[I_ORIENT] == 1
     q, v = log_row(LOG, lv.log, F_Q, k), log_row(LOG, lv.log, F_V, k)
@@ -250,7 +251,7 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
     LOG, G, RF, tau, s = borrowed(LOG), borrowed(G), borrowed(RF), borrowed(tau), borrowed(s)
     W, iw = borrowed(W), borrowed(iw)
     if k < 0:
-        measure(eng, lv, iw, k + 1, i, LOG, G, RF)  # not the literals 0, 0: one compilation
+        measure(eng, W, iw, k + 1, i, LOG, G, RF)  # not the literals 0, 0: one compilation
         return OK
     nv, dt, integrator = iw[I_NV], lv.scal[1], iw[I_INTEGRATOR]
     big = 0.0
@@ -294,7 +295,7 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
         fast = fast or abs(vn[j]) > lv.scal[3]
     if fast:
         return FAST_JOINT
-    measure(eng, lv, iw, k + 1, i + 1, LOG, G, RF)
+    measure(eng, W, iw, k + 1, i + 1, LOG, G, RF)
     return OK
 
 

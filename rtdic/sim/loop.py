@@ -28,6 +28,7 @@ import numpy as np
 
 from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
+from rtdic.controllers.signals import SignalRecord
 from rtdic.errors import DimensionError, ParameterError, SingularityError
 from rtdic.jit import kernel
 from rtdic.model.task_space import Reference
@@ -293,6 +294,9 @@ def _run(
     rotation, vshape, sshape = trajectory.rotation, (nv,), (m,)
     step, every = controller.step, max(1, n_samples // 100)
     diverged, reason, k_done = False, "", -1
+    # rtdic's typed signal records are views of the controller's state, valid for the whole
+    # run: their surface is looked up once; any other controller's signals at every step
+    fixed_s = controller.signals.get("s") if isinstance(controller.signals, SignalRecord) else None
     inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, Reference]] = []
     for k in range(n_samples):
         if k == k1:
@@ -312,7 +316,7 @@ def _run(
             break
         if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != vshape:
             tau = _torque(tau, nv)
-        s = controller.signals.get("s")
+        s = fixed_s if fixed_s is not None else controller.signals.get("s")
         if s is None:
             code = run_interval(k, i, tau, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)
         else:

@@ -84,6 +84,7 @@ def test_dynamically_consistent_projection(task):
         assert np.isfinite(condition)
         tau0, tau = rng.normal(size=7), np.zeros(7)
         add_nullspace_dynamically_consistent(J, J_bar, tau0, tau)
-        np.testing.assert_allclose(tau, tau0 - J.T @ J_bar.T @ tau0, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(J_bar.T @ tau, 0.0, atol=1e-12)
-        np.testing.assert_allclose(J @ np.linalg.solve(M, tau), 0.0, atol=1e-12)
+        scale = np.linalg.norm(J) * np.linalg.norm(J_bar) * np.linalg.norm(tau0)  # rounding
+        np.testing.assert_allclose(tau, tau0 - J.T @ J_bar.T @ tau0, rtol=0, atol=1e-14 * scale)
+        np.testing.assert_allclose(J_bar.T @ tau, 0.0, atol=1e-14 * scale)
+        np.testing.assert_allclose(J @ np.linalg.solve(M, tau), 0.0, atol=1e-14 * scale)
