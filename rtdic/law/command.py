@@ -12,6 +12,10 @@ import numpy as np
 
 from rtdic.law.linalg import gram_solve
 
+#: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
+INLINE = ("task_force", "joint_torque", "posture_torque", "add_nullspace_moore_penrose",
+          "add_nullspace_dynamically_consistent")
+
 
 def task_force(
     m_bar: np.ndarray, a: np.ndarray, delta_a: np.ndarray, N_hat: np.ndarray, F_u: np.ndarray

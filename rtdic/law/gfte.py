@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
+INLINE = ("gfte_sample",)
+
 
 def filter_coefficients(gamma2: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
     """``φ = exp(−Γ2 T)`` and ``(1 − φ)/Γ2`` [s] of the exact ZOH step of eq. (13)."""

@@ -49,6 +49,9 @@ PRM_ROWS = 5
 #: Entries of ``meta``: task size, joints, position axes, delay in samples, pose task flag.
 META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
 
+#: Inlined by the compiled backend into :func:`tde_step` (see rtdic.jit.compile).
+INLINE = ("tde_views",)
+
 #: Compiled, :func:`held` is :func:`rtdic.jit.borrow.borrowed` (see :mod:`rtdic.jit.compile`).
 COMPILED = {"held": "rtdic.jit.borrow.borrowed"}
 

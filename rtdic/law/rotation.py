@@ -15,6 +15,10 @@ _EPS = float(np.finfo(np.float64).eps)
 _PREC = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
 
 
+#: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
+INLINE = ("relative_rotation", "orientation_error", "task_coordinates", "task_error")
+
+
 def log3(R: np.ndarray, out: np.ndarray) -> None:
     """Rotation vector of ``R`` into ``out`` [rad]: Pinocchio's ``log3``, step for step.
 

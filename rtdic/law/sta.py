@@ -14,6 +14,9 @@ import math
 
 import numpy as np
 
+#: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
+INLINE = ("sta_gains", "theta_norm", "super_twisting")
+
 
 def sta_gains(
     gamma01: float, gamma02: float, gamma11: float, gamma12: float, theta_norm: float

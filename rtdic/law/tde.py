@@ -35,6 +35,10 @@ K, FU_HEAD, FU_COUNT, U_HEAD, U_COUNT, FILTERED, HAS_PREV = range(len(IST_FIELDS
 ESTIMATORS = ("velocity_difference", "position_difference")
 
 
+#: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
+INLINE = ("push_velocity_sample", "delayed_acceleration", "tde_estimate", "push_command")
+
+
 def lowpass_coefficient(cutoff_hz: float, period: float) -> float:
     """``β = 1 − exp(−2π f_c T)`` of the first-order filter; 1 (no filter) for ``f_c = inf``."""
     if math.isinf(cutoff_hz):
