@@ -8,11 +8,10 @@ Measures, in one run (so that every ratio compares numbers taken minutes apart o
   a closed-loop run of ``configs/paper_contact_tuned.yaml``, ``ur5_wall.yaml`` and
   ``panda_wall.yaml``; beside it the *floor*, the Pinocchio call the step needs
   (``computeFrameJacobian``) timed back to back on the same states;
-* ``cartesian_model`` on the same states, beside its Pinocchio calls back to back and the NumPy
-  reference (``cartesian_model(..., backend="python")``);
-* one plant step (RK4, ``dt`` = 0.5 ms, no contact) of rtdic's compiled ABA (timed as the
-  compiled closed loop with a zero-torque controller at control period = plant dt, so it
-  includes the loop's per-sample overhead), of MuJoCo
+* ``cartesian_model`` on the same states, beside its Pinocchio calls back to back and the
+  python backend (``cartesian_model(..., backend="python")``: the same source, uncompiled);
+* one plant step (RK4, ``dt`` = 0.5 ms, no contact) of rtdic's compiled ABA
+  (``rtdic.sim.advance``: the closed loop's stages and integrator without the loop), of MuJoCo
   (``mj_step``, RK4, the same URDF, constraints off since rtdic's plant has none) and the
   Pinocchio floor (4 × ``computeFrameJacobian`` + ``aba`` from Python), for 2, 6, 7 and 12
   joints, with the controller step on the same robots;
@@ -56,12 +55,10 @@ from rtdic.controllers import (  # noqa: E402
     TdeImpedanceController,
 )
 from rtdic.experiments.experiment import load_experiment  # noqa: E402
-from rtdic.jit import BackendChoice  # noqa: E402
 from rtdic.model.cartesian import cartesian_model  # noqa: E402
 from rtdic.sim.environment import Disturbance, NoContact  # noqa: E402
-from rtdic.sim.loop import simulate  # noqa: E402
+from rtdic.sim.loop import advance, simulate  # noqa: E402
 from rtdic.sim.plant import Plant, PlantSettings  # noqa: E402
-from rtdic.sim.trajectory import Constant, TaskTrajectory  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 AT_1KHZ = ["controllers.*.period=0.001", "controllers.proposed.delay=0.001",
@@ -286,27 +283,16 @@ def plant_vs_mujoco(robot: rtdic.Robot, repeats: int, steps: int) -> dict:
     q0 = robot.q_neutral + rng.uniform(-0.1, 0.1, robot.nv)
     v0 = rng.uniform(-0.2, 0.2, robot.nv)
     tau = pin.computeGeneralizedGravity(robot.model, robot.data, q0)
-    # rtdic no longer has a standalone plant kernel: time the compiled closed loop with a
-    # zero-torque controller at control period = plant dt (one RK4 step per sample), so the
-    # figure is one plant step *including* the loop's per-sample overhead.
+    # the plant alone: the closed loop's stages and integrator, compiled (rtdic.sim.advance)
     task = robot.task
     plant = Plant(robot, PlantSettings(dt=DT, integrator="rk4", backend="compiled"),
                   NoContact(task.dim), Disturbance("none", task.dim))
-    placement = robot.placement(q0)
-    x0 = placement.translation[list(task.axes)]
-    traj = TaskTrajectory(task, Constant(np.array(x0, float)),
-                          placement.rotation.copy() if task.orientation else None)
-    impedance = TargetImpedance.create(1.0, 35.0, 60.0, task.dim)
-    ctrl = _ZeroTorque(robot.nv, DT)
-    T_run = steps * DT
+    advance(plant, q0, v0, tau, 10)  # compile or load the kernel
 
     def rtdic_steps():
-        log = simulate(plant, ctrl, traj, impedance, T_run, q0, v0)
-        rtdic_steps.log = log
+        advance(plant, q0, v0, tau, steps)
 
     rt = median_of(rtdic_steps, repeats) / steps * 1e6
-    if rtdic_steps.log.diverged:
-        raise RuntimeError(f"zero-torque plant run diverged: {rtdic_steps.log.reason}")
     mj, notes = load_mujoco(robot)
     dd = mujoco.MjData(mj)
 
@@ -331,24 +317,6 @@ def plant_vs_mujoco(robot: rtdic.Robot, repeats: int, steps: int) -> dict:
     floor = median_of(lambda: [pinocchio_step() for _ in range(n_floor)], repeats) / n_floor * 1e6
     return {"joints": robot.nv, "rtdic_us": rt, "mujoco_us": mu, "pinocchio_floor_us": floor,
             "rtdic_over_mujoco": rt / mu, "qdd_rel_diff": qdd_diff, "mujoco_notes": notes}
-
-
-class _ZeroTorque:
-    """A controller that commands zero torque (to time the plant inside the loop)."""
-
-    name = "zero"
-    signals: dict = {}
-    backend = BackendChoice("auto", "compiled", "n/a")
-
-    def __init__(self, nv: int, period: float):
-        self.period = period
-        self._tau = np.zeros(nv)
-
-    def reset(self, q, v) -> None:
-        pass
-
-    def step(self, t, q, v, f_e, ref) -> np.ndarray:
-        return self._tau
 
 
 def joint_scaling(repeats: int, steps: int, n_states: int) -> list[dict]:
@@ -510,7 +478,7 @@ def targets(res: dict) -> list[dict]:
          TARGETS["rtf_panda"]),
     ]
     for row in res["joint_scaling"]:
-        rows.append((f"plant step incl. loop overhead / MuJoCo step, {row['robot']}",
+        rows.append((f"plant step / MuJoCo step, {row['robot']}",
                      row["rtdic_over_mujoco"],
                      "<=", TARGETS["plant_over_mujoco"]))
     rows.append(("marginal peak memory per sample / log bytes per sample (longest two runs)",
@@ -531,7 +499,7 @@ def print_tables(res: dict) -> None:
           f"{mach['load_average']}, at end {res['load_average_end']}; "
           f"{'--quick' if res['quick'] else 'full'} run\n")
     print("| robot | proposed step median / p99 [µs] | Pinocchio floor [µs] | step/floor "
-          "| cartesian_model median / p99 [µs] | its Pinocchio calls [µs] | NumPy reference [µs] |")
+          "| cartesian_model median / p99 [µs] | its Pinocchio calls [µs] | python backend [µs] |")
     print("|---|---|---|---|---|---|---|")
     for name, r in res["controller_step"].items():
         print(f"| {name} ({r['robot']}) | {r['step']['median_us']:.1f} / {r['step']['p99_us']:.1f}"
@@ -539,11 +507,7 @@ def print_tables(res: dict) -> None:
               f" | {r['cartesian_model']['median_us']:.1f} / {r['cartesian_model']['p99_us']:.1f}"
               f" | {r['cartesian_floor']['median_us']:.1f}"
               f" | {r['cartesian_reference_numpy']['median_us']:.0f} |")
-    print("\nplant step: rtdic has no standalone plant kernel any more, so its column is the "
-          "compiled closed loop with a zero-torque controller at control period = plant dt "
-          "(per sample: one RK4 step incl. loop overhead); MuJoCo and the Pinocchio floor are "
-          "timed as before")
-    print("\n| robot | joints | plant RK4 step incl. loop overhead, rtdic [µs] "
+    print("\n| robot | joints | plant RK4 step, rtdic [µs] "
           "| MuJoCo mj_step RK4 [µs] | rtdic/MuJoCo "
           "| Pinocchio floor, 4×(J + aba) [µs] | proposed step median [µs] | q̈ rtdic vs MuJoCo |")
     print("|---|---|---|---|---|---|---|---|")

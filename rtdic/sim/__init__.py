@@ -13,10 +13,10 @@ The simulator never imports the experiments (I/O) layer.
 """
 
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
-from rtdic.sim.loop import LOG_FIELDS, REDUNDANT_LOG_FIELDS, RunLog, simulate
+from rtdic.sim.loop import LOG_FIELDS, REDUNDANT_LOG_FIELDS, RunLog, advance, simulate
 from rtdic.sim.plant import INTEGRATORS, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, TaskTrajectory
 
 __all__ = ["INTEGRATORS", "LOG_FIELDS", "REDUNDANT_LOG_FIELDS", "Constant", "Cosine",
            "Disturbance", "Environment", "NoContact", "Plant", "PlantSettings", "PlaneWall",
-           "RunLog", "SpringWall", "TaskTrajectory", "simulate"]
+           "RunLog", "SpringWall", "TaskTrajectory", "advance", "simulate"]

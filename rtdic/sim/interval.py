@@ -339,3 +339,24 @@ def integrate_step(eng: Any, integrator: int, dt: float, q: np.ndarray, v: np.nd
             dq[j] = dt * v[j]
             v[j] = v[j] + dt * a[0, j]
     integrate(eng, q, dq, q)
+
+
+def plant_steps(q: np.ndarray, v: np.ndarray, tau: np.ndarray, W: np.ndarray, iw: np.ndarray,
+                G: np.ndarray, engine: Any, EW: np.ndarray, EI: np.ndarray) -> None:
+    """The plant alone: ``iw[I_NSUB]`` steps with ``τ`` held, ``(q, v)`` advanced in place.
+
+    The stages and the integrator of :func:`interval`, with the exogenous inputs of row 0 of
+    ``G`` (:func:`rtdic.sim.loop.advance`).
+    """
+    eng = open_engine(engine, EW, EI)
+    lv = loop_views(W, iw)
+    q, v, tau, G = borrowed(q), borrowed(v), borrowed(tau), borrowed(G)
+    dt, integrator = lv.scal[1], iw[I_INTEGRATOR]
+    n_stages = 4 if integrator == 0 else 1
+    for step in range(iw[I_NSUB]):
+        for stage in range(n_stages):
+            qs, vs, half = stage_state(eng, stage, dt, q, v, lv.q_stage, lv.v_stage, lv.a_stage,
+                                       lv.dq)
+            stage_acceleration(eng, lv.contact, lv.p, lv.R, lv.vel, lv.scratch, lv.wrench, qs,
+                               vs, tau, G, 0, 2 * step + half, lv.a_stage[stage])
+        integrate_step(eng, integrator, dt, q, v, lv.v_stage, lv.a_stage, lv.dq)

@@ -44,12 +44,14 @@ from rtdic.sim.interval import (
     interval,
     loop_sizes,
     loop_views,
+    plant_steps,
 )
 from rtdic.sim.plant import Plant
 from rtdic.sim.trajectory import TaskTrajectory
 
 _INTERVAL = kernel(interval)
 _IDEAL_CHUNK = kernel(ideal_chunk)
+_PLANT_STEPS = kernel(plant_steps)
 
 #: Samples whose reference, wall, disturbance and ideal response are computed at once.
 CHUNK = 1024
@@ -177,7 +179,7 @@ def simulate(
     return RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)
 
 
-def _pack(plant: Plant, impedance: TargetImpedance, trajectory: TaskTrajectory,
+def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
           q0: np.ndarray, T: float, n_samples: int, n_sub: int, log_off: np.ndarray,
           log_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The loop's buffers ``W``, ``iw``, filled through :func:`loop_views`."""
@@ -199,7 +201,7 @@ def _pack(plant: Plant, impedance: TargetImpedance, trajectory: TaskTrajectory,
     W[3 * p + 3 : 3 * p + 5] = c.plane_stiffness, c.plane_damping
     lv.scal[:] = T, settings.dt, settings.max_torque, settings.max_velocity
     lv.kp[:], lv.kd[:], lv.inv_mm[:] = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
-    lv.R_d[:] = np.eye(3) if trajectory.rotation is None else trajectory.rotation
+    lv.R_d[:] = np.eye(3) if rotation is None else rotation
     lv.q0[:] = q0
     return W, iw
 
@@ -276,7 +278,8 @@ def _run(
         log_off[f], log_w[f] = o, sizes[key]
         arrays[key] = LOG[o : o + n_samples * sizes[key]].reshape(n_samples, *shape)
         o += n_samples * sizes[key]
-    W, iw = _pack(plant, impedance, trajectory, q0, T, n_samples, n_sub, log_off, log_w)
+    W, iw = _pack(plant, impedance, trajectory.rotation, q0, T, n_samples, n_sub, log_off,
+                  log_w)
     engine, EW, EI = plant.engine_buffers()
     compiled = plant.backend.used == "compiled"
     run_interval = _INTERVAL.dispatcher if compiled else _INTERVAL.py_func
@@ -336,6 +339,37 @@ def _run(
     if diverged:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
     return arrays, diverged, reason
+
+
+def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,
+            t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The plant alone: ``n`` steps of ``plant.settings.dt`` from time ``t`` with ``τ`` held.
+
+    The closed loop's own stages and integrator (:func:`rtdic.sim.interval.plant_steps`), on
+    the plant's backend, with the wall and the disturbance on the half-step grid.
+
+    Returns:
+        The new ``(q, v)``.
+    """
+    robot, task, dt = plant.robot, plant.robot.task, plant.settings.dt
+    m, p = task.dim, task.n_position
+    q = np.array(q, dtype=float)
+    v, tau = np.array(v, dtype=float), np.ascontiguousarray(tau, dtype=float)
+    robot.check_state(q, v)
+    no_log = np.full(len(FIELDS), -1, dtype=np.int64)
+    W, iw = _pack(plant, TargetImpedance.create(1.0, 1.0, 1.0, m), None, q, dt, 1, int(n),
+                  no_log, np.zeros(len(FIELDS), dtype=np.int64))
+    ts = t + 0.5 * dt * np.arange(2 * int(n) + 1)
+    G = np.zeros((6, 1, ts.size, m))
+    loc = plant.environment.location
+    if loc is not None:
+        xe, xe_dot, _ = loc.sample_many(ts)
+        G[0, 0, :, :p], G[1, 0, :, :p] = xe, xe_dot
+    G[2, 0] = plant.disturbance.many(ts)
+    engine, EW, EI = plant.engine_buffers()
+    steps = _PLANT_STEPS.dispatcher if plant.backend.used == "compiled" else _PLANT_STEPS.py_func
+    steps(q, v, tau, W, iw, G, engine, EW, EI)
+    return q, v
 
 
 def _torque(tau: object, nv: int) -> np.ndarray:
