@@ -43,8 +43,9 @@ def _compile_steps(config: str, overrides: list[str], names: list[str]) -> None:
     os.environ[QUIET_ENV] = "1"
     exp = load_experiment(config, overrides)
     m = exp.robot.task.dim
-    ref0 = exp.trajectory.sample(0.0)
-    ref = Reference(*(np.array(a, dtype=float) for a in ref0[:3]), exp.trajectory.rotation)
+    r = exp.trajectory.sample(0.0)
+    ref = Reference(np.array(r.x, dtype=float), np.array(r.xdot, dtype=float),
+                    np.array(r.xddot, dtype=float), exp.trajectory.rotation)
     for name in names:
         ctrl = exp.controllers[name]
         ctrl.reset(exp.q0.copy(), exp.v0.copy())

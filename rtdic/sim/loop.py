@@ -274,8 +274,8 @@ def _run(
     arrays: dict[str, np.ndarray] = {}
     o = 0
     for key, shape in shapes.items():
-        f = FIELDS.index(key)
-        log_off[f], log_w[f] = o, sizes[key]
+        fi = FIELDS.index(key)
+        log_off[fi], log_w[fi] = o, sizes[key]
         arrays[key] = LOG[o : o + n_samples * sizes[key]].reshape(n_samples, *shape)
         o += n_samples * sizes[key]
     W, iw = _pack(plant, impedance, trajectory.rotation, q0, T, n_samples, n_sub, log_off,
