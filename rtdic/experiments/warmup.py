@@ -1,4 +1,4 @@
-"""Compiling the controllers' kernels in a second process while the first compiles the loop.
+"""Compiling the controllers' and the ideal response's kernels in a second process.
 
 The first run of an experiment after an install or an edit compiles the closed-loop kernel
 (the biggest) and each controller type's step. Compiled one after the other that takes longer
@@ -20,6 +20,7 @@ import numpy as np
 from rtdic.experiments.experiment import load_experiment
 from rtdic.jit.compile import QUIET_ENV, is_warm
 from rtdic.model.task_space import Reference
+from rtdic.sim.loop import IDEAL_CHUNK
 
 
 def start(config: str | os.PathLike[str], overrides: Sequence[str],
@@ -50,3 +51,6 @@ def _compile_steps(config: str, overrides: list[str], names: list[str]) -> None:
         ctrl = exp.controllers[name]
         ctrl.reset(exp.q0.copy(), exp.v0.copy())
         ctrl.step(0.0, exp.q0.copy(), exp.v0.copy(), np.zeros(m), ref)
+    # the ideal response's kernel: its arguments' types do not depend on the robot
+    IDEAL_CHUNK.precompile(0, 1, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(1),
+                           np.zeros((1, 1, 1, 1)))

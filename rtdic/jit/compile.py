@@ -144,6 +144,12 @@ class Kernel:
         """Run the compiled function (compiling or loading it on the first call)."""
         return self.dispatcher(*args)
 
+    def precompile(self, *examples: Any) -> None:
+        """Compile (or load) the specialisation for arguments of the types of ``examples``."""
+        import numba
+
+        self.dispatcher.compile(tuple(numba.typeof(a) for a in examples))
+
     def __repr__(self) -> str:
         return f"Kernel({self.name})"
 

@@ -50,7 +50,8 @@ from rtdic.sim.plant import Plant
 from rtdic.sim.trajectory import TaskTrajectory
 
 _INTERVAL = kernel(interval)
-_IDEAL_CHUNK = kernel(ideal_chunk)
+#: The ideal response kernel (public: the background warm-up compiles it too).
+IDEAL_CHUNK = kernel(ideal_chunk)
 _PLANT_STEPS = kernel(plant_steps)
 
 #: Samples whose reference, wall, disturbance and ideal response are computed at once.
@@ -283,7 +284,7 @@ def _run(
     engine, EW, EI = plant.engine_buffers()
     compiled = plant.backend.used == "compiled"
     run_interval = _INTERVAL.dispatcher if compiled else _INTERVAL.py_func
-    run_ideal = _IDEAL_CHUNK.dispatcher if compiled else _IDEAL_CHUNK.py_func
+    run_ideal = IDEAL_CHUNK.dispatcher if compiled else IDEAL_CHUNK.py_func
     Q, V, FM, XD = arrays["q"], arrays["v"], arrays["F_e_measured"], arrays["x_d"]
     Q[0], V[0] = q0, v0
     dummy = np.zeros(max(m, nv))
