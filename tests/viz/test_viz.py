@@ -47,7 +47,7 @@ controllers: [{name: imp, type: impedance, period: 0.002}]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PROFILE_PREFIX = "rtdic-viz-test-"
 WIDTH, HEIGHT = 800, 600
-BROWSER_TIMEOUT_S = 150
+BROWSER_TIMEOUT_S = 45  # a good screenshot takes ~6 s; a hung one is killed and retried
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
 
@@ -368,11 +368,11 @@ def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
 
 
 # ----------------------------------------------------------------------------- browser
-def _screenshot(html: Path, png: Path, attempts: int = 2) -> None:
+def _screenshot(html: Path, png: Path, attempts: int = 4) -> None:
     """Render ``html`` in headless Chromium and save a screenshot (its process group killed).
 
     Headless Chromium with a virtual-time budget occasionally hangs on a loaded machine; a hung
-    attempt is killed and retried once in a fresh profile before the test fails.
+    attempt is killed after 45 s and retried (four attempts) in a fresh profile.
     """
     for attempt in range(attempts):
         try:
