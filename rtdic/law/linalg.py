@@ -28,39 +28,22 @@ def gram_solve(J6: np.ndarray, rows: np.ndarray, b: np.ndarray, out: np.ndarray)
     task Jacobian), so that the NaN torques stop the run.
     """
     m, n = rows.shape[0], b.shape[0]
-    L = np.zeros((m, m))
-    rhs = np.empty(m)
+    gram, rhs = np.empty((m, m)), np.empty(m)
     for i in range(m):
         acc = 0.0
         for j in range(n):
             acc += J6[rows[i], j] * b[j]
         rhs[i] = acc
-    for i in range(m):  # L Lᵀ = J Jᵀ, row by row
-        for k in range(i + 1):
-            s = 0.0
+        for k in range(m):
+            acc = 0.0
             for j in range(n):
-                s += J6[rows[i], j] * J6[rows[k], j]
-            for c in range(k):
-                s -= L[i, c] * L[k, c]
-            if i == k:
-                if not s > 0.0:
-                    for r in range(m):
-                        out[r] = math.nan
-                    return False
-                L[i, i] = math.sqrt(s)
-            else:
-                L[i, k] = s / L[k, k]
-    for i in range(m):  # forward, then back substitution
-        s = rhs[i]
-        for c in range(i):
-            s -= L[i, c] * out[c]
-        out[i] = s / L[i, i]
-    for i in range(m - 1, -1, -1):
-        s = out[i]
-        for c in range(i + 1, m):
-            s -= L[c, i] * out[c]
-        out[i] = s / L[i, i]
-    return True
+                acc += J6[rows[i], j] * J6[rows[k], j]
+            gram[i, k] = acc
+    if spd_solve(gram, rhs, out):
+        return True
+    for r in range(m):
+        out[r] = math.nan
+    return False
 
 
 def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
