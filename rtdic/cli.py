@@ -82,6 +82,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from rtdic.experiments import warmup
     from rtdic.experiments.experiment import load_experiment
+    from rtdic.experiments.runfolder import prepare_output
     from rtdic.jit.compile import mark_warm
 
     exp = load_experiment(args.config, args.set or ())
@@ -89,6 +90,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in exp.controllers]
     if unknown:
         raise RtdicError(f"unknown controller(s) {unknown}; the file has {list(exp.controllers)}")
+    out = Path(args.out) if args.out else Path("runs") / exp.name
+    prepare_output(out)  # before the simulation: a bad --out fails now, not after it
     # first run after an install or an edit: the controllers' kernels compile in a second
     # process while this one compiles the closed loop
     warming = warmup.start(args.config, args.set or (), names)
@@ -99,7 +102,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if warming is not None:
         warming.join(timeout=60)
     mark_warm()
-    out = Path(args.out) if args.out else Path("runs") / exp.name
     results.save(out, figures=not args.no_plots, tde_check=tde)
     summary = json.loads((out / "summary.json").read_text())
     print(f"run folder: {out}")

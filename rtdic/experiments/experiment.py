@@ -30,6 +30,7 @@ from rtdic.experiments.config import (
 )
 from rtdic.experiments.keys import PLANT_KEYS, ROBOT_KEYS, TOP_KEYS
 from rtdic.experiments.results import Results
+from rtdic.experiments.runfolder import check_name
 from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
 from rtdic.model.ik import solve_ik, task_velocity_to_joint
 from rtdic.model.robot import Robot
@@ -134,7 +135,7 @@ def load_experiment(path: str | os.PathLike[str], overrides: Sequence[str] = ())
 def build_experiment(ef: ExperimentFile) -> Experiment:
     """Build an :class:`Experiment` from a parsed document."""
     top = Section(ef.doc, "", TOP_KEYS)
-    name = top.string("name", ef.path.stem)
+    name = check_name("name", top.string("name", ef.path.stem))
     top.string("description", "")
     duration = top.number("duration", positive=True)
 

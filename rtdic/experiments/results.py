@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,6 +21,7 @@ import numpy as np
 
 from rtdic.errors import RtdicError
 from rtdic.experiments.plots import save_figures
+from rtdic.experiments.runfolder import replace_file, write_atomically
 from rtdic.experiments.summary import ControllerSummary, RunSummary
 from rtdic.sim.loop import RunLog
 
@@ -88,24 +91,33 @@ class Results:
         self, out_dir: str | os.PathLike[str], *, figures: bool = True,
         tde_check: dict[str, Any] | None = None,
     ) -> Path:
-        """Write the run folder; returns its path."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        """Write the run folder atomically (:mod:`rtdic.experiments.runfolder`); its path.
+
+        A folder holding an earlier run is replaced whole; a folder of other files is refused.
+        """
         summary = self.summary(tde_check)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        for name, log in self.logs.items():
-            d = out / name
-            d.mkdir(exist_ok=True)
-            np.savez_compressed(d / "log.npz", **log.arrays)  # type: ignore[arg-type]
-        if figures:
-            env = self.experiment.plant.environment
-            save_figures(
-                self.logs, out, axis_names=summary["task_axes"],
-                n_position=summary["n_position"], steady_from=self.experiment.steady_from,
-                has_wall=getattr(env, "location", None) is not None,
-                title=self.experiment.name,
-            )
-        return out
+
+        def write(folder: Path) -> None:
+            for name, log in self.logs.items():
+                (folder / name).mkdir()
+                replace_file(folder / name / "log.npz", partial(_savez, arrays=log.arrays))
+            if figures:
+                env = self.experiment.plant.environment
+                save_figures(
+                    self.logs, folder, axis_names=summary["task_axes"],
+                    n_position=summary["n_position"], steady_from=self.experiment.steady_from,
+                    has_wall=getattr(env, "location", None) is not None,
+                    title=self.experiment.name,
+                )
+            replace_file(folder / "summary.json",  # last: its presence means complete
+                         lambda f: f.write_text(json.dumps(summary, indent=2) + "\n"))
+
+        return write_atomically(Path(out_dir), write)
+
+
+def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -133,12 +145,18 @@ def load_run(path: str | os.PathLike[str]) -> RunFolder:
     sfile = p / "summary.json"
     if not sfile.is_file():
         raise RtdicError(f"{p} is not a run folder (no summary.json)")
-    summary = json.loads(sfile.read_text())
+    try:
+        summary = json.loads(sfile.read_text())
+    except (OSError, ValueError) as e:
+        raise RtdicError(f"{sfile} cannot be read: {e}") from e
     logs = {}
     for name in summary.get("controllers", {}):
         f = p / name / "log.npz"
         if not f.is_file():
-            raise RtdicError(f"{f} is missing")
-        with np.load(f) as data:
-            logs[name] = {k: data[k] for k in data.files}
+            raise RtdicError(f"{p} is an incomplete run folder: {f} is missing")
+        try:
+            with open(f, "rb") as fh, np.load(fh) as data:
+                logs[name] = {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise RtdicError(f"{p} is an incomplete run folder: {f} is damaged ({e})") from e
     return RunFolder(p, summary, logs)

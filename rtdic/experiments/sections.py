@@ -30,6 +30,7 @@ from rtdic.experiments.config import (
     Section,
     resolve_path,
 )
+from rtdic.experiments.runfolder import check_name
 from rtdic.jit import BACKENDS
 from rtdic.law.tde import ESTIMATORS
 from rtdic.model.robot import Robot
@@ -210,7 +211,7 @@ def _controller(
     )
     sec = Section(raw, where, CONTROLLER_TYPES[kind].keys)
     sec.string("type")
-    name = sec.string("name", kind)
+    name = check_name(f"{where}.name", sec.string("name", kind))
     period = sec.number("period", 0.001, positive=True)
     if plant_dt > period * (1 + 1e-9):
         raise ConfigError(
