@@ -43,17 +43,21 @@ def prepare_output(out: str | os.PathLike[str]) -> Path:
             is a non-empty folder that is not a run folder.
     """
     path = Path(out).expanduser().resolve()
-    if path.exists() and not path.is_dir():
-        raise RtdicError(f"output {path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not (path / "summary.json").is_file():
-        raise RtdicError(f"output {path} is a folder of other files, not a run folder: choose a "
-                         "new or empty folder (a run folder is replaced whole)")
     try:
+        if path.exists() and not path.is_dir():
+            raise RtdicError(f"output {path} exists and is not a folder")
+        if path.is_dir() and any(path.iterdir()) and not (path / "summary.json").is_file():
+            raise RtdicError(f"output {path} is a folder of other files, not a run folder: "
+                             "choose a new or empty folder (a run folder is replaced whole)")
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix=f".{path.name[:40]}.", dir=path.parent):
             pass
+        if not path.exists():  # the name itself (length, characters) must be creatable
+            path.mkdir()
+            path.rmdir()
     except OSError as e:
-        raise RtdicError(f"output {path} cannot be created or written: {e.strerror or e}") from e
+        shown = str(path) if len(str(path)) <= 200 else str(path)[:197] + "..."
+        raise RtdicError(f"output {shown} cannot be created or written: {e.strerror or e}") from e
     return path
 
 

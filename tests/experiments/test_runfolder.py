@@ -55,11 +55,11 @@ def test_bad_out_fails_before_the_simulation(tmp_path, capsys):
     """An --out that is a file or lies below one is an error before anything is simulated."""
     f = tmp_path / "file"
     f.write_text("x")
-    for out in (f, f / "below"):
+    for out in (f, f / "below", tmp_path / ("n" * 300)):
         sets = [a for kv in SHORT for a in ("--set", kv)]
         assert main(["run", str(CONFIG), *sets, "--out", str(out), "--quiet"]) == 2
         err = capsys.readouterr()
-        assert "exists and is not a folder" in err.err or "cannot be created" in err.err
+        assert "exists and is not a folder" in err.err or "cannot be created" in err.err, err.err
         assert "[1/3]" not in err.out
 
 
