@@ -27,10 +27,65 @@ from rtdic.errors import ConfigError
 _MISSING = object()
 
 
+#: Bounds of a document: nesting depth and anchors/aliases (an alias bomb expands them).
+MAX_DEPTH = 64
+MAX_ALIASES = 64
+MAX_SHOWN = 80  # characters of a value shown in a message
+
+
+def _show(value: object) -> str:
+    """``repr(value)``, cut to :data:`MAX_SHOWN` characters."""
+    text = repr(value)
+    return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
+
+
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that reads ``5e-4`` as a float (YAML 1.2), not a string (YAML 1.1)."""
+    """A strict SafeLoader: YAML 1.2 numbers, unique keys, bounded depth and aliases.
+
+    ``5e-4`` reads as a float and ``1:30`` as a string (YAML 1.1 reads a string and 90); a key
+    given twice, nesting deeper than :data:`MAX_DEPTH` or more than :data:`MAX_ALIASES` aliases
+    are errors.
+    """
+
+    def __init__(self, stream: str):
+        super().__init__(stream)
+        self._depth = 0
+        self._aliases = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:  # noqa: D102
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_ALIASES:
+                raise yaml.YAMLError(f"more than {MAX_ALIASES} aliases (an alias bomb?)")
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            raise yaml.YAMLError(f"nested deeper than {MAX_DEPTH} levels")
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:  # noqa: D102
+        seen: set[object] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, str | int | float | bool) and key in seen:
+                mark = key_node.start_mark
+                raise yaml.YAMLError(f"key {_show(key)} given twice (line {mark.line + 1})")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
+# YAML 1.2 core numbers: drop YAML 1.1's int and float resolvers (sexagesimal, 0b, _ ...)
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers
+            if tag not in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:int", re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"),
+    list("-+0123456789"),
+)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(
@@ -67,7 +122,7 @@ class Section:
         if data is None:
             data = {}
         if not isinstance(data, Mapping):
-            raise ConfigError(path, f"must be a mapping, got {_type_name(data)} {data!r}")
+            raise ConfigError(path, f"must be a mapping, got {_type_name(data)} {_show(data)}")
         self.data = dict(data)
         self.path = path
         self.allowed = tuple(allowed)
@@ -121,7 +176,7 @@ class Section:
         """``true`` or ``false``."""
         value = self.raw(key, default)
         if not isinstance(value, bool):
-            raise ConfigError(self._key(key), f"must be true or false, got {value!r}")
+            raise ConfigError(self._key(key), f"must be true or false, got {_show(value)}")
         return value
 
     def string(self, key: str, default: object = _MISSING, choices: Sequence[str] = ()) -> str:
@@ -133,7 +188,7 @@ class Section:
             near = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
             hint = f"; did you mean {near[0]!r}?" if near else ""
             raise ConfigError(
-                self._key(key), f"{value!r} is not one of {', '.join(choices)}{hint}"
+                self._key(key), f"{_show(value)} is not one of {', '.join(choices)}{hint}"
             )
         return value
 
@@ -170,7 +225,7 @@ def check_number(
 ) -> float:
     """Validate one real number for ``key``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(key, f"must be a number, got {_type_name(value)} {value!r}")
+        raise ConfigError(key, f"must be a number, got {_type_name(value)} {_show(value)}")
     value = float(value)
     if not math.isfinite(value):
         raise ConfigError(key, f"must be finite, got {value}")
@@ -189,9 +244,8 @@ def check_vector(
     if isinstance(value, int | float) and not isinstance(value, bool):
         return [check_number(value, key, positive=positive, nonneg=nonneg)] * n
     if not isinstance(value, list | tuple):
-        raise ConfigError(
-            key, f"must be a number or a list of {n} numbers, got {_type_name(value)} {value!r}"
-        )
+        raise ConfigError(key, f"must be a number or a list of {n} numbers, got "
+                               f"{_type_name(value)} {_show(value)}")
     if len(value) != n:
         raise ConfigError(key, f"must have {n} entries (one per {per}), got {len(value)}")
     return [
@@ -221,7 +275,7 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
     """
     for item in overrides:
         if "=" not in item:
-            raise ConfigError("--set", f"expected key.path=value, got {item!r}")
+            raise ConfigError("--set", f"expected key.path=value, got {_show(item)}")
         path, text = item.split("=", 1)
         try:
             value = load_yaml(text)
@@ -229,7 +283,7 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
             raise ConfigError("--set", f"cannot parse value of {path!r}: {e}") from e
         parts = [p for p in path.strip().split(".") if p]
         if not parts:
-            raise ConfigError("--set", f"empty key in {item!r}")
+            raise ConfigError("--set", f"empty key in {_show(item)}")
         _set_path(doc, parts, value, 0)
     return doc
 
@@ -266,7 +320,7 @@ def _list_index(node: list[Any], part: str, where: str) -> int:
         if isinstance(item, dict) and item.get("name") == part:
             return i
     names = [it.get("name") for it in node if isinstance(it, dict)]
-    raise ConfigError(where, f"no item named {part!r}; items are {names}")
+    raise ConfigError(where, f"no item named {_show(part)}; items are {names}")
 
 
 @dataclass(frozen=True)
@@ -296,11 +350,20 @@ def read_experiment_file(
     if not p.is_file():
         raise ConfigError("", f"experiment file not found: {p}")
     try:
-        doc = load_yaml(p.read_text())
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError("", f"{p}: not UTF-8 text (byte {e.start}): save it as UTF-8") from e
+    except OSError as e:
+        raise ConfigError("", f"{p}: cannot be read: {e.strerror or e}") from e
+    try:
+        doc = load_yaml(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        raise ConfigError("", f"{p}: invalid YAML{where}: {getattr(e, 'problem', e)}") from e
+        problem = getattr(e, "problem", None) or str(e)
+        raise ConfigError("", f"{p}: invalid YAML{where}: {problem[:200]}") from e
+    except RecursionError as e:  # a safety net below the depth bound
+        raise ConfigError("", f"{p}: invalid YAML: nested too deeply") from e
     if not isinstance(doc, dict):
         raise ConfigError("", f"{p}: the document must be a mapping of sections")
     doc = apply_overrides(doc, overrides)

@@ -1,0 +1,64 @@
+"""Hostile YAML ends in a typed ConfigError, quickly, with a bounded message."""
+
+import time
+from pathlib import Path
+
+import pytest
+
+from rtdic.errors import ConfigError
+from rtdic.experiments import load_experiment
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = (ROOT / "configs" / "paper_contact.yaml").read_text()
+
+
+def _load(tmp_path, text=None, data=None):
+    path = tmp_path / "exp.yaml"
+    if data is not None:
+        path.write_bytes(data)
+    else:
+        path.write_text(text)
+    return load_experiment(path)
+
+
+@pytest.mark.parametrize("data", [
+    "name: caf\xe9\n".encode("latin-1"),
+    CONFIG.encode("utf-16"),
+    bytes(range(256)),
+])
+def test_text_that_is_not_utf8_is_a_config_error(tmp_path, data):
+    """Latin-1, UTF-16 and binary files say they are not UTF-8."""
+    with pytest.raises(ConfigError, match="not UTF-8 text"):
+        _load(tmp_path, data=data)
+
+
+def test_duplicate_keys_are_refused(tmp_path):
+    """A key given twice is an error with its line (YAML would keep the last silently)."""
+    with pytest.raises(ConfigError, match=r"key 'duration' given twice \(line \d+\)"):
+        _load(tmp_path, CONFIG + "duration: 3.0\n")
+
+
+def test_sexagesimal_is_not_a_number(tmp_path):
+    """``1:30`` is a string (YAML 1.2), not 90 s (YAML 1.1)."""
+    with pytest.raises(ConfigError, match="^duration: must be a number, got str '1:30'"):
+        _load(tmp_path, CONFIG.replace("duration: 10.0", "duration: 1:30"))
+
+
+def test_deep_nesting_and_alias_bombs_fail_fast(tmp_path):
+    """10,000 nested levels and a billion-laughs alias bomb are refused in well under a second."""
+    deep = "name: " + "[" * 10000 + "]" * 10000 + "\n"
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
+    for text, message in ((deep, "nested deeper than"), (bomb, "aliases")):
+        start = time.perf_counter()
+        with pytest.raises(ConfigError, match=message) as info:
+            _load(tmp_path, text)
+        assert time.perf_counter() - start < 2.0
+        assert len(str(info.value)) < 400
+
+
+def test_messages_show_values_cut_short(tmp_path):
+    """A huge value in a wrong place is shown cut to 80 characters, not whole."""
+    with pytest.raises(ConfigError) as info:
+        _load(tmp_path, CONFIG.replace("duration: 10.0", "duration: " + "x" * 5_000_000))
+    assert len(str(info.value)) < 300 and "..." in str(info.value)
