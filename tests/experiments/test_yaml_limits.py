@@ -47,8 +47,9 @@ def test_sexagesimal_is_not_a_number(tmp_path):
 def test_deep_nesting_and_alias_bombs_fail_fast(tmp_path):
     """10,000 nested levels and a billion-laughs alias bomb are refused in well under a second."""
     deep = "name: " + "[" * 10000 + "]" * 10000 + "\n"
+    levels = zip("abcdefgh", "bcdefghi", strict=True)
     bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
-        f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
+        f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in levels)
     for text, message in ((deep, "nested deeper than"), (bomb, "aliases")):
         start = time.perf_counter()
         with pytest.raises(ConfigError, match=message) as info:
