@@ -87,6 +87,7 @@ class Controller:
         self._t0 = 0.0
         self._posture = robot.q_neutral
         self._redundant = robot.is_redundant and self.nullspace is not None
+        self._pose_task = robot.task.orientation  # a pose reference must carry a rotation
         self._perr = np.zeros(robot.nv)  # q_n ⊖ q of the last step (redundant tasks)
         self._backend = BackendChoice("python", "python", "base class")
 

@@ -109,7 +109,7 @@ class ModelBasedImpedanceController(Controller):
         Jdot6 = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
-        if ref.rotation is None and self.robot.task.orientation:
+        if ref.rotation is None and self._pose_task:
             raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
         tau = np.empty(self._vshape)
         condition = self._step_fn(

@@ -189,7 +189,7 @@ class TdeImpedanceController(Controller):
         J6 = pin.computeFrameJacobian(robot.model, data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
-        if ref.rotation is None and self.robot.task.orientation:
+        if ref.rotation is None and self._pose_task:
             raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
         tau = np.empty(self._vshape)
         self._step_fn(

@@ -58,8 +58,34 @@ class NoContact:
         return None
 
 
+class _Wall:
+    """What both walls share: their force law is :func:`~rtdic.sim.contact.wall_force`."""
+
+    params: ContactParams
+    location: PathFunction
+    dim: int
+
+    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Contact force along the position axes [N] at time ``t``."""
+        xe, xe_dot, _ = self.location.sample(t)
+        return self.force_from(x, xdot, xe, xe_dot)
+
+    def force_from(
+        self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray
+    ) -> np.ndarray:
+        """Contact force [N] for the wall (a point of the plane) at ``xe``, moving at ``xe_dot``."""
+        out = np.empty(self.dim)
+        wall_force(self.params, np.asarray(x, float), np.asarray(xdot, float),
+                   np.asarray(xe, float), np.asarray(xe_dot, float), out)
+        return out
+
+    def location_at(self, t: float) -> np.ndarray:
+        """The wall's location (a point of the plane) at ``t`` [m]."""
+        return self.location.sample(t)[0]
+
+
 @dataclass
-class SpringWall:
+class SpringWall(_Wall):
     """Axis-wise spring wall ``F_e = K_e(x_e − x) − D_e ẋ_rel`` (eq. 55's environment).
 
     Attributes:
@@ -93,27 +119,9 @@ class SpringWall:
                                     self.damping, d, bool(np.any(self.damping > 0)),
                                     bool(self.unilateral), np.zeros(3), 0.0, 0.0)
 
-    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """Contact force along the position axes [N] at time ``t``."""
-        xe, xe_dot, _ = self.location.sample(t)
-        return self.force_from(x, xdot, xe, xe_dot)
-
-    def force_from(
-        self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray
-    ) -> np.ndarray:
-        """Contact force [N] for the wall at ``xe`` moving with ``xe_dot``."""
-        out = np.empty(self.dim)
-        wall_force(self.params, np.asarray(x, float), np.asarray(xdot, float),
-                   np.asarray(xe, float), np.asarray(xe_dot, float), out)
-        return out
-
-    def location_at(self, t: float) -> np.ndarray:
-        """``x_e(t)`` [m]."""
-        return self.location.sample(t)[0]
-
 
 @dataclass
-class PlaneWall:
+class PlaneWall(_Wall):
     """A flat wall: plane through ``p_e(t)`` with outward unit normal ``n`` (3-D tasks).
 
     Attributes:
@@ -145,24 +153,6 @@ class PlaneWall:
         self.params = ContactParams(PLANE_WALL, np.arange(3), False, z, z, z, False,
                                     bool(self.unilateral), self.normal, float(self.stiffness),
                                     float(self.damping))
-
-    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """Contact force in the world [N] at time ``t``."""
-        pe, pe_dot, _ = self.location.sample(t)
-        return self.force_from(x, xdot, pe, pe_dot)
-
-    def force_from(
-        self, x: np.ndarray, xdot: np.ndarray, pe: np.ndarray, pe_dot: np.ndarray
-    ) -> np.ndarray:
-        """Contact force [N] for the plane through ``pe`` moving with ``pe_dot``."""
-        out = np.empty(3)
-        wall_force(self.params, np.asarray(x, float), np.asarray(xdot, float),
-                   np.asarray(pe, float), np.asarray(pe_dot, float), out)
-        return out
-
-    def location_at(self, t: float) -> np.ndarray:
-        """A point of the plane at ``t`` [m]."""
-        return self.location.sample(t)[0]
 
 
 Environment = NoContact | SpringWall | PlaneWall
