@@ -2,7 +2,26 @@
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Sequence
+
+MAX_SHOWN = 80
+"""Characters of a value that an error message shows (a 5 MB string is cut, not embedded)."""
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 3, 8, 8, 8
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = MAX_SHOWN
+
+
+def shown(value: object) -> str:
+    """``repr(value)`` cut to :data:`MAX_SHOWN` characters, for error messages.
+
+    The cost is bounded too: long strings and containers are abbreviated before they are
+    formatted (:mod:`reprlib`), so a 5 MB value is never rendered whole.
+    """
+    text = _REPR.repr(value)
+    return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
 
 
 class RtdicError(Exception):

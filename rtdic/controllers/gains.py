@@ -136,13 +136,18 @@ class GfteGains:
         )
 
 
+MAX_DELAY_STEPS = 100_000
+"""Largest TDE delay in periods (100 s at 1 kHz); the controller keeps this many past samples."""
+
+
 @dataclass(frozen=True)
 class Sampling:
     """Control sampling period and TDE delay.
 
     Attributes:
         period: control sampling period [s].
-        delay_steps: TDE delay ``h`` in whole periods (``h = delay_steps · period``), ≥ 1.
+        delay_steps: TDE delay ``h`` in whole periods (``h = delay_steps · period``), from 1 to
+            :data:`MAX_DELAY_STEPS`.
     """
 
     period: float
@@ -153,10 +158,11 @@ class Sampling:
                 and self.period > 0):
             raise ParameterError(f"period must be > 0 s, got {self.period!r}")
         steps = self.delay_steps
-        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        if (isinstance(steps, bool) or not isinstance(steps, int | np.integer)
+                or not 1 <= steps <= MAX_DELAY_STEPS):
             raise ParameterError(
-                f"delay_steps must be a whole number of periods >= 1, got {steps!r} "
-                "(use Sampling.create(period, delay) to give the delay in seconds)"
+                f"delay_steps must be a whole number of periods from 1 to {MAX_DELAY_STEPS}, "
+                f"got {steps!r} (use Sampling.create(period, delay) to give the delay in seconds)"
             )
 
     @classmethod
@@ -173,6 +179,11 @@ class Sampling:
         h = period if delay is None else float(delay)
         if not (np.isfinite(h) and h > 0):
             raise ParameterError(f"delay must be > 0 s, got {h}")
+        if h > MAX_DELAY_STEPS * period:
+            raise ParameterError(
+                f"delay {h:g} s is more than {MAX_DELAY_STEPS} periods of {period:g} s; the "
+                "controller keeps one past sample per period of delay"
+            )
         k = round(h / period)
         if k < 1 or abs(k * period - h) > 1e-9 * max(h, period):
             raise ParameterError(

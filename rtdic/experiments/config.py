@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from rtdic.errors import ConfigError
+from rtdic.errors import MAX_SHOWN, ConfigError, shown
 
 _MISSING = object()
 
@@ -30,13 +30,7 @@ _MISSING = object()
 #: Bounds of a document: nesting depth and anchors/aliases (an alias bomb expands them).
 MAX_DEPTH = 64
 MAX_ALIASES = 64
-MAX_SHOWN = 80  # characters of a value shown in a message
-
-
-def _show(value: object) -> str:
-    """``repr(value)``, cut to :data:`MAX_SHOWN` characters."""
-    text = repr(value)
-    return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
+_show = shown
 
 
 class _Loader(yaml.SafeLoader):
@@ -165,11 +159,18 @@ class Section:
         value = self.raw(key, default)
         return check_number(value, self._key(key), positive=positive, nonneg=nonneg)
 
-    def integer(self, key: str, default: object = _MISSING) -> int:
-        """An integer."""
+    def integer(
+        self, key: str, default: object = _MISSING, *, minimum: int | None = None,
+        maximum: int | None = None,
+    ) -> int:
+        """An integer, optionally within ``[minimum, maximum]``."""
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(self._key(key), f"must be an integer, got {_type_name(value)}")
+        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+            low = "" if minimum is None else f"from {minimum} "
+            high = "" if maximum is None else f"to {maximum}"
+            raise ConfigError(self._key(key), f"must be an integer {low}{high}, got {_show(value)}")
         return value
 
     def boolean(self, key: str, default: object = _MISSING) -> bool:
@@ -254,13 +255,22 @@ def check_vector(
     ]
 
 
-def resolve_path(value: str, base: Path, key: str) -> Path:
-    """A path relative to the config file's folder; must exist."""
+def resolve_path(value: object, base: Path, key: str, *, folder: bool = False) -> Path:
+    """A path relative to the config file's folder; must exist (as a folder if ``folder``)."""
+    if not isinstance(value, str) or not value or "\0" in value:
+        raise ConfigError(key, f"must be a path (a non-empty string), got {_show(value)}")
     p = Path(os.path.expanduser(value))
     if not p.is_absolute():
         p = (base / p).resolve()
-    if not p.exists():
-        raise ConfigError(key, f"file not found: {p}")
+    text = str(p) if len(str(p)) <= 4 * MAX_SHOWN else _show(str(p))
+    try:
+        exists, is_dir = p.exists(), p.is_dir()
+    except OSError as e:  # a name too long for the file system
+        raise ConfigError(key, f"not a usable path ({e.strerror}): {text}") from None
+    if not exists:
+        raise ConfigError(key, f"{'folder' if folder else 'file'} not found: {text}")
+    if folder and not is_dir:
+        raise ConfigError(key, f"is not a folder: {text}")
     return p
 
 

@@ -36,7 +36,7 @@ from rtdic.law.tde import ESTIMATORS
 from rtdic.model.robot import Robot
 from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
-from rtdic.sim.plant import INTEGRATORS, Plant, PlantSettings
+from rtdic.sim.plant import INTEGRATORS, MAX_SEED, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
 
 
@@ -59,11 +59,19 @@ def _robot(sec: Section, base: Path) -> Robot:
             if dirs is not None:
                 if not isinstance(dirs, list):
                     raise ConfigError(f"{sec.path}.package_dirs", "must be a list of folders")
-                package_dirs = [str(resolve_path(d, base, f"{sec.path}.package_dirs"))
-                                for d in dirs]
+                package_dirs = [
+                    str(resolve_path(d, base, f"{sec.path}.package_dirs[{i}]", folder=True))
+                    for i, d in enumerate(dirs)
+                ]
             return Robot.from_urdf(
                 path, sec.string("ee_frame"), task, gravity=gravity, package_dirs=package_dirs,
                 lock_joints=lock or (), cond_limit=cond_limit,
+            )
+        if sec.has("package_dirs"):
+            raise ConfigError(
+                f"{sec.path}.package_dirs",
+                "applies to 'urdf' robots only; an example robot's meshes resolve from "
+                "example-robot-data's own folder",
             )
         ee = sec.raw("ee_frame", None)
         if ee is not None and not isinstance(ee, str):
@@ -162,7 +170,7 @@ def _plant(
         dt=sec.number("dt", 0.0005, positive=True),
         integrator=sec.string("integrator", "rk4", INTEGRATORS),
         force_noise_std=sec.number("force_noise_std", 0.0, nonneg=True),
-        seed=sec.integer("seed", 0),
+        seed=sec.integer("seed", 0, minimum=0, maximum=MAX_SEED),
         max_velocity=sec.number("max_velocity", 1e3, positive=True),
         max_torque=sec.number("max_torque", 1e6, positive=True),
         backend=sec.string("backend", "auto", BACKENDS),  # type: ignore[arg-type]

@@ -58,6 +58,16 @@ EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
     "ur5_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
     "kinova": ExampleDefaults("j2s6s200_end_effector"),
     "z1": ExampleDefaults("gripperStator", ("jointGripper",)),
+    # grippers whose fingers are <mimic> joints: locked, since rtdic does not model the coupling
+    "baxter": ExampleDefaults(None, tuple(
+        f"{side}_gripper_{finger}_finger_joint" for side in "lr" for finger in "lr"
+    )),
+    "tiago_pro": ExampleDefaults(None, tuple(
+        f"gripper_{side}_{finger}_joint" for side in ("left", "right") for finger in (
+            "finger", "inner_finger_left", "fingertip_left", "inner_finger_right",
+            "outer_finger_right", "fingertip_right",
+        )
+    )),
     "bravo7_gripper": ExampleDefaults(
         "grasping_poing", ("bravo_finger1_joint", "bravo_finger2_joint")  # sic, upstream name
     ),

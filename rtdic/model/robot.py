@@ -28,6 +28,7 @@ from rtdic.model.examples import (
 )
 from rtdic.model.task_space import TaskSpace, TaskSpec
 from rtdic.model.urdf_check import validate_urdf_string
+from rtdic.model.urdf_text import read_urdf
 
 
 class TaskKinematics(NamedTuple):
@@ -142,14 +143,7 @@ class Robot:
             cond_limit: see :class:`Robot`.
         """
         path = Path(path)
-        if not path.exists():
-            raise UrdfError(str(path), "file not found")
-        if not path.is_file():
-            raise UrdfError(str(path), "not a file")
-        try:
-            xml = path.read_text()
-        except (OSError, UnicodeDecodeError) as e:
-            raise UrdfError(str(path), f"cannot be read: {e}") from e
+        xml = read_urdf(path)
         source = _Source(
             urdf_xml=xml,
             path=str(path),
@@ -171,7 +165,7 @@ class Robot:
         cond_limit: float = 1e8,
     ) -> Robot:
         """Build a robot from URDF text (used for plants rebuilt from an edited URDF)."""
-        validate_urdf_string(source.urdf_xml, source.path)
+        validate_urdf_string(source.urdf_xml, source.path, locked=source.locked_joints)
         full = _build_model(source.urdf_xml, source.path)
         if gravity is not None:
             g = np.asarray(gravity, dtype=float)
@@ -257,7 +251,7 @@ class Robot:
             if defaults.fixed_base:  # drop the loader's free-flyer coordinates
                 q_reference = q_reference[7:]
         source = _Source(
-            urdf_xml=Path(df_path).read_text(),
+            urdf_xml=read_urdf(df_path),
             path=os.path.normpath(df_path),
             package_dirs=[os.path.normpath(os.path.join(model_path, "../.."))],
             locked_joints=tuple(defaults.lock_joints if lock_joints is None else lock_joints),

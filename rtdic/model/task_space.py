@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from rtdic.errors import TaskSpaceError
+from rtdic.errors import TaskSpaceError, shown
 
 AXIS_NAMES = ("x", "y", "z")
 ORIENTATION_NAMES = ("rx", "ry", "rz")
@@ -74,6 +74,11 @@ class TaskSpace:
             raise TaskSpaceError(
                 f"unknown task {spec!r}: use 'position', 'pose' or a list of axes from "
                 f"{list(AXIS_NAMES)}"
+            )
+        if not isinstance(spec, list | tuple):
+            raise TaskSpaceError(
+                f"task must be 'position', 'pose' or a list of axes from {list(AXIS_NAMES)}, "
+                f"got {type(spec).__name__} {shown(spec)}"
             )
         names = list(spec)
         if not names:

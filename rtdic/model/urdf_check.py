@@ -9,6 +9,10 @@ links of a cycle silently vanish). :func:`validate_urdf` reports all of these as
 
 The checks mirror urdfdom where urdfdom is right, and go further only on physics:
 
+* size: at most :data:`MAX_URDF_BYTES` bytes and :data:`MAX_URDF_LINKS` links (Pinocchio's
+  parser recurses once per link and crashes the interpreter on chains of a few thousand);
+* encoding: a byte-order mark or the XML declaration's ``encoding`` is honoured, else UTF-8;
+  bytes that do not decode are an error naming their offset (:func:`decode_urdf`);
 * structure: well-formed XML with a named ``<robot>`` root and at least one ``<link>``; every link
   and joint named, names unique; joint ``type`` one of :data:`JOINT_TYPES`; ``<parent link>`` and
   ``<child link>`` present and naming defined links;
@@ -18,8 +22,13 @@ The checks mirror urdfdom where urdfdom is right, and go further only on physics
   ``effort`` and ``velocity``; ``lower``/``upper`` are optional (default 0), and ``lower > upper``
   is accepted as Pinocchio does; ``effort`` and ``velocity`` must not be negative (Pinocchio
   rejects a negative effort with an obscure message);
-* the axis of a moving joint is not the zero vector (Pinocchio would build a joint that moves
-  nothing);
+* the axis of a moving joint is not (nearly) the zero vector: its length is at least
+  :data:`MIN_AXIS_NORM` (Pinocchio would build a joint that moves nothing);
+* no ``floating`` joint anywhere: rtdic models fixed-base arms (a floating joint in the middle of
+  a chain is an unactuated 6-DoF body);
+* ``<mimic>``: the joint it names exists; a moving joint that mimics another is accepted only
+  when both are locked (``lock_joints``, e.g. the Panda's fingers), since rtdic's plant and
+  controllers would otherwise treat it as an independent joint; a mimic on a fixed joint is inert;
 * tree: no link has two parents; exactly one root link; every link is reachable from it (no
   cycle);
 * inertia: ``<mass value>`` and all six ``<inertia>`` attributes present as numbers; and, unless
@@ -37,17 +46,25 @@ Two allowances exist because real robots need them (see the tests for the list):
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 
 import numpy as np
 
-from rtdic.errors import DimensionError, UrdfError
+from rtdic.errors import DimensionError, UrdfError, shown
+from rtdic.model.urdf_text import MAX_URDF_BYTES, decode_urdf, read_urdf, too_large
 
 JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed", "floating", "planar"})
 """The joint types urdfdom (hence Pinocchio) knows; names are case-sensitive."""
+
+MAX_URDF_LINKS = 1000
+"""Most links a URDF may have; Pinocchio's parser crashes on chains of ~4,000."""
+
+MIN_AXIS_NORM = 1e-6
+"""Shortest joint axis accepted (URDF axes are unit vectors, normalised by the parser)."""
 
 INERTIA_RTOL = 1e-3
 """Relative tolerance of the inertia checks, as a fraction of the largest principal moment."""
@@ -72,35 +89,32 @@ def validate_urdf(path: str | os.PathLike[str], *, physics: bool = True) -> None
         UrdfError: the file is missing, is not a regular file, cannot be read, or fails one of the
             checks listed in the module docstring; the message names the link or joint.
     """
-    path_str = os.fspath(path)
-    if not os.path.exists(path_str):
-        raise UrdfError(path_str, "no such file")
-    if not os.path.isfile(path_str):
-        raise UrdfError(path_str, "not a regular file (a directory?); expected a .urdf file")
-    try:
-        with open(path_str, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise UrdfError(path_str, f"cannot read the file: {e.strerror or e}") from e
-    # Bytes, so that the parser honours the encoding declared in the XML prolog.
-    validate_urdf_string(data, path_str, physics=physics)
+    validate_urdf_string(read_urdf(path), os.fspath(path), physics=physics)
 
 
 def validate_urdf_string(
-    xml: str | bytes, path_for_messages: str = "<string>", *, physics: bool = True
+    xml: str | bytes, path_for_messages: str = "<string>", *, physics: bool = True,
+    locked: Collection[str] | None = None,
 ) -> None:
     """Check URDF text; see the module docstring for the list of checks.
 
     Args:
-        xml: the URDF document.
+        xml: the URDF document (bytes are decoded with :func:`decode_urdf`).
         path_for_messages: the name error messages give the document (its file, if any).
         physics: also check masses and inertia tensors, as in :func:`validate_urdf`.
+        locked: the joints that will be locked; with it, a moving ``<mimic>`` joint must be
+            locked together with the joint it follows. ``None`` skips that check (a URDF read
+            before its locked joints are known).
 
     Raises:
         UrdfError: the first problem found, with a message that names the link or joint.
     """
+    if isinstance(xml, bytes):
+        xml = decode_urdf(xml, path_for_messages)
+    elif len(xml) > MAX_URDF_BYTES:
+        raise UrdfError(path_for_messages, too_large(len(xml)))
     root = parse_urdf_xml(xml, path_for_messages)
-    _Checker(root, path_for_messages, physics=physics).run()
+    _Checker(root, path_for_messages, physics=physics, locked=locked).run()
 
 
 def parse_urdf_xml(xml: str | bytes, path_for_messages: str = "<string>") -> ET.Element:
@@ -202,10 +216,13 @@ def _child(element: ET.Element, tag: str) -> ET.Element | None:
 class _Checker:
     """One pass over a parsed URDF; raises at the first problem."""
 
-    def __init__(self, root: ET.Element, path: str, *, physics: bool):
+    def __init__(
+        self, root: ET.Element, path: str, *, physics: bool, locked: Collection[str] | None
+    ):
         self.root = root
         self.path = path
         self.physics = physics
+        self.locked = locked
 
     def fail(self, reason: str) -> UrdfError:
         return UrdfError(self.path, reason)
@@ -234,6 +251,11 @@ class _Checker:
         joints = self.check_names("joint")
         if not links:
             raise self.fail("the robot has no <link>")
+        if len(links) > MAX_URDF_LINKS:
+            raise self.fail(
+                f"has {len(links)} links; rtdic accepts at most {MAX_URDF_LINKS} (Pinocchio's "
+                "parser recurses once per link)"
+            )
         for name, link in links.items():
             self.check_link(name, link)
         parent_of: dict[str, tuple[str, str]] = {}
@@ -247,6 +269,26 @@ class _Checker:
                 )
             parent_of[child] = (name, parent)
         self.check_tree(list(links), {c: p for c, (_, p) in parent_of.items()})
+        self.check_mimics(joints)
+
+    def check_mimics(self, joints: dict[str, ET.Element]) -> None:
+        for name, joint in joints.items():
+            mimic = _child(joint, "mimic")
+            if mimic is None:
+                continue
+            leader = mimic.get("joint")
+            if not leader or leader not in joints:
+                raise self.fail(
+                    f"joint {name!r}: <mimic joint={shown(leader)}> names no joint of the robot"
+                )
+            if joint.get("type") == "fixed" or self.locked is None:
+                continue
+            if name not in self.locked or leader not in self.locked:
+                raise self.fail(
+                    f"joint {name!r} mimics joint {leader!r}; rtdic does not model mimic "
+                    f"couplings (the plant would move {name!r} independently): lock both "
+                    f"(robot.lock_joints: [{leader}, {name}]) or remove the <mimic>"
+                )
 
     def check_names(self, tag: str) -> dict[str, ET.Element]:
         found: dict[str, ET.Element] = {}
@@ -302,7 +344,13 @@ class _Checker:
             raise self.fail(f"{where} has no type attribute")
         if jtype not in JOINT_TYPES:
             raise self.fail(
-                f"{where} has unknown type {jtype!r}; known types: {', '.join(sorted(JOINT_TYPES))}"
+                f"{where} has unknown type {shown(jtype)}; known types: "
+                f"{', '.join(sorted(JOINT_TYPES))}"
+            )
+        if jtype == "floating":
+            raise self.fail(
+                f"{where} is a floating joint; rtdic models fixed-base arms, where every joint "
+                "is actuated (a floating joint is an unactuated 6-DoF body)"
             )
         ends = []
         for tag in ("parent", "child"):
@@ -322,8 +370,13 @@ class _Checker:
         axis = _child(joint, "axis")
         self.vector3(axis, "xyz", f"{where}: <axis>")
         if jtype in _AXIS_TYPES and axis is not None and "xyz" in axis.attrib:
-            if not any(float(x) for x in axis.attrib["xyz"].split()):
-                raise self.fail(f"{where}: <axis xyz> is the zero vector")
+            length = math.hypot(*(float(x) for x in axis.attrib["xyz"].split()))
+            if not MIN_AXIS_NORM <= length <= 1.0 / MIN_AXIS_NORM:
+                raise self.fail(
+                    f"{where}: <axis xyz={axis.attrib['xyz']!r}> has length {length:.3g}; "
+                    f"a joint axis must be a unit vector (length from {MIN_AXIS_NORM:g} to "
+                    f"{1 / MIN_AXIS_NORM:g} is normalised)"
+                )
         self.check_limit(where, jtype, _child(joint, "limit"))
         return ends[0], ends[1]
 

@@ -27,7 +27,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from rtdic.errors import DimensionError, UrdfError
-from rtdic.model.urdf_check import parse_urdf_xml, validate_urdf, validate_urdf_string
+from rtdic.model.urdf_check import parse_urdf_xml, validate_urdf_string
+from rtdic.model.urdf_text import read_urdf
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _TENSOR_INDEX = dict(
@@ -114,9 +115,9 @@ def _load(xml_or_path: str | os.PathLike[str]) -> tuple[ET.Element, str]:
         validate_urdf_string(xml_or_path, where, physics=False)
         return parse_urdf_xml(xml_or_path, where), where
     where = os.fspath(xml_or_path)
-    validate_urdf(where, physics=False)
-    with open(where, "rb") as f:
-        return parse_urdf_xml(f.read(), where), where
+    text = read_urdf(where)
+    validate_urdf_string(text, where, physics=False)
+    return parse_urdf_xml(text, where), where
 
 
 def _fmt(x: float) -> str:

@@ -24,6 +24,10 @@ from rtdic.sim.interval import INTEGRATOR_CODES
 INTEGRATORS = tuple(INTEGRATOR_CODES)
 
 
+MAX_SEED = 2**63 - 1
+"""Largest noise seed (NumPy's generators take any non-negative integer; JSON and C take this)."""
+
+
 @dataclass(frozen=True)
 class PlantSettings:
     """How the plant is simulated.
@@ -32,7 +36,7 @@ class PlantSettings:
         dt: integrator step [s]; the control period must be a whole multiple of it.
         integrator: ``"rk4"`` (default), ``"semi_implicit_euler"`` or ``"euler"``.
         force_noise_std: standard deviation of the measured-force noise per axis [N].
-        seed: seed of the noise generator.
+        seed: seed of the noise generator, an integer from 0 to ``2**63 - 1``.
         max_velocity: a joint speed beyond which the run is declared diverged [rad/s].
         max_torque: a joint torque beyond which the run is declared diverged [N·m].
         backend: ``"auto"`` (compiled chain ABA where it applies, else Pinocchio),
@@ -55,6 +59,10 @@ class PlantSettings:
             raise ParameterError(f"unknown integrator {self.integrator!r}; use {INTEGRATORS}")
         if self.force_noise_std < 0:
             raise ParameterError("plant.force_noise_std must be >= 0")
+        seed = self.seed
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not (
+                0 <= seed <= MAX_SEED):
+            raise ParameterError(f"plant.seed must be an integer from 0 to 2**63 - 1, got {seed!r}")
         choose_backend(self.backend, "plant")  # an unknown name fails here
 
 

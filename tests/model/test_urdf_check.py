@@ -154,7 +154,38 @@ BAD = [
             '<joint name="j" type="continuous"><parent link="base"/><child link="l1"/>'
             '<axis xyz="0 0 0"/></joint>',
         ),
-        "joint 'j': <axis xyz> is the zero vector",
+        "joint 'j': <axis xyz='0 0 0'> has length 0; a joint axis must be a unit vector",
+        0,
+    ),
+    (
+        "axis-tiny",
+        robot(link("l1"), joint("j", "base", "l1").replace('"0 0 1"', '"0 0 1e-300"')),
+        "joint 'j': <axis xyz='0 0 1e-300'> has length 1e-300; a joint axis must be a unit",
+        0,
+    ),
+    (
+        "axis-huge",
+        robot(link("l1"), joint("j", "base", "l1").replace('"0 0 1"', '"0 0 1e300"')),
+        "joint 'j': <axis xyz='0 0 1e300'> has length 1e+300; a joint axis must be a unit",
+        0,
+    ),
+    (
+        "floating-mid-chain",
+        robot(link("l1"), link("l2"), joint("j1", "base", "l1"),
+              joint("free", "l1", "l2", "floating", extra="")),
+        "joint 'free' is a floating joint; rtdic models fixed-base arms",
+        0,
+    ),
+    (
+        "floating-at-root",
+        robot(link("l1"), joint("j", "base", "l1", "floating", "")),
+        "joint 'j' is a floating joint",
+        0,
+    ),
+    (
+        "mimic-unknown-joint",
+        robot(link("l1"), joint("j1", "base", "l1", extra=LIMIT + '<mimic joint="ghost"/>')),
+        "joint 'j1': <mimic joint='ghost'> names no joint of the robot",
         0,
     ),
     (
@@ -270,7 +301,7 @@ def test_rejections_that_pinocchio_shares(text):
 
 def test_missing_file():
     """A path that does not exist is reported as such."""
-    with pytest.raises(UrdfError, match=r"nowhere\.urdf: no such file"):
+    with pytest.raises(UrdfError, match=r"nowhere\.urdf: file not found"):
         validate_urdf("nowhere.urdf")
 
 
@@ -306,7 +337,6 @@ GOOD = [
         ),
     ),
     ("continuous-no-limit", robot(link("l1"), joint("j", "base", "l1", "continuous", ""))),
-    ("floating", robot(link("l1"), joint("j", "base", "l1", "floating", ""))),
     ("planar", robot(link("l1"), joint("j", "base", "l1", "planar", ""))),
     ("single-link", robot()),
     ("robot-name-empty", robot(name="")),
@@ -391,6 +421,10 @@ KNOWN_BAD = {
         "link 'LeftPsyonicAbilityBaseLink': inertia tensor violates the triangle inequality"
     ),
 }
+# ... and those whose structure is wrong too: a mimic that names no joint (upstream typo).
+KNOWN_BAD_STRUCTURE = {
+    "alex_psyonic_hands": "joint 'Left_index_q2': <mimic joint='index_q1'> names no joint",
+}
 FIXED_BASE = sorted(
     name for name, loader in ROBOTS.items() if loader.urdf_filename and not loader.free_flyer
 )
@@ -403,6 +437,10 @@ def test_every_fixed_base_example_robot(name):
     if name in KNOWN_BAD:
         with pytest.raises(UrdfError, match=re.escape(KNOWN_BAD[name])):
             validate_urdf(path)
-        validate_urdf(path, physics=False)
+        if name in KNOWN_BAD_STRUCTURE:
+            with pytest.raises(UrdfError, match=re.escape(KNOWN_BAD_STRUCTURE[name])):
+                validate_urdf(path, physics=False)
+        else:
+            validate_urdf(path, physics=False)
     else:
         validate_urdf(path)

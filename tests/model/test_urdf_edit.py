@@ -239,5 +239,5 @@ def test_invalid_input_urdf_is_reported():
             '<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
             '<parent link="a"/><child link="b"/></joint></robot>'
         )
-    with pytest.raises(UrdfError, match="no such file"):
+    with pytest.raises(UrdfError, match="file not found"):
         perturb_urdf("missing.urdf")
