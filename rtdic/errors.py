@@ -96,6 +96,10 @@ class SingularityError(RtdicError, ArithmeticError):
         )
 
 
+class NumericalError(RtdicError, ArithmeticError):
+    """A computation on finite inputs overflowed (the inputs are physically absurd)."""
+
+
 class ParameterError(RtdicError, ValueError):
     """A controller, environment or simulation parameter outside its valid range."""
 

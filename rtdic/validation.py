@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtdic.errors import DimensionError, ParameterError
+from rtdic.errors import DimensionError, ParameterError, shown
+
+INPUT_LIMIT = 1e100
+"""Largest magnitude of a state or signal entry a controller or model query accepts: finite but
+larger values are no measurement, and their products overflow (see :mod:`rtdic.law.guard`)."""
 
 
 def as_vector(value: object, n: int, name: str, *, positive: bool = False) -> np.ndarray:
@@ -55,3 +59,53 @@ def as_spd_matrix(value: object, n: int, name: str) -> np.ndarray:
         mat = arr.copy()
     mat.flags.writeable = False
     return mat
+
+
+def as_real_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """A C-contiguous ``float64`` array of ``shape`` from an array, list or tuple of reals.
+
+    The input is returned as is when it already is one; integers and other float widths are
+    converted. Finiteness is not checked (see :func:`check_finite`).
+
+    Raises:
+        ParameterError: for anything that is not an array, list or tuple of real numbers
+            (scalars, ``None``, strings, complex, boolean or object dtypes, ragged lists).
+        DimensionError: for a wrong shape.
+    """
+    if isinstance(value, np.ndarray):
+        arr = value
+    elif isinstance(value, list | tuple):
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError) as e:
+            raise ParameterError(f"{name} must be a list of {_count(shape)} real numbers: {e}") \
+                from None
+    else:
+        raise ParameterError(
+            f"{name} must be an array of shape {shape} (a list or tuple is converted), got "
+            f"{type(value).__name__} {shown(value)}"
+        )
+    if arr.dtype.kind not in "fiu":
+        raise ParameterError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+    if arr.shape != shape:
+        raise DimensionError(name, shape, arr.shape)
+    return np.ascontiguousarray(arr, dtype=np.float64)
+
+
+def check_finite(arr: np.ndarray, name: str) -> None:
+    """Raise :class:`ParameterError` naming the first entry that is NaN, inf or beyond ±1e100.
+
+    The bound is :data:`INPUT_LIMIT`.
+    """
+    bad = ~(np.abs(arr) <= INPUT_LIMIT)
+    if bad.any():
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = index[0] if len(index) == 1 else index
+        value = arr[index]
+        what = "NaN or infinite values" if not np.isfinite(value) else (
+            f"values beyond ±{INPUT_LIMIT:g}")
+        raise ParameterError(f"{name} contains {what} ({name}[{where}] = {value})")
+
+
+def _count(shape: tuple[int, ...]) -> str:
+    return " x ".join(str(n) for n in shape)

@@ -15,17 +15,21 @@ backend); :attr:`Controller.backend` says which backend runs the law and why.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from rtdic.controllers.signals import ImpedanceSignals, TdeSignals
-from rtdic.errors import DimensionError, ParameterError, RtdicError
+from rtdic.errors import NumericalError, ParameterError, TaskSpaceError, shown
 from rtdic.jit.backend import BackendChoice
+from rtdic.law.guard import BAD_INPUT, OK
 from rtdic.model.robot import Robot
 from rtdic.model.task_space import Reference
-from rtdic.validation import as_vector
+from rtdic.validation import INPUT_LIMIT, as_real_array, as_vector, check_finite
+
+_ND, _F64 = np.ndarray, np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,10 @@ class Controller:
         self._pose_task = robot.task.orientation  # a pose reference must carry a rotation
         self._perr = np.zeros(robot.nv)  # q_n ⊖ q of the last step (redundant tasks)
         self._backend = BackendChoice("python", "python", "base class")
+        self._t_tol = 1e-6 * self.period + 1e-12  # |t − (t0 + k·period)| accepted
+        self._t_next = math.nan  # t0 + k·period of the next sample (none before the first)
+        self._qshape, self._vshape = (robot.nq,), (robot.nv,)
+        self._eye3 = np.eye(3)
 
     @property
     def signals(self) -> TdeSignals | ImpedanceSignals:
@@ -105,40 +113,130 @@ class Controller:
         """Forget all history; the next :meth:`step` is sample 0."""
         self.robot.check_state(q, v)
         self._k = -1
+        self._t_next = math.nan
         ns = self.nullspace
         self._posture = np.array(q, float) if ns is None or ns.posture is None else ns.posture
 
     def step(
         self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
     ) -> np.ndarray:
-        """Joint torques ``τ`` [N·m] for this sample, held until the next one."""
+        """Joint torques ``τ`` [N·m] for this sample, held until the next one.
+
+        The inputs are checked at this boundary, the same way for every controller: ``t`` a
+        finite real on the sampling grid (``t0 + k·period``, ``t0`` the first sample's); ``q``,
+        ``v`` and ``f_e`` arrays (lists and tuples are converted) of the robot's and the
+        task's sizes, of real numbers, finite; ``ref`` a :class:`Reference` of the task's size
+        (with a 3×3 rotation for pose tasks). A rejected call changes nothing: the next valid
+        sample is accepted as if the bad one had never been made.
+
+        Raises:
+            ParameterError: ``t`` off the grid or not a finite real; an input not real, not
+                finite (naming it and the entry), or ``ref`` not a :class:`Reference`.
+            DimensionError: an input of the wrong shape, naming it.
+            NumericalError: finite inputs so large that the torques overflow (state kept).
+        """
+        if type(ref) is Reference:
+            x, xdot, xddot, R_d = ref
+            m, n = self._mshape, self._vshape
+            fast = (type(t) is float and -self._t_tol <= t - self._t_next <= self._t_tol
+                    and type(q) is _ND and type(v) is _ND and type(f_e) is _ND
+                    and type(x) is _ND and type(xdot) is _ND and type(xddot) is _ND
+                    and q.dtype is _F64 and v.dtype is _F64 and f_e.dtype is _F64
+                    and x.dtype is _F64 and xdot.dtype is _F64 and xddot.dtype is _F64
+                    and q.shape == self._qshape and v.shape == n and f_e.shape == m
+                    and x.shape == m and xdot.shape == m and xddot.shape == m
+                    and (R_d is None or type(R_d) is _ND and R_d.dtype is _F64
+                         and R_d.shape == (3, 3)))
+        else:
+            fast = False
+        if not fast:
+            t, q, v, f_e, ref = self._checked_inputs(t, q, v, f_e, ref)
+            x, xdot, xddot, R_d = ref
+        if R_d is None or not self._pose_task:
+            if self._pose_task:
+                raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
+            R_d = self._eye3
+        tau = np.empty(self._vshape)
+        status = self._compute(q, v, f_e, x, xdot, xddot, R_d, tau)
+        if status != OK:
+            self._reject(status, q, v, f_e, ref)
+        k = self._k + 1
+        if k == 0:
+            self._t0 = t
+        self._k = k
+        self._t_next = self._t0 + (k + 1) * self.period
+        return tau
+
+    def _compute(
+        self, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, x: np.ndarray, xdot: np.ndarray,
+        xddot: np.ndarray, R_d: np.ndarray, tau: np.ndarray,
+    ) -> int:
+        """Run the law on checked inputs into ``tau``; a :mod:`rtdic.law.guard` status."""
         raise NotImplementedError
 
-    def _check_inputs(self, f_e: np.ndarray, ref: Reference) -> None:
-        """Shape checks of the measured force and the reference (cheap: the hot path)."""
-        shape = self._mshape
-        try:
-            ok = f_e.shape == ref.x.shape == ref.xdot.shape == ref.xddot.shape == shape
-        except AttributeError:
-            ok = False
-        if ok:
-            return
-        for name, a in (("f_e", f_e), ("ref.x", ref.x), ("ref.xdot", ref.xdot),
-                        ("ref.xddot", ref.xddot)):
-            if np.shape(a) != shape:
-                raise DimensionError(name, shape, np.shape(a))
-
-    def _tick(self, t: float) -> None:
-        """Advance the sample counter; raise when ``t`` is not on the sampling grid."""
-        if self._k < 0:
-            self._t0 = t
-        elif abs(t - (self._t0 + (self._k + 1) * self.period)) > 1e-6 * self.period + 1e-12:
-            raise RtdicError(
-                f"{self.name}: step called at t = {t:.9g} s, expected "
-                f"{self._t0 + (self._k + 1) * self.period:.9g} s (period {self.period} s); "
-                "call step once per period, without skipping samples"
+    def _checked_inputs(
+        self, t: object, q: object, v: object, f_e: object, ref: object
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, Reference]:
+        """The slow path of :meth:`step`: convert what can be, raise a typed error otherwise."""
+        if isinstance(t, bool) or not isinstance(t, int | float | np.integer | np.floating):
+            raise ParameterError(
+                f"{self.name}: t must be a real number [s], got {type(t).__name__} {shown(t)}"
             )
-        self._k += 1
+        t = float(t)
+        if not math.isfinite(t):
+            raise ParameterError(f"{self.name}: t must be finite, got {t}")
+        if self._k >= 0:
+            expected = self._t_next
+            if abs(t - expected) > self._t_tol:
+                raise ParameterError(
+                    f"{self.name}: step called at t = {t:.9g} s, expected {expected:.9g} s "
+                    f"(period {self.period} s); call step once per period, without skipping "
+                    "samples"
+                )
+        q = as_real_array(q, self._qshape, "q")
+        v = as_real_array(v, self._vshape, "v")
+        f_e = as_real_array(f_e, self._mshape, "f_e")
+        if not isinstance(ref, Reference):
+            raise ParameterError(
+                f"{self.name}: ref must be a rtdic Reference (x, xdot, xddot, rotation), got "
+                f"{type(ref).__name__}"
+            )
+        rotation = ref.rotation
+        if self._pose_task:
+            if rotation is None:
+                raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
+            rotation = as_real_array(rotation, (3, 3), "ref.rotation")
+        ref = Reference(as_real_array(ref.x, self._mshape, "ref.x"),
+                        as_real_array(ref.xdot, self._mshape, "ref.xdot"),
+                        as_real_array(ref.xddot, self._mshape, "ref.xddot"), rotation)
+        for name, a in (("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x),
+                        ("ref.xdot", ref.xdot), ("ref.xddot", ref.xddot)):
+            check_finite(a, name)
+        if self._pose_task:
+            check_finite(ref.rotation, "ref.rotation")  # type: ignore[arg-type]
+        return t, q, v, f_e, ref
+
+    def _reject(
+        self, status: int, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
+    ) -> None:
+        """Raise the typed error for a step the law refused (its state is as before)."""
+        arrays = [("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x), ("ref.xdot", ref.xdot),
+                  ("ref.xddot", ref.xddot)]
+        if self._pose_task and ref.rotation is not None:
+            arrays.append(("ref.rotation", ref.rotation))
+        if status == BAD_INPUT:
+            for name, a in arrays:
+                check_finite(a, name)
+            raise ParameterError(
+                f"{self.name}: the robot model at q = {shown(q.tolist())} (with this v) gives "
+                f"values that are not finite or beyond ±{INPUT_LIMIT:g} (Jacobian, M⁻¹ or "
+                "nonlinear effects)"
+            )
+        name, a = max(arrays, key=lambda item: float(np.max(np.abs(item[1]))))
+        raise NumericalError(
+            f"{self.name}: the step's torques overflow for finite inputs (largest: {name} with "
+            f"|{name}| = {float(np.max(np.abs(a))):.3g}); the controller's state is unchanged"
+        )
 
     def _posture_error(self, q: np.ndarray, out: np.ndarray) -> None:
         """``q_n ⊖ q`` into ``out`` [rad | m] (the null-space posture error, tangent space)."""

@@ -16,11 +16,11 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import Sampling, TargetImpedance
 from rtdic.controllers.signals import ImpedanceSignals
-from rtdic.errors import ParameterError, SingularityError, TaskSpaceError
+from rtdic.errors import ParameterError, SingularityError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import model_based as law
+from rtdic.law.guard import OK
 from rtdic.model.robot import Robot
-from rtdic.model.task_space import Reference
 
 _MODEL_BASED_STEP = kernel(law.model_based_step)
 
@@ -69,12 +69,10 @@ class ModelBasedImpedanceController(Controller):
         self._iw = np.array([m, nv, task.n_position, int(task.orientation), *task.rows,
                              *task.axes], dtype=np.int64)
         self._signals = ImpedanceSignals(*(sig[i] for i in range(len(law.SIGNAL_ROWS))))
-        self._qshape, self._vshape = (robot.nq,), (nv,)
-        self._eye3 = np.eye(3)
         placement = robot.data.oMf[robot.frame_id]  # views of Data (see tde._frame_views)
         self._view_data, self._p_view, self._R_view = robot.data, placement.translation, \
             placement.rotation
-        self._step_fn = (_MODEL_BASED_STEP.py_func if self._backend.used == "python"
+        self._step_fn = (_MODEL_BASED_STEP.python if self._backend.used == "python"
                          else self._first_compiled_step)
 
     def _first_compiled_step(self, *args: object) -> float:
@@ -87,15 +85,12 @@ class ModelBasedImpedanceController(Controller):
         """The signals of the last step (views of the controller's buffer)."""
         return self._signals
 
-    def step(
-        self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
-    ) -> np.ndarray:
+    def _compute(
+        self, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, x: np.ndarray, xdot: np.ndarray,
+        xddot: np.ndarray, R_d: np.ndarray, tau: np.ndarray,
+    ) -> int:
         """Joint torques ``Jᵀ F_u`` (+ null-space term) for this sample."""
-        self._tick(t)
-        self._check_inputs(f_e, ref)
         robot = self.robot
-        if q.shape != self._qshape or v.shape != self._vshape:
-            robot.check_state(q, v)
         model, data, fid = robot.model, robot.data, robot.frame_id
         if data is not self._view_data:
             placement = data.oMf[fid]
@@ -109,16 +104,12 @@ class ModelBasedImpedanceController(Controller):
         Jdot6 = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
-        if ref.rotation is None and self._pose_task:
-            raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
-        tau = np.empty(self._vshape)
         condition = self._step_fn(
-            Minv, J6, Jdot6, nle, self._p_view, self._R_view, v, q, self._perr, f_e, ref.x,
-            ref.xdot, ref.xddot, self._eye3 if ref.rotation is None else ref.rotation, self._W,
-            self._iw, tau,
+            Minv, J6, Jdot6, nle, self._p_view, self._R_view, v, q, self._perr, f_e, x, xdot,
+            xddot, R_d, self._W, self._iw, tau,
         )
-        if condition < 0.0:  # non-finite state: the typed error of check_state
-            robot.check_state(q, v)
+        if condition < 0.0:  # a guard status, negated
+            return int(-condition)
         if not condition <= robot.cond_limit:
             raise SingularityError(condition, robot.cond_limit)
-        return tau
+        return OK

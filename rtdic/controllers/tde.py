@@ -15,13 +15,12 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import GfteGains, Sampling, StaGains, TargetImpedance
 from rtdic.controllers.signals import TdeSignals
-from rtdic.errors import ParameterError, TaskSpaceError
+from rtdic.errors import ParameterError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import proposed as law
 from rtdic.law.gfte import filter_coefficients
 from rtdic.law.tde import ESTIMATORS, lowpass_coefficient
 from rtdic.model.robot import Robot
-from rtdic.model.task_space import Reference
 from rtdic.validation import as_spd_matrix
 
 _TDE_STEP = kernel(law.tde_step)
@@ -97,7 +96,7 @@ class TdeImpedanceController(Controller):
         self._W = np.zeros(nf)
         self._iw = np.zeros(ni - 3 + task.n_position, dtype=np.int64)
         self._meta = np.array([m, nv, task.n_position, d, int(task.orientation)], dtype=np.int64)
-        (self._st, _, _, prm, m_bar, cfg, ns_k, ns_d, _, prev_R, self._ist, rows, axes) = \
+        (self._st, _, _, prm, m_bar, cfg, ns_k, ns_d, _, prev_R, self._ist, rows, axes, _, _) = \
             law.tde_views(self._W, self._iw, self._meta)
         rows[:], axes[:] = task.rows, task.axes
         phi, ef_gain = filter_coefficients(self.gains.gamma2, self.period)
@@ -130,16 +129,14 @@ class TdeImpedanceController(Controller):
             F_u=st[law.F_U], y=st[law.Y], lambda1=cfg[law.LAMBDA1:law.LAMBDA1 + 1],
             lambda2=cfg[law.LAMBDA2:law.LAMBDA2 + 1],
         )
-        self._eye3 = np.eye(3)
-        self._qshape, self._vshape = (robot.nq,), (nv,)
         self._view_data, self._p_view, self._R_view = _frame_views(robot)
-        self._step_fn = (_TDE_STEP.py_func if self._backend.used == "python"
+        self._step_fn = (_TDE_STEP.python if self._backend.used == "python"
                          else self._first_compiled_step)
 
-    def _first_compiled_step(self, *args: object) -> None:
+    def _first_compiled_step(self, *args: object) -> int:
         """Swap in the compiled kernel (compiled or loaded now, not at construction)."""
         self._step_fn = _TDE_STEP.dispatcher
-        self._step_fn(*args)
+        return self._step_fn(*args)
 
     @property
     def signals(self) -> TdeSignals:
@@ -174,30 +171,20 @@ class TdeImpedanceController(Controller):
         self._cfg[law.LAMBDA1] = self._cfg[law.LAMBDA2] = 0.0
         self._ist[:] = 0
 
-    def step(
-        self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
-    ) -> np.ndarray:
-        """Joint torques of eq. (23) for this sample."""
-        self._tick(t)
-        self._check_inputs(f_e, ref)
+    def _compute(
+        self, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, x: np.ndarray, xdot: np.ndarray,
+        xddot: np.ndarray, R_d: np.ndarray, tau: np.ndarray,
+    ) -> int:
+        """Joint torques of eq. (23) for this sample (the law refuses non-finite input)."""
         robot = self.robot
-        if q.shape != self._qshape or v.shape != self._vshape:
-            robot.check_state(q, v)
         data = robot.data
         if data is not self._view_data:
             self._view_data, self._p_view, self._R_view = _frame_views(robot)
         J6 = pin.computeFrameJacobian(robot.model, data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
-        if ref.rotation is None and self._pose_task:
-            raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
-        tau = np.empty(self._vshape)
-        self._step_fn(
-            J6, self._p_view, self._R_view, v, self._perr, f_e, ref.x, ref.xdot, ref.xddot,
-            self._eye3 if ref.rotation is None else ref.rotation, self._W, self._iw, self._meta,
-            tau,
-        )
-        return tau
+        return self._step_fn(J6, self._p_view, self._R_view, v, self._perr, f_e, x, xdot, xddot,
+                             R_d, self._W, self._iw, self._meta, tau)
 
 
 def _frame_views(robot: Robot) -> tuple[pin.Data, np.ndarray, np.ndarray]:

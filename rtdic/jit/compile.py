@@ -12,6 +12,7 @@ stderr when numba really compiles (not when it loads from the cache).
 
 from __future__ import annotations
 
+import functools
 import inspect
 import os
 import sys
@@ -22,11 +23,14 @@ from collections.abc import Callable
 from importlib import import_module
 from typing import Any
 
+import numpy as np
+
 from rtdic.jit.cache import cache_dir
 
 #: Modules whose functions kernels may call: all of them are compiled from their one source.
 SOURCE_MODULES = (
     "rtdic.law.linalg",
+    "rtdic.law.guard",
     "rtdic.law.rotation",
     "rtdic.law.gfte",
     "rtdic.law.tde",
@@ -121,7 +125,9 @@ class Kernel:
     """A compiled entry point of a one-source function (compiled on first call).
 
     Attributes:
-        py_func: the plain function (what the ``"python"`` backend calls).
+        py_func: the plain function.
+        python: the plain function under IEEE floating-point semantics (no NumPy warnings), what
+            the ``"python"`` backend calls.
         name: its qualified name.
     """
 
@@ -130,6 +136,15 @@ class Kernel:
         self.name = f"{fn.__module__}.{fn.__qualname__}"
         self._dispatcher: Any = None
         KERNELS.append(self)
+
+        @functools.wraps(fn)
+        def python(*args: Any) -> Any:
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+                return fn(*args)
+
+        #: The plain function with IEEE semantics as compiled: overflow gives inf, 0/0 NaN,
+        #: silently (the law's guards detect them); what the ``"python"`` backend calls.
+        self.python = python
 
     @property
     def dispatcher(self) -> Any:

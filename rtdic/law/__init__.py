@@ -14,7 +14,8 @@ functions uncompiled. Nothing here imports numba or any layer above (only
 * :mod:`~rtdic.law.model_based` — the model-based impedance baseline;
 * :mod:`~rtdic.law.cartesian` — ``M_x, C_x, g_x`` (eq. 5–7);
 * :mod:`~rtdic.law.impedance` — target impedance and ``η`` (eq. 10–11);
-* :mod:`~rtdic.law.condition` — ``Ω`` and ``ρ`` (eq. 30).
+* :mod:`~rtdic.law.condition` — ``Ω`` and ``ρ`` (eq. 30);
+* :mod:`~rtdic.law.guard` — finite-input and finite-result checks of a step.
 """
 
 from rtdic.law import (
@@ -22,6 +23,7 @@ from rtdic.law import (
     command,
     condition,
     gfte,
+    guard,
     impedance,
     model_based,
     proposed,
@@ -30,5 +32,5 @@ from rtdic.law import (
     tde,
 )
 
-__all__ = ["cartesian", "command", "condition", "gfte", "impedance", "model_based", "proposed",
-           "rotation", "sta", "tde"]
+__all__ = ["cartesian", "command", "condition", "gfte", "guard", "impedance", "model_based",
+           "proposed", "rotation", "sta", "tde"]

@@ -8,12 +8,18 @@ posture term is projected with the dynamically consistent inverse.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from rtdic.law.cartesian import symmetric_from_upper, task_inertia
 from rtdic.law.command import add_nullspace_dynamically_consistent, posture_torque
+from rtdic.law.guard import (
+    BAD_INPUT,
+    BAD_RESULT,
+    bounded_matrix,
+    bounded_rows,
+    bounded_vector,
+    finite_vector,
+)
 from rtdic.law.proposed import held
 from rtdic.law.rotation import task_coordinates, task_error
 
@@ -40,7 +46,9 @@ def model_based_step(
     ``W`` holds ``K_p, K_d, M_m⁻¹`` (m each), ``K_n, D_n`` (nv each), the signal rows
     (:data:`SIGNAL_ROWS`), ``cond_limit`` and the redundancy flag; ``iw`` holds ``m, nv, npos,
     pose flag``, the task rows and the position axes. Returns ``cond(J M⁻¹ Jᵀ)`` (``tau``
-    untouched when it exceeds the limit) or −1 for a non-finite state.
+    untouched when it exceeds the limit), or a :mod:`~rtdic.law.guard` status negated: −1
+    (``BAD_INPUT``, an input not finite, nothing written) or −2 (``BAD_RESULT``, the torques
+    overflowed). The law keeps no state between samples.
     """
     Minv_upper, J6, Jdot6, nle, p, R = held(Minv_upper), held(J6), held(Jdot6), held(nle), \
         held(p), held(R)
@@ -55,9 +63,13 @@ def model_based_step(
     o += 2 * nv
     sig = W[o:o + len(SIGNAL_ROWS) * m].reshape((len(SIGNAL_ROWS), m))
     cond_limit, redundant = W[W.shape[0] - 2], W[W.shape[0] - 1] > 0.0
-    for j in range(nv):
-        if not (math.isfinite(q[j]) and math.isfinite(v[j])):
-            return -1.0
+    if not (bounded_vector(q) and bounded_vector(v) and bounded_matrix(Minv_upper)
+            and bounded_rows(J6, rows) and bounded_rows(Jdot6, rows) and bounded_vector(nle)
+            and bounded_vector(p) and bounded_matrix(R) and bounded_vector(f_e)
+            and bounded_vector(x_d) and bounded_vector(xdot_d) and bounded_vector(xddot_d)
+            and (not orientation or bounded_matrix(R_d))
+            and (not redundant or bounded_vector(posture_error))):
+        return -float(BAD_INPUT)
     J = J6[rows]
     M_x, J_bar, condition = task_inertia(symmetric_from_upper(Minv_upper), J, cond_limit)
     if not condition <= cond_limit:
@@ -92,6 +104,8 @@ def model_based_step(
         tau0 = np.empty(nv)
         posture_torque(ns_k, ns_d, posture_error, v, tau0)
         add_nullspace_dynamically_consistent(J, J_bar, tau0, tau)
+    if not finite_vector(tau):
+        return -float(BAD_RESULT)
     return condition
 
 

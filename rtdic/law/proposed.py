@@ -17,11 +17,23 @@ import numpy as np
 
 from rtdic.law.command import add_nullspace_moore_penrose, joint_torque, posture_torque, task_force
 from rtdic.law.gfte import gfte_sample
+from rtdic.law.guard import (
+    BAD_INPUT,
+    BAD_RESULT,
+    OK,
+    bounded_matrix,
+    bounded_rows,
+    bounded_vector,
+    finite_matrix,
+    finite_vector,
+)
 from rtdic.law.rotation import task_coordinates, task_error
 from rtdic.law.sta import sta_gains, super_twisting, theta_norm
 from rtdic.law.tde import (
+    FU_HEAD,
     HAS_PREV,
     IST_FIELDS,
+    U_HEAD,
     K,
     delayed_acceleration,
     push_command,
@@ -50,7 +62,7 @@ PRM_ROWS = 5
 META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
 
 #: Inlined by the compiled backend into :func:`tde_step` (see rtdic.jit.compile).
-INLINE = ("tde_views",)
+INLINE = ("tde_views", "save_step", "restore_step")
 
 #: Compiled, :func:`held` is :func:`rtdic.jit.borrow.borrowed` (see :mod:`rtdic.jit.compile`).
 COMPILED = {"held": "rtdic.jit.borrow.borrowed"}
@@ -68,14 +80,20 @@ def held(a: np.ndarray) -> np.ndarray:
 def tde_sizes(m: int, nv: int, d: int) -> tuple[int, int]:
     """Lengths of the float buffer ``W`` and of the integer buffer ``iw`` (with ``npos``)."""
     nf = len(STATE_ROWS) * m + 2 * (d + 1) * m + PRM_ROWS * m + m * m + len(CFG_FIELDS) \
-        + 2 * nv + 3 + 9
-    return nf, len(IST_FIELDS) + m + 3
+        + 2 * nv + 3 + 9 + _backup_size(m)
+    return nf, 2 * len(IST_FIELDS) + m + 3
+
+
+def _backup_size(m: int) -> int:
+    """Floats one step overwrites: ``st``, one slot of each delay line, ``prev_p, prev_R``, λ."""
+    return len(STATE_ROWS) * m + 2 * m + 12 + 2
 
 
 def tde_views(W: np.ndarray, iw: np.ndarray, meta: np.ndarray):  # noqa: ANN201 - a tuple of views
     """Named views of the packed buffers.
 
-    Returns ``st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes``.
+    Returns ``st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes,
+    backup, ist_backup`` (the last two hold what :func:`save_step` saves).
     """
     m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
     n = len(STATE_ROWS)
@@ -97,19 +115,80 @@ def tde_views(W: np.ndarray, iw: np.ndarray, meta: np.ndarray):  # noqa: ANN201 
     o += 2 * nv
     prev_p = W[o:o + 3]
     prev_R = W[o + 3:o + 12].reshape((3, 3))
+    o += 12
+    backup = W[o:o + _backup_size(m)]
     ni = len(IST_FIELDS)
     ist = iw[0:ni]
     rows = iw[ni:ni + m]
     axes = iw[ni + m:ni + m + npos]
-    return st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes
+    ist_backup = iw[ni + m + npos:2 * ni + m + npos]
+    return (st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes,
+            backup, ist_backup)
+
+
+def _slots(ist: np.ndarray, fsize: int, usize: int) -> tuple[int, int]:
+    """The delay-line slots the next push overwrites."""
+    return (ist[FU_HEAD] + 1) % fsize, (ist[U_HEAD] + 1) % usize
+
+
+def save_step(st: np.ndarray, fu_buf: np.ndarray, u_buf: np.ndarray, prev_p: np.ndarray,
+              prev_R: np.ndarray, cfg: np.ndarray, ist: np.ndarray, backup: np.ndarray,
+              ist_backup: np.ndarray) -> None:
+    """Save everything one step overwrites into ``backup``/``ist_backup`` (see :mod:`.guard`)."""
+    n, m = st.shape[0], st.shape[1]
+    f, u = _slots(ist, fu_buf.shape[0], u_buf.shape[0])
+    o = 0
+    for r in range(n):
+        for i in range(m):
+            backup[o] = st[r, i]
+            o += 1
+    for i in range(m):
+        backup[o], backup[o + m] = fu_buf[f, i], u_buf[u, i]
+        o += 1
+    o += m
+    for i in range(3):
+        backup[o + i] = prev_p[i]
+        for j in range(3):
+            backup[o + 3 + 3 * i + j] = prev_R[i, j]
+    backup[o + 12], backup[o + 13] = cfg[LAMBDA1], cfg[LAMBDA2]
+    for i in range(ist.shape[0]):
+        ist_backup[i] = ist[i]
+
+
+def restore_step(st: np.ndarray, fu_buf: np.ndarray, u_buf: np.ndarray, prev_p: np.ndarray,
+                 prev_R: np.ndarray, cfg: np.ndarray, ist: np.ndarray, backup: np.ndarray,
+                 ist_backup: np.ndarray) -> None:
+    """Undo a step: the state as :func:`save_step` saved it."""
+    for i in range(ist.shape[0]):
+        ist[i] = ist_backup[i]
+    n, m = st.shape[0], st.shape[1]
+    f, u = _slots(ist, fu_buf.shape[0], u_buf.shape[0])
+    o = 0
+    for r in range(n):
+        for i in range(m):
+            st[r, i] = backup[o]
+            o += 1
+    for i in range(m):
+        fu_buf[f, i], u_buf[u, i] = backup[o], backup[o + m]
+        o += 1
+    o += m
+    for i in range(3):
+        prev_p[i] = backup[o + i]
+        for j in range(3):
+            prev_R[i, j] = backup[o + 3 + 3 * i + j]
+    cfg[LAMBDA1], cfg[LAMBDA2] = backup[o + 12], backup[o + 13]
 
 
 def tde_step(
     J6: np.ndarray, p: np.ndarray, R: np.ndarray, v: np.ndarray, posture_error: np.ndarray,
     f_e: np.ndarray, x_d: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray, R_d: np.ndarray,
     W: np.ndarray, iw: np.ndarray, meta: np.ndarray, tau: np.ndarray,
-) -> None:
+) -> int:
     """One sample of eq. (12)–(23): writes ``tau`` [N·m] and advances the state in place.
+
+    Returns a :mod:`~rtdic.law.guard` status: ``OK``; ``BAD_INPUT`` when an input it reads is
+    not finite (nothing written); ``BAD_RESULT`` when the torques or the state overflowed (the
+    state restored as it was).
 
     Args:
         J6: the end-effector frame's ``LOCAL_WORLD_ALIGNED`` Jacobian ``(6, nv)``.
@@ -130,10 +209,17 @@ def tde_step(
     J6, p, R, v, posture_error, f_e = held(J6), held(p), held(R), held(v), \
         held(posture_error), held(f_e)
     x_d, xdot_d, xddot_d, R_d, tau = held(x_d), held(xdot_d), held(xddot_d), held(R_d), held(tau)
-    st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes = \
-        tde_views(held(W), held(iw), held(meta))
+    (st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes, backup,
+     ist_backup) = tde_views(held(W), held(iw), held(meta))
     m, nv = rows.shape[0], v.shape[0]
     orientation = meta[META_ORIENT] == 1
+    if not (bounded_rows(J6, rows) and bounded_vector(p) and bounded_matrix(R)
+            and bounded_vector(v) and bounded_vector(f_e) and bounded_vector(x_d)
+            and bounded_vector(xdot_d) and bounded_vector(xddot_d)
+            and (not orientation or bounded_matrix(R_d))
+            and (cfg[REDUNDANT] == 0.0 or bounded_vector(posture_error))):
+        return BAD_INPUT
+    save_step(st, fu_buf, u_buf, prev_p, prev_R, cfg, ist, backup, ist_backup)
     T, d, k = cfg[PERIOD], int(cfg[DELAY]), ist[K]
     # task coordinates, error, velocity
     x, e, xdot, e_dot = st[X], st[E], st[XDOT], st[E_DOT]
@@ -177,3 +263,7 @@ def tde_step(
                 prev_R[i, j] = R[i, j]
         ist[HAS_PREV] = 1
     ist[K] = k + 1
+    if not (finite_vector(tau) and finite_matrix(st)):
+        restore_step(st, fu_buf, u_buf, prev_p, prev_R, cfg, ist, backup, ist_backup)
+        return BAD_RESULT
+    return OK

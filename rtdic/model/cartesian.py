@@ -95,7 +95,7 @@ def cartesian_model(
     C = pin.computeCoriolisMatrix(model, data, q, v)
     g = pin.computeGeneralizedGravity(model, data, q)
     Minv = pin.computeMinverse(model, data, q)
-    terms = _CARTESIAN_TERMS if used == "compiled" else _CARTESIAN_TERMS.py_func
+    terms = _CARTESIAN_TERMS if used == "compiled" else _CARTESIAN_TERMS.python
     out = terms(data.M, Minv, C, g, J6, Jdot6, robot.task.rows, q, v, robot.cond_limit)
     M, C, g, J, Jdot, M_x, J_bar, C_x, c_x, g_x, xdot, condition = out
     if condition < 0.0:  # the flag for a non-finite state

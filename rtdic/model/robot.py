@@ -8,6 +8,7 @@ model-based baseline and for checks.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ from rtdic.model.examples import (
 from rtdic.model.task_space import TaskSpace, TaskSpec
 from rtdic.model.urdf_check import validate_urdf_string
 from rtdic.model.urdf_text import read_urdf
+from rtdic.validation import as_real_array, check_finite
 
 
 class TaskKinematics(NamedTuple):
@@ -286,18 +288,20 @@ class Robot:
         return self.task.dim < self.nv
 
     def check_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
-        """Raise :class:`DimensionError` unless ``q`` (and ``v``) have the model's sizes."""
+        """Raise unless ``q`` (and ``v``) are finite real vectors of the model's sizes.
+
+        Raises:
+            DimensionError: for a wrong length.
+            ParameterError: for values that are not real numbers, or not finite.
+        """
         self._checked("q", q, self.nq)
         if v is not None:
             self._checked("v", v, self.nv)
 
     @staticmethod
-    def _checked(name: str, a: np.ndarray, n: int) -> np.ndarray:
-        arr = np.asarray(a, dtype=float)
-        if arr.shape != (n,):
-            raise DimensionError(name, (n,), arr.shape)
-        if not np.all(np.isfinite(arr)):
-            raise RtdicError(f"{name} contains NaN or infinite values: {arr}")
+    def _checked(name: str, a: object, n: int) -> np.ndarray:
+        arr = as_real_array(a, (n,), name)
+        check_finite(arr, name)
         return arr
 
     def placement(self, q: np.ndarray) -> pin.SE3:
@@ -310,13 +314,13 @@ class Robot:
         """Task coordinates, task velocity and task Jacobian: one Pinocchio call.
 
         Raises:
-            DimensionError: for a wrong-length ``q`` or ``v`` (a shape check only: this is the
-                controllers' hot path).
+            DimensionError: for a wrong-length ``q`` or ``v``.
+            ParameterError: for ``q`` or ``v`` not real or not finite.
         """
-        if np.shape(q) != (self.model.nq,):
-            raise DimensionError("q", (self.model.nq,), np.shape(q))
-        if np.shape(v) != (self.model.nv,):
-            raise DimensionError("v", (self.model.nv,), np.shape(v))
+        if not (type(q) is np.ndarray and type(v) is np.ndarray and q.dtype == np.float64
+                and v.dtype == np.float64 and q.shape == (self.model.nq,)
+                and v.shape == (self.model.nv,) and math.isfinite(q @ q + v @ v)):
+            q, v = self._checked("q", q, self.nq), self._checked("v", v, self.nv)
         J6 = pin.computeFrameJacobian(
             self.model, self.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
         )

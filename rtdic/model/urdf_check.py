@@ -9,10 +9,7 @@ links of a cycle silently vanish). :func:`validate_urdf` reports all of these as
 
 The checks mirror urdfdom where urdfdom is right, and go further only on physics:
 
-* size: at most :data:`MAX_URDF_BYTES` bytes and :data:`MAX_URDF_LINKS` links (Pinocchio's
-  parser recurses once per link and crashes the interpreter on chains of a few thousand);
-* encoding: a byte-order mark or the XML declaration's ``encoding`` is honoured, else UTF-8;
-  bytes that do not decode are an error naming their offset (:func:`decode_urdf`);
+* size and encoding: see :mod:`rtdic.model.urdf_text`; at most :data:`MAX_URDF_LINKS` links;
 * structure: well-formed XML with a named ``<robot>`` root and at least one ``<link>``; every link
   and joint named, names unique; joint ``type`` one of :data:`JOINT_TYPES`; ``<parent link>`` and
   ``<child link>`` present and naming defined links;
@@ -22,13 +19,10 @@ The checks mirror urdfdom where urdfdom is right, and go further only on physics
   ``effort`` and ``velocity``; ``lower``/``upper`` are optional (default 0), and ``lower > upper``
   is accepted as Pinocchio does; ``effort`` and ``velocity`` must not be negative (Pinocchio
   rejects a negative effort with an obscure message);
-* the axis of a moving joint is not (nearly) the zero vector: its length is at least
-  :data:`MIN_AXIS_NORM` (Pinocchio would build a joint that moves nothing);
-* no ``floating`` joint anywhere: rtdic models fixed-base arms (a floating joint in the middle of
-  a chain is an unactuated 6-DoF body);
-* ``<mimic>``: the joint it names exists; a moving joint that mimics another is accepted only
-  when both are locked (``lock_joints``, e.g. the Panda's fingers), since rtdic's plant and
-  controllers would otherwise treat it as an independent joint; a mimic on a fixed joint is inert;
+* the axis of a moving joint has a length of at least :data:`MIN_AXIS_NORM`; no ``floating``
+  joint anywhere (rtdic models fixed-base arms, every joint actuated);
+* ``<mimic>`` names an existing joint; a moving joint that mimics another needs both locked
+  (``lock_joints``, e.g. the Panda's fingers): rtdic does not model the coupling;
 * tree: no link has two parents; exactly one root link; every link is reachable from it (no
   cycle);
 * inertia: ``<mass value>`` and all six ``<inertia>`` attributes present as numbers; and, unless
@@ -55,7 +49,14 @@ from collections.abc import Collection, Iterable
 import numpy as np
 
 from rtdic.errors import DimensionError, UrdfError, shown
-from rtdic.model.urdf_text import MAX_URDF_BYTES, decode_urdf, read_urdf, too_large
+from rtdic.model.urdf_text import (
+    MAX_URDF_BYTES,
+    decode_urdf,
+    local_tag,
+    parse_urdf_xml,
+    read_urdf,
+    too_large,
+)
 
 JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed", "floating", "planar"})
 """The joint types urdfdom (hence Pinocchio) knows; names are case-sensitive."""
@@ -117,38 +118,6 @@ def validate_urdf_string(
     _Checker(root, path_for_messages, physics=physics, locked=locked).run()
 
 
-def parse_urdf_xml(xml: str | bytes, path_for_messages: str = "<string>") -> ET.Element:
-    """Parse URDF text into an ElementTree root, keeping comments, and check the root tag.
-
-    Args:
-        xml: the URDF document.
-        path_for_messages: the name error messages give the document.
-
-    Returns:
-        The ``<robot>`` element.
-
-    Raises:
-        UrdfError: the XML is malformed (with the parser's reason and line) or its root element
-            is not ``<robot>``.
-    """
-    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
-    try:
-        root = ET.fromstring(xml, parser=parser)
-    except ET.ParseError as e:
-        line, column = e.position
-        reason = str(e).split(":", 1)[0]
-        raise UrdfError(
-            path_for_messages, f"malformed XML at line {line}, column {column + 1}: {reason}"
-        ) from e
-    if _local(root.tag) != "robot":
-        raise UrdfError(
-            path_for_messages,
-            f"root element is <{_local(root.tag)}>, expected <robot> (is this a URDF? "
-            "xacro files must be expanded first)",
-        )
-    return root
-
-
 def check_inertia(
     tensor: np.ndarray, where: str, path_for_messages: str = "<string>"
 ) -> np.ndarray:
@@ -198,14 +167,9 @@ def check_inertia(
     return moments
 
 
-def _local(tag: object) -> str:
-    """Return an element tag without its ``{namespace}``; comments have non-string tags."""
-    return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
-
-
 def _children(element: ET.Element, tag: str) -> Iterable[ET.Element]:
     """Yield the direct children of ``element`` called ``tag`` (urdfdom looks no deeper)."""
-    return (child for child in element if _local(child.tag) == tag)
+    return (child for child in element if local_tag(child.tag) == tag)
 
 
 def _child(element: ET.Element, tag: str) -> ET.Element | None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import codecs
 import os
 import re
+import xml.etree.ElementTree as ET
 
 from rtdic.errors import UrdfError, shown
 
@@ -100,3 +101,38 @@ def too_large(size: int) -> str:
             "(meshes belong in separate files)")
 
 
+def parse_urdf_xml(xml: str | bytes, path_for_messages: str = "<string>") -> ET.Element:
+    """Parse URDF text into an ElementTree root, keeping comments, and check the root tag.
+
+    Args:
+        xml: the URDF document.
+        path_for_messages: the name error messages give the document.
+
+    Returns:
+        The ``<robot>`` element.
+
+    Raises:
+        UrdfError: the XML is malformed (with the parser's reason and line) or its root element
+            is not ``<robot>``.
+    """
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    try:
+        root = ET.fromstring(xml, parser=parser)
+    except ET.ParseError as e:
+        line, column = e.position
+        reason = str(e).split(":", 1)[0]
+        raise UrdfError(
+            path_for_messages, f"malformed XML at line {line}, column {column + 1}: {reason}"
+        ) from e
+    if local_tag(root.tag) != "robot":
+        raise UrdfError(
+            path_for_messages,
+            f"root element is <{local_tag(root.tag)}>, expected <robot> (is this a URDF? "
+            "xacro files must be expanded first)",
+        )
+    return root
+
+
+def local_tag(tag: object) -> str:
+    """Return an element tag without its ``{namespace}``; comments have non-string tags."""
+    return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""

@@ -283,8 +283,8 @@ def _run(
                   log_w)
     engine, EW, EI = plant.engine_buffers()
     compiled = plant.backend.used == "compiled"
-    run_interval = _INTERVAL.dispatcher if compiled else _INTERVAL.py_func
-    run_ideal = IDEAL_CHUNK.dispatcher if compiled else IDEAL_CHUNK.py_func
+    run_interval = _INTERVAL.dispatcher if compiled else _INTERVAL.python
+    run_ideal = IDEAL_CHUNK.dispatcher if compiled else IDEAL_CHUNK.python
     Q, V, FM, XD = arrays["q"], arrays["v"], arrays["F_e_measured"], arrays["x_d"]
     Q[0], V[0] = q0, v0
     dummy = np.zeros(max(m, nv))
@@ -368,7 +368,7 @@ def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,
         G[0, 0, :, :p], G[1, 0, :, :p] = xe, xe_dot
     G[2, 0] = plant.disturbance.many(ts)
     engine, EW, EI = plant.engine_buffers()
-    steps = _PLANT_STEPS.dispatcher if plant.backend.used == "compiled" else _PLANT_STEPS.py_func
+    steps = _PLANT_STEPS.dispatcher if plant.backend.used == "compiled" else _PLANT_STEPS.python
     steps(q, v, tau, W, iw, G, engine, EW, EI)
     return q, v
 

@@ -575,7 +575,7 @@ def test_backend_choice_is_recorded(two_link_robot, table1):
                                         "reason": "requested"}
     plain = TdeImpedanceController(two_link_robot, table1, sampling, m_bar=0.01,
                                    backend="python")
-    assert plain._step_fn is proposed.tde_step  # the law function itself, uncompiled
+    assert plain._step_fn.__wrapped__ is proposed.tde_step  # the law function itself, uncompiled
     msg = ("controller 'tdic': unknown backend 'numba'; use one of "
            "('auto', 'compiled', 'python')")
     with pytest.raises(rtdic.ParameterError, match=f"^{re.escape(msg)}$"):

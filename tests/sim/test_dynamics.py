@@ -153,12 +153,12 @@ class _JointPd(Controller):
         """No internal signals (the loop then logs ∫η dt as ``s``)."""
         return {}
 
-    def step(self, t, q, v, f_e, ref):
-        """``τ = g(q) + K_p (q_ref ⊖ q) − K_d q̇``."""
-        self._tick(t)
+    def _compute(self, q, v, f_e, x, xdot, xddot, R_d, tau):
+        """``τ = g(q) + K_p (q_ref ⊖ q) − K_d q̇`` (the base class checks the inputs)."""
         model = self.robot.model
         g = pin.computeGeneralizedGravity(model, self._data, q)
-        return g + self.kp * pin.difference(model, q, self.q_ref) - self.kd * v
+        tau[:] = g + self.kp * pin.difference(model, q, self.q_ref) - self.kd * v
+        return 0
 
 
 def _environment(kind, p0):
