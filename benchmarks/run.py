@@ -19,7 +19,9 @@ Measures, in one run (so that every ratio compares numbers taken minutes apart o
   with a 1 kHz control rate) and the Panda study, each controller and the whole study; and
   the python backend (plant and controllers ``backend="python"``) on a short run;
 * run time and peak memory (``tracemalloc``) against simulated duration, and the memory the
-  controller holds before and after 10⁵ steps.
+  controller holds before and after 10⁵ steps;
+* what ``Controller.step`` adds to the law for every controller of the two-link and Panda
+  studies: its input checks (``step`` minus ``_advance``) and sample bookkeeping.
 
 Every time is the median of repeated runs after a warm-up; step times are per call
 (median and 99th percentile). The machine is shared: the load average is recorded.
@@ -71,7 +73,7 @@ STEP_ROBOTS = {  # name: (config, what the controller sees)
 DT = 0.0005
 TARGETS = {
     "step_two_link_us": 10.0, "step_panda_us": 25.0, "rtf_paper": 50.0, "rtf_panda": 20.0,
-    "plant_over_mujoco": 3.0,
+    "plant_over_mujoco": 3.0, "input_checks_us": 1.0,
 }
 
 
@@ -159,6 +161,54 @@ def controller_steps(repeats: int, duration: float) -> dict:
             "cartesian_reference_numpy": cm_ref,
             "cartesian_over_floor": cm["median_us"] / cm_floor["median_us"],
         }
+    return out
+
+
+def input_boundary(repeats: int, duration: float) -> dict:
+    """What :meth:`Controller.step` adds to the law: its input checks, then sample bookkeeping.
+
+    Per controller of the two-link and Panda studies, on replayed valid states, the best of
+    ``3 × repeats`` passes [µs per call] of: ``step`` (checks, then ``_advance``); ``_advance``
+    (the law via ``_compute``, the status check, the sample count); ``_compute`` (the Pinocchio
+    call and the law). ``checks_us = step − _advance`` is the validation cost.
+    """
+    out = {}
+    for robot_name in ("two_link", "panda"):
+        exp = load_experiment(STEP_ROBOTS[robot_name][0])
+        for name, ctrl in exp.controllers.items():
+            inputs = replay_inputs(exp, name, duration)
+            rotation = exp.trajectory.rotation
+            R_d = np.eye(3) if rotation is None else rotation
+            nv, t0 = ctrl.robot.nv, inputs[0][0]
+
+            def steps(ctrl=ctrl, inputs=inputs, t0=t0):
+                ctrl.reset(inputs[0][1], inputs[0][2])
+                step = ctrl.step
+                start = time.perf_counter()
+                for t, q, v, f, ref in inputs:
+                    step(t - t0, q, v, f, ref)
+                return (time.perf_counter() - start) / len(inputs) * 1e6
+
+            def advances(ctrl=ctrl, inputs=inputs, t0=t0):
+                ctrl.reset(inputs[0][1], inputs[0][2])
+                advance_ = ctrl._advance
+                start = time.perf_counter()
+                for t, q, v, f, ref in inputs:
+                    advance_(t - t0, q, v, f, ref.x, ref.xdot, ref.xddot, ref.rotation)
+                return (time.perf_counter() - start) / len(inputs) * 1e6
+
+            def computes(ctrl=ctrl, inputs=inputs, R_d=R_d, nv=nv):
+                ctrl.reset(inputs[0][1], inputs[0][2])
+                compute = ctrl._compute
+                start = time.perf_counter()
+                for _, q, v, f, ref in inputs:
+                    compute(q, v, f, ref.x, ref.xdot, ref.xddot, R_d, np.empty(nv))
+                return (time.perf_counter() - start) / len(inputs) * 1e6
+
+            steps(), advances(), computes()  # warm-up (loads the kernels)
+            s, a, c = (min(fn() for _ in range(3 * repeats)) for fn in (steps, advances, computes))
+            out[f"{robot_name}/{name}"] = {"step_us": s, "advance_us": a, "compute_us": c,
+                                           "checks_us": s - a, "bookkeeping_us": a - c}
     return out
 
 
@@ -481,6 +531,9 @@ def targets(res: dict) -> list[dict]:
         rows.append((f"plant step / MuJoCo step, {row['robot']}",
                      row["rtdic_over_mujoco"],
                      "<=", TARGETS["plant_over_mujoco"]))
+    for key, row in res["input_boundary"].items():
+        rows.append((f"step input checks, {key} [µs]", row["checks_us"], "<=",
+                     TARGETS["input_checks_us"]))
     rows.append(("marginal peak memory per sample / log bytes per sample (longest two runs)",
                  res["duration_scaling"]["marginal_over_log"], "<=", 1.05))
     rows.append(("controller memory growth over the steps [bytes]",
@@ -507,6 +560,12 @@ def print_tables(res: dict) -> None:
               f" | {r['cartesian_model']['median_us']:.1f} / {r['cartesian_model']['p99_us']:.1f}"
               f" | {r['cartesian_floor']['median_us']:.1f}"
               f" | {r['cartesian_reference_numpy']['median_us']:.0f} |")
+    print("\n| study/controller | step [µs] | input checks [µs] | bookkeeping [µs] "
+          "| law and Pinocchio (`_compute`) [µs] |")
+    print("|---|---|---|---|---|")
+    for key, r in res["input_boundary"].items():
+        print(f"| {key} | {r['step_us']:.2f} | {r['checks_us']:.2f} | {r['bookkeeping_us']:.2f}"
+              f" | {r['compute_us']:.2f} |")
     print("\n| robot | joints | plant RK4 step, rtdic [µs] "
           "| MuJoCo mj_step RK4 [µs] | rtdic/MuJoCo "
           "| Pinocchio floor, 4×(J + aba) [µs] | proposed step median [µs] | q̈ rtdic vs MuJoCo |")
@@ -563,6 +622,8 @@ def main(argv: list[str] | None = None) -> int:
         rtdic.Robot.from_example("panda")
     print("controller steps ...", flush=True)
     res["controller_step"] = controller_steps(repeats, 1.0 if quick else 2.0)
+    print("input boundary ...", flush=True)
+    res["input_boundary"] = input_boundary(repeats, 1.0 if quick else 2.0)
     print("plant steps vs MuJoCo, joint scaling ...", flush=True)
     res["joint_scaling"] = joint_scaling(repeats, 2000 if quick else 20000,
                                          500 if quick else 2000)

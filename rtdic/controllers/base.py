@@ -22,14 +22,25 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.controllers.signals import ImpedanceSignals, TdeSignals
-from rtdic.errors import NumericalError, ParameterError, TaskSpaceError, shown
+from rtdic.errors import (
+    NumericalError,
+    ParameterError,
+    RtdicError,
+    TaskSpaceError,
+    shown,
+)
 from rtdic.jit.backend import BackendChoice
-from rtdic.law.guard import BAD_INPUT, OK
+from rtdic.law.guard import BAD_INPUT, BAD_SHAPE, OK
 from rtdic.model.robot import Robot
 from rtdic.model.task_space import Reference
 from rtdic.validation import INPUT_LIMIT, as_real_array, as_vector, check_finite
 
-_ND, _F64 = np.ndarray, np.dtype(np.float64)
+_F64 = np.dtype(np.float64)
+
+
+def _writable(a: np.ndarray) -> np.ndarray:
+    """``a``, or a copy of it when it is read-only (a compiled law takes writable arrays)."""
+    return a if a.flags.writeable else a.copy()
 
 
 @dataclass(frozen=True)
@@ -98,6 +109,9 @@ class Controller:
         self._t_next = math.nan  # t0 + k·period of the next sample (none before the first)
         self._qshape, self._vshape = (robot.nq,), (robot.nv,)
         self._eye3 = np.eye(3)
+        #: Whether :meth:`_compute` checks the input lengths itself (the compiled laws do;
+        #: a subclass's Python law, or the python backend, gets every input checked first).
+        self._law_checks_shapes = False
 
     @property
     def signals(self) -> TdeSignals | ImpedanceSignals:
@@ -135,23 +149,35 @@ class Controller:
             DimensionError: an input of the wrong shape, naming it.
             NumericalError: finite inputs so large that the torques overflow (state kept).
         """
-        if type(ref) is Reference:
+        if self._law_checks_shapes and type(ref) is Reference:
+            # the fast path: what the law cannot check itself (types, dtypes, ranks, the time);
+            # the law checks the lengths and the values, and refuses before touching its state
             x, xdot, xddot, R_d = ref
-            m, n = self._mshape, self._vshape
-            fast = (type(t) is float and -self._t_tol <= t - self._t_next <= self._t_tol
-                    and type(q) is _ND and type(v) is _ND and type(f_e) is _ND
-                    and type(x) is _ND and type(xdot) is _ND and type(xddot) is _ND
-                    and q.dtype is _F64 and v.dtype is _F64 and f_e.dtype is _F64
-                    and x.dtype is _F64 and xdot.dtype is _F64 and xddot.dtype is _F64
-                    and q.shape == self._qshape and v.shape == n and f_e.shape == m
-                    and x.shape == m and xdot.shape == m and xddot.shape == m
-                    and (R_d is None or type(R_d) is _ND and R_d.dtype is _F64
-                         and R_d.shape == (3, 3)))
-        else:
-            fast = False
-        if not fast:
-            t, q, v, f_e, ref = self._checked_inputs(t, q, v, f_e, ref)
-            x, xdot, xddot, R_d = ref
+            try:
+                fast = (type(t) is float and -self._t_tol <= t - self._t_next <= self._t_tol
+                        and q.dtype is _F64 and v.dtype is _F64 and f_e.dtype is _F64
+                        and x.dtype is _F64 and xdot.dtype is _F64 and xddot.dtype is _F64
+                        and q.ndim == 1 and v.ndim == 1 and f_e.ndim == 1 and x.ndim == 1
+                        and xdot.ndim == 1 and xddot.ndim == 1
+                        and (R_d is None or R_d.dtype is _F64 and R_d.ndim == 2))
+            except AttributeError:  # not an array: a list, a tuple, None, ...
+                fast = False
+            if fast:
+                try:
+                    return self._advance(t, q, v, f_e, x, xdot, xddot, R_d)
+                except RtdicError:
+                    raise
+                except (TypeError, ValueError):
+                    pass  # refused by Pinocchio or the kernel's signature: the slow path says why
+        t, q, v, f_e, ref = self._checked_inputs(t, q, v, f_e, ref)
+        x, xdot, xddot, R_d = ref
+        return self._advance(t, q, v, f_e, x, xdot, xddot, R_d)
+
+    def _advance(
+        self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, x: np.ndarray,
+        xdot: np.ndarray, xddot: np.ndarray, R_d: np.ndarray | None,
+    ) -> np.ndarray:
+        """:meth:`step` after its checks: run the law, raise what it refuses, count the sample."""
         if R_d is None or not self._pose_task:
             if self._pose_task:
                 raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
@@ -159,7 +185,7 @@ class Controller:
         tau = np.empty(self._vshape)
         status = self._compute(q, v, f_e, x, xdot, xddot, R_d, tau)
         if status != OK:
-            self._reject(status, q, v, f_e, ref)
+            self._reject(status, q, v, f_e, Reference(x, xdot, xddot, R_d))
         k = self._k + 1
         if k == 0:
             self._t0 = t
@@ -193,9 +219,21 @@ class Controller:
                     f"(period {self.period} s); call step once per period, without skipping "
                     "samples"
                 )
-        q = as_real_array(q, self._qshape, "q")
-        v = as_real_array(v, self._vshape, "v")
-        f_e = as_real_array(f_e, self._mshape, "f_e")
+        q, v, f_e, ref = self._check_arrays(q, v, f_e, ref)
+        for name, a in (("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x),
+                        ("ref.xdot", ref.xdot), ("ref.xddot", ref.xddot)):
+            check_finite(a, name)
+        if self._pose_task:
+            check_finite(ref.rotation, "ref.rotation")  # type: ignore[arg-type]
+        return t, q, v, f_e, ref
+
+    def _check_arrays(
+        self, q: object, v: object, f_e: object, ref: object
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Reference]:
+        """Types, dtypes and shapes of the array inputs; C-contiguous writable float64 copies."""
+        q = _writable(as_real_array(q, self._qshape, "q"))
+        v = _writable(as_real_array(v, self._vshape, "v"))
+        f_e = _writable(as_real_array(f_e, self._mshape, "f_e"))
         if not isinstance(ref, Reference):
             raise ParameterError(
                 f"{self.name}: ref must be a rtdic Reference (x, xdot, xddot, rotation), got "
@@ -205,16 +243,12 @@ class Controller:
         if self._pose_task:
             if rotation is None:
                 raise TaskSpaceError("a 'pose' task needs a reference with a rotation")
-            rotation = as_real_array(rotation, (3, 3), "ref.rotation")
-        ref = Reference(as_real_array(ref.x, self._mshape, "ref.x"),
-                        as_real_array(ref.xdot, self._mshape, "ref.xdot"),
-                        as_real_array(ref.xddot, self._mshape, "ref.xddot"), rotation)
-        for name, a in (("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x),
-                        ("ref.xdot", ref.xdot), ("ref.xddot", ref.xddot)):
-            check_finite(a, name)
-        if self._pose_task:
-            check_finite(ref.rotation, "ref.rotation")  # type: ignore[arg-type]
-        return t, q, v, f_e, ref
+            rotation = _writable(as_real_array(rotation, (3, 3), "ref.rotation"))
+        m = self._mshape
+        ref = Reference(_writable(as_real_array(ref.x, m, "ref.x")),
+                        _writable(as_real_array(ref.xdot, m, "ref.xdot")),
+                        _writable(as_real_array(ref.xddot, m, "ref.xddot")), rotation)
+        return q, v, f_e, ref
 
     def _reject(
         self, status: int, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
@@ -224,6 +258,9 @@ class Controller:
                   ("ref.xddot", ref.xddot)]
         if self._pose_task and ref.rotation is not None:
             arrays.append(("ref.rotation", ref.rotation))
+        if status == BAD_SHAPE:
+            self._check_arrays(q, v, f_e, ref)  # raises the DimensionError naming the input
+            raise RtdicError(f"{self.name}: the law refused the input lengths")  # not reached
         if status == BAD_INPUT:
             for name, a in arrays:
                 check_finite(a, name)

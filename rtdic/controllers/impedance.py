@@ -72,6 +72,7 @@ class ModelBasedImpedanceController(Controller):
         placement = robot.data.oMf[robot.frame_id]  # views of Data (see tde._frame_views)
         self._view_data, self._p_view, self._R_view = robot.data, placement.translation, \
             placement.rotation
+        self._law_checks_shapes = self._backend.used == "compiled"
         self._step_fn = (_MODEL_BASED_STEP.python if self._backend.used == "python"
                          else self._first_compiled_step)
 

@@ -130,6 +130,7 @@ class TdeImpedanceController(Controller):
             lambda2=cfg[law.LAMBDA2:law.LAMBDA2 + 1],
         )
         self._view_data, self._p_view, self._R_view = _frame_views(robot)
+        self._law_checks_shapes = self._backend.used == "compiled"
         self._step_fn = (_TDE_STEP.python if self._backend.used == "python"
                          else self._first_compiled_step)
 

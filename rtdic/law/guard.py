@@ -16,9 +16,9 @@ import numpy as np
 
 from rtdic.validation import INPUT_LIMIT
 
-#: Step status: done; an input was NaN or infinite (nothing changed); the result overflowed
-#: (the state was restored).
-OK, BAD_INPUT, BAD_RESULT = 0, 1, 2
+#: Step status: done; an input was NaN, infinite or beyond ±INPUT_LIMIT (nothing changed); the
+#: result overflowed (the state was restored); an input had the wrong length (nothing changed).
+OK, BAD_INPUT, BAD_RESULT, BAD_SHAPE = 0, 1, 2, 3
 
 
 

@@ -15,6 +15,7 @@ from rtdic.law.command import add_nullspace_dynamically_consistent, posture_torq
 from rtdic.law.guard import (
     BAD_INPUT,
     BAD_RESULT,
+    BAD_SHAPE,
     bounded_matrix,
     bounded_rows,
     bounded_vector,
@@ -47,8 +48,9 @@ def model_based_step(
     (:data:`SIGNAL_ROWS`), ``cond_limit`` and the redundancy flag; ``iw`` holds ``m, nv, npos,
     pose flag``, the task rows and the position axes. Returns ``cond(J M⁻¹ Jᵀ)`` (``tau``
     untouched when it exceeds the limit), or a :mod:`~rtdic.law.guard` status negated: −1
-    (``BAD_INPUT``, an input not finite, nothing written) or −2 (``BAD_RESULT``, the torques
-    overflowed). The law keeps no state between samples.
+    (``BAD_INPUT``, an input not finite), −3 (``BAD_SHAPE``, an input of the wrong length;
+    nothing written in either case) or −2 (``BAD_RESULT``, the torques overflowed). The law
+    keeps no state between samples.
     """
     Minv_upper, J6, Jdot6, nle, p, R = held(Minv_upper), held(J6), held(Jdot6), held(nle), \
         held(p), held(R)
@@ -63,6 +65,10 @@ def model_based_step(
     o += 2 * nv
     sig = W[o:o + len(SIGNAL_ROWS) * m].reshape((len(SIGNAL_ROWS), m))
     cond_limit, redundant = W[W.shape[0] - 2], W[W.shape[0] - 1] > 0.0
+    if not (v.shape[0] == nv and nle.shape[0] == nv and f_e.shape[0] == m and x_d.shape[0] == m
+            and xdot_d.shape[0] == m and xddot_d.shape[0] == m and R_d.shape[0] == 3
+            and R_d.shape[1] == 3):
+        return -float(BAD_SHAPE)
     if not (bounded_vector(q) and bounded_vector(v) and bounded_matrix(Minv_upper)
             and bounded_rows(J6, rows) and bounded_rows(Jdot6, rows) and bounded_vector(nle)
             and bounded_vector(p) and bounded_matrix(R) and bounded_vector(f_e)

@@ -20,6 +20,7 @@ from rtdic.law.gfte import gfte_sample
 from rtdic.law.guard import (
     BAD_INPUT,
     BAD_RESULT,
+    BAD_SHAPE,
     OK,
     bounded_matrix,
     bounded_rows,
@@ -186,9 +187,10 @@ def tde_step(
 ) -> int:
     """One sample of eq. (12)–(23): writes ``tau`` [N·m] and advances the state in place.
 
-    Returns a :mod:`~rtdic.law.guard` status: ``OK``; ``BAD_INPUT`` when an input it reads is
-    not finite (nothing written); ``BAD_RESULT`` when the torques or the state overflowed (the
-    state restored as it was).
+    Returns a :mod:`~rtdic.law.guard` status: ``OK``; ``BAD_SHAPE`` when an input has the wrong
+    length, ``BAD_INPUT`` when one is not finite or beyond the guard's bound (nothing written
+    in either case); ``BAD_RESULT`` when the torques or the state overflowed (the state
+    restored as it was).
 
     Args:
         J6: the end-effector frame's ``LOCAL_WORLD_ALIGNED`` Jacobian ``(6, nv)``.
@@ -213,6 +215,10 @@ def tde_step(
      ist_backup) = tde_views(held(W), held(iw), held(meta))
     m, nv = rows.shape[0], v.shape[0]
     orientation = meta[META_ORIENT] == 1
+    if not (v.shape[0] == meta[META_NV] and f_e.shape[0] == m and x_d.shape[0] == m
+            and xdot_d.shape[0] == m and xddot_d.shape[0] == m and R_d.shape[0] == 3
+            and R_d.shape[1] == 3):
+        return BAD_SHAPE
     if not (bounded_rows(J6, rows) and bounded_vector(p) and bounded_matrix(R)
             and bounded_vector(v) and bounded_vector(f_e) and bounded_vector(x_d)
             and bounded_vector(xdot_d) and bounded_vector(xddot_d)
