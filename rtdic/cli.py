@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rtdic.errors import RtdicError
+from rtdic.errors import RtdicError, RunInterrupted
+
+if TYPE_CHECKING:
+    from rtdic.experiments.results import Results
 
 
 class _Progress:
@@ -98,7 +104,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     tde = exp.tde_check()
     _print_check(exp, tde)
     progress = None if args.quiet else _Progress(names)
-    results = exp.run(names, progress=progress)
+    try:
+        results = exp.run(names, progress=progress)
+    except RunInterrupted as stop:
+        # keep what was computed: the finished controllers and the interrupted one's samples
+        partial: Results = stop.partial  # type: ignore[assignment]
+        print("\ninterrupted: saving what was computed (Ctrl-C again to abandon) ...",
+              file=sys.stderr, flush=True)
+        partial.save(out, figures=not args.no_plots, tde_check=tde)
+        done = {n: len(log.arrays["t"]) for n, log in partial.logs.items()}
+        print(f"run folder (incomplete run): {out}; samples kept per controller: {done}; "
+              f"not run: {partial.not_run or 'none'}", file=sys.stderr)
+        raise
     if warming is not None:
         warming.join(timeout=60)
     mark_warm()
@@ -184,15 +201,37 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``rtdic`` console script."""
+    """Entry point of the ``rtdic`` console script.
+
+    Exit status: 0 done; 1 a controller diverged (``run --strict``); 2 a typed error (bad
+    config, URDF, output folder); 130 interrupted by Ctrl-C, 143 by SIGTERM (which ``rtdic``
+    treats as Ctrl-C: a run keeps what it computed, a save leaves the previous folder).
+    """
     args = build_parser().parse_args(argv)
+    terminated = []
+
+    def on_sigterm(signum: int, frame: object) -> None:
+        terminated.append(signum)
+        raise KeyboardInterrupt
+
+    previous = _install(signal.SIGTERM, on_sigterm)
     try:
         return int(args.func(args))
     except RtdicError as e:
         print(f"rtdic: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        return 130
+        return 143 if terminated else 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)  # type: ignore[arg-type]
+
+
+def _install(signum: int, handler: Callable[[int, object], None]) -> object | None:
+    """Install a signal handler from the main thread; the previous one, or None elsewhere."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signum, handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

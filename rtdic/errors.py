@@ -100,6 +100,23 @@ class NumericalError(RtdicError, ArithmeticError):
     """A computation on finite inputs overflowed (the inputs are physically absurd)."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM in ``rtdic run``) stopped a run; what was computed comes with it.
+
+    A :class:`KeyboardInterrupt`, so that code unaware of it stops as on any Ctrl-C.
+
+    Attributes:
+        partial: what had been computed: a :class:`~rtdic.sim.loop.RunLog` truncated at the
+            last complete sample (from ``simulate``) or the :class:`~rtdic.experiments.results.
+            Results` of the finished controllers and the interrupted one (from
+            ``Experiment.run``).
+    """
+
+    def __init__(self, partial: object):
+        super().__init__("interrupted")
+        self.partial = partial
+
+
 class ParameterError(RtdicError, ValueError):
     """A controller, environment or simulation parameter outside its valid range."""
 

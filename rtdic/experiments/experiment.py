@@ -21,7 +21,7 @@ from rtdic.controllers import (
     TdeImpedanceController,
     tde_condition,
 )
-from rtdic.errors import RtdicError
+from rtdic.errors import RtdicError, RunInterrupted
 from rtdic.experiments.config import (
     ConfigError,
     ExperimentFile,
@@ -81,16 +81,26 @@ class Experiment:
         names: Sequence[str] | None = None,
         progress: Callable[[str, float], None] | None = None,
     ) -> Results:
-        """Simulate each controller (all, or ``names``) and return the results."""
+        """Simulate each controller (all, or ``names``) and return the results.
+
+        Raises:
+            RunInterrupted: on Ctrl-C, with the :class:`Results` of the finished controllers
+                and the interrupted one's log up to its last complete sample (``partial``).
+        """
         logs: dict[str, RunLog] = {}
-        for name, ctrl in self.controllers.items():
-            if names is not None and name not in names:
-                continue
+        chosen = [n for n in self.controllers if names is None or n in names]
+        for name in chosen:
             cb = (lambda f, n=name: progress(n, f)) if progress is not None else None
-            logs[name] = simulate(
-                self.plant, ctrl, self.trajectory, self.impedance, self.duration, self.q0,
-                self.v0, progress=cb,
-            )
+            try:
+                logs[name] = simulate(
+                    self.plant, self.controllers[name], self.trajectory, self.impedance,
+                    self.duration, self.q0, self.v0, progress=cb,
+                )
+            except RunInterrupted as e:
+                logs[name] = e.partial  # type: ignore[assignment]
+                raise RunInterrupted(Results(self, logs, not_run=chosen[len(logs):])) from None
+            except KeyboardInterrupt:  # before the loop started: nothing of it to keep
+                raise RunInterrupted(Results(self, logs, not_run=chosen[len(logs):])) from None
             if progress is not None:
                 progress(name, 1.0)
         return Results(self, logs)

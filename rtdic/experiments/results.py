@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -37,9 +38,17 @@ class Results:
         logs: one :class:`~rtdic.sim.loop.RunLog` per controller.
     """
 
-    def __init__(self, experiment: Experiment, logs: dict[str, RunLog]):
+    def __init__(self, experiment: Experiment, logs: dict[str, RunLog],
+                 not_run: Sequence[str] = ()):
         self.experiment = experiment
         self.logs = logs
+        #: Controllers that an interrupted run never started (``[]`` for a complete run).
+        self.not_run = list(not_run)
+
+    @property
+    def interrupted(self) -> bool:
+        """Whether Ctrl-C stopped the run (a log is partial, or controllers never ran)."""
+        return bool(self.not_run) or any(log.info.get("interrupted") for log in self.logs.values())
 
     def __getitem__(self, name: str) -> RunLog:
         return self.logs[name]
@@ -81,6 +90,10 @@ class Results:
             q0=exp.q0.tolist(),
             v0=exp.v0.tolist(),
             tde_condition=tde_check,
+            interrupted={
+                "partial": [n for n, log in self.logs.items() if log.info.get("interrupted")],
+                "not_run": self.not_run,
+            } if self.interrupted else None,
         )
 
     def summary(self, tde_check: dict[str, Any] | None = None) -> dict[str, Any]:

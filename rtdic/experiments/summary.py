@@ -99,6 +99,8 @@ class RunSummary:
         q0: initial configuration.
         v0: initial velocity.
         tde_condition: ``Ω``/``ρ`` of every TDE controller, when checked.
+        interrupted: for a run stopped by Ctrl-C: the controllers whose log is partial and
+            those never run; ``None`` for a complete run.
     """
 
     experiment: str
@@ -112,6 +114,7 @@ class RunSummary:
     q0: list[float]
     v0: list[float]
     tde_condition: dict[str, Any] | None = None
+    interrupted: dict[str, list[str]] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``summary.json`` document."""
@@ -129,4 +132,6 @@ class RunSummary:
         }
         if self.tde_condition is not None:
             doc["tde_condition"] = self.tde_condition
+        if self.interrupted is not None:
+            doc["interrupted"] = self.interrupted
         return to_json(doc)

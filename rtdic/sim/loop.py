@@ -29,7 +29,7 @@ import numpy as np
 from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
 from rtdic.controllers.signals import SignalRecord
-from rtdic.errors import DimensionError, ParameterError, SingularityError
+from rtdic.errors import DimensionError, ParameterError, RunInterrupted, SingularityError
 from rtdic.jit import kernel
 from rtdic.model.task_space import Reference
 from rtdic.sim.ideal import ideal_chunk
@@ -144,6 +144,8 @@ def simulate(
 
     Raises:
         ParameterError: when the control period is not a whole multiple of ``plant.dt``.
+        RunInterrupted: on Ctrl-C, with the log up to the last complete sample (``partial``;
+            its ``info["interrupted"]`` is true and ``reason`` says when).
     """
     T, dt = controller.period, plant.settings.dt
     n_sub = round(T / dt)
@@ -170,14 +172,19 @@ def simulate(
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
-        arrays, diverged, reason = _run(plant, controller, trajectory, impedance, n_samples,
-                                        n_sub, q, v, shapes, progress)
+        arrays, diverged, reason, interrupted = _run(
+            plant, controller, trajectory, impedance, n_samples, n_sub, q, v, shapes, progress)
     finally:
         if gc_was_enabled:
             gc.enable()
-    info = {"backend": {"controller": controller.backend.as_dict(),
-                        "plant": plant.backend.as_dict()}}
-    return RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)
+    info: dict[str, Any] = {"backend": {"controller": controller.backend.as_dict(),
+                                        "plant": plant.backend.as_dict()}}
+    if interrupted:
+        info["interrupted"] = True
+    log = RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)
+    if interrupted:
+        raise RunInterrupted(log)
+    return log
 
 
 def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
@@ -264,8 +271,11 @@ def _run(
     plant: Plant, controller: Controller, trajectory: TaskTrajectory,
     impedance: TargetImpedance, n_samples: int, n_sub: int, q0: np.ndarray, v0: np.ndarray,
     shapes: dict[str, tuple[int, ...]], progress: Callable[[float], None] | None,
-) -> tuple[dict[str, np.ndarray], bool, str]:
-    """The loop of :func:`simulate`; ``(arrays, diverged, reason)``, truncated on divergence."""
+) -> tuple[dict[str, np.ndarray], bool, str, bool]:
+    """The loop of :func:`simulate`: ``(arrays, diverged, reason, interrupted)``.
+
+    The arrays are truncated at the last complete sample on divergence or Ctrl-C.
+    """
     T = controller.period
     nv, m = plant.robot.nv, plant.robot.task.dim
     sizes = {k: int(np.prod(s, dtype=np.int64)) for k, s in shapes.items()}
@@ -297,49 +307,54 @@ def _run(
     run_ideal(k0, k1, W, iw, LOG, G)
     rotation, vshape, sshape = trajectory.rotation, (nv,), (m,)
     step, every = controller.step, max(1, n_samples // 100)
-    diverged, reason, k_done = False, "", -1
+    diverged, reason, k_done, interrupted = False, "", -1, False
     # rtdic's typed signal records are views of the controller's state, valid for the whole
     # run: their surface is looked up once; any other controller's signals at every step
     fixed_s = controller.signals.get("s") if isinstance(controller.signals, SignalRecord) else None
     inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, Reference]] = []
-    for k in range(n_samples):
-        if k == k1:
-            k0, k1 = k1, min(k1 + CHUNK, n_samples)
-            G, RF = chunks.make(k0, k1)
-            run_ideal(k0, k1, W, iw, LOG, G)
-        if k == k0:  # the chunk's inputs as row views, made in one pass
-            rows = zip(Q[k0:k1], V[k0:k1], FM[k0:k1], XD[k0:k1], RF[:, 0], RF[:, 1],
-                       strict=False)
-            inputs = [(q, v, f, Reference(x, xd, xdd, rotation)) for q, v, f, x, xd, xdd in rows]
-        i, t = k - k0, k * T
-        q, v, f, ref = inputs[i]
-        try:
-            tau = step(t, q, v, f, ref)
-        except (ArithmeticError, SingularityError, np.linalg.LinAlgError) as err:
-            diverged, reason = True, f"t = {t:.4f} s: controller failed: {err}"
+    try:
+        for k in range(n_samples):
+            if k == k1:
+                k0, k1 = k1, min(k1 + CHUNK, n_samples)
+                G, RF = chunks.make(k0, k1)
+                run_ideal(k0, k1, W, iw, LOG, G)
+            if k == k0:  # the chunk's inputs as row views, made in one pass
+                rows = zip(Q[k0:k1], V[k0:k1], FM[k0:k1], XD[k0:k1], RF[:, 0], RF[:, 1],
+                           strict=False)
+                inputs = [(q, v, f, Reference(x, xd, xdd, rotation))
+                          for q, v, f, x, xd, xdd in rows]
+            i, t = k - k0, k * T
+            q, v, f, ref = inputs[i]
+            try:
+                tau = step(t, q, v, f, ref)
+            except (ArithmeticError, SingularityError, np.linalg.LinAlgError) as err:
+                diverged, reason = True, f"t = {t:.4f} s: controller failed: {err}"
+                break
+            if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != vshape:
+                tau = _torque(tau, nv)
+            s = fixed_s if fixed_s is not None else controller.signals.get("s")
+            if s is None:
+                code = run_interval(k, i, tau, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)
+            else:
+                if type(s) is not np.ndarray or s.dtype != np.float64 or s.shape != sshape:
+                    s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=float), sshape))
+                code = run_interval(k, i, tau, s, True, W, iw, LOG, G, RF, engine, EW, EI)
+            if code == BAD_TORQUE:
+                diverged, reason = True, f"t = {t:.4f} s: {STOP_REASONS[BAD_TORQUE]}"
+                break
+            k_done = k
+            if progress is not None and k % every == 0:
+                progress(k / n_samples)
+            if code == OK:
+                continue
+            diverged, reason = True, f"t = {t + T:.4f} s: {STOP_REASONS[code]}"
             break
-        if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != vshape:
-            tau = _torque(tau, nv)
-        s = fixed_s if fixed_s is not None else controller.signals.get("s")
-        if s is None:
-            code = run_interval(k, i, tau, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)
-        else:
-            if type(s) is not np.ndarray or s.dtype != np.float64 or s.shape != sshape:
-                s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=float), sshape))
-            code = run_interval(k, i, tau, s, True, W, iw, LOG, G, RF, engine, EW, EI)
-        if code == BAD_TORQUE:
-            diverged, reason = True, f"t = {t:.4f} s: {STOP_REASONS[BAD_TORQUE]}"
-            break
-        k_done = k
-        if progress is not None and k % every == 0:
-            progress(k / n_samples)
-        if code == OK:
-            continue
-        diverged, reason = True, f"t = {t + T:.4f} s: {STOP_REASONS[code]}"
-        break
-    if diverged:
+    except KeyboardInterrupt:  # Ctrl-C: keep every complete sample
+        interrupted = True
+        reason = f"interrupted at t = {(k_done + 1) * T:.4f} s (Ctrl-C or SIGTERM)"
+    if diverged or interrupted:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
-    return arrays, diverged, reason
+    return arrays, diverged, reason, interrupted
 
 
 def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,

@@ -56,6 +56,7 @@ def summarize(log: RunLog, steady_from: float, n_position: int) -> dict[str, Any
     dev = a["e"] - a["e_ideal"]
     out.update({
         "reason": log.reason,
+        "interrupted": bool(log.info.get("interrupted", False)),
         "samples": int(t.size),
         "t_end": float(t[-1]) if t.size else 0.0,
         "window_samples": int(w.sum()),

@@ -1,0 +1,148 @@
+"""Signals during ``rtdic run``: Ctrl-C and SIGTERM keep what was computed, SIGKILL never mixes.
+
+Each test runs the real command in a subprocess and signals it in one phase:
+
+* while simulating (the progress bar has started): SIGINT and SIGTERM save an incomplete run
+  folder (``summary.json`` says ``interrupted``; the finished controllers' logs, the
+  interrupted one's up to its last sample) and exit 130 / 143; SIGKILL leaves the previous
+  run folder as it was;
+* while saving (the hidden ``.NAME.new-*`` folder exists): SIGINT and SIGTERM abandon the new
+  folder, SIGKILL leaves it behind; in every case the previous run folder is intact.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rtdic.experiments import load_run
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "configs" / "paper_contact.yaml"
+# long enough to be mid-simulation for seconds (fine plant step), short log (5 ms period)
+SLOW = ["duration=40", "plant.dt=0.0001", "metrics.steady_from=0.0"]
+SHORT = ["duration=0.2", "metrics.steady_from=0.0"]
+EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -signal.SIGKILL}
+
+
+def _command(out: Path, overrides: list[str], *extra: str) -> list[str]:
+    sets = [a for kv in overrides for a in ("--set", kv)]
+    return [sys.executable, "-m", "rtdic.cli", "run", str(CONFIG), *sets, "--out", str(out),
+            *extra]
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+
+@pytest.fixture(scope="module")
+def previous(tmp_path_factory):
+    """A complete earlier run folder (figures skipped) and its summary, to be preserved."""
+    out = tmp_path_factory.mktemp("signals") / "run"
+    done = subprocess.run(_command(out, SHORT, "--quiet", "--no-plots"), env=_env(),
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return out, (out / "summary.json").read_text()
+
+
+def _fresh_copy(previous, tmp_path) -> Path:
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(previous[0], out)
+    return out
+
+
+def _wait_for(predicate, proc, timeout: float) -> None:
+    end = time.monotonic() + timeout
+    while not predicate():
+        if proc.poll() is not None:
+            pytest.fail(f"rtdic exited ({proc.returncode}) before the phase was reached")
+        if time.monotonic() > end:
+            proc.kill()
+            pytest.fail("the phase was not reached in time")
+        time.sleep(0.002)
+
+
+def _signal_while_simulating(out: Path, sig: signal.Signals) -> subprocess.CompletedProcess:
+    proc = subprocess.Popen(_command(out, SLOW, "--no-plots"), env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the progress bar writes "proposed" to stderr once the first controller is simulating
+    seen = []
+
+    def simulating() -> bool:
+        line = proc.stderr.readline()  # type: ignore[union-attr]
+        seen.append(line)
+        return "%" in line or "proposed" in line
+
+    _wait_for(simulating, proc, timeout=240)
+    time.sleep(0.5)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=120)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, "".join(seen) + stderr)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupt_while_simulating_keeps_what_was_computed(previous, tmp_path, sig):
+    """Ctrl-C / SIGTERM mid-run: an incomplete run folder replaces the previous one, whole."""
+    out = _fresh_copy(previous, tmp_path)
+    done = _signal_while_simulating(out, sig)
+    assert done.returncode == EXIT[sig], done.stderr
+    assert "interrupted: saving what was computed" in done.stderr
+    run = load_run(out)
+    interrupted = run.summary["interrupted"]
+    assert interrupted["partial"], interrupted  # the controller that was running
+    kept = interrupted["partial"] + [n for n in run.logs if n not in interrupted["partial"]]
+    assert set(run.logs) == set(kept)
+    for name, log in run.logs.items():
+        c = run.summary["controllers"][name]
+        assert c["samples"] == len(log["t"]) > 0
+        assert c["interrupted"] == (name in interrupted["partial"])
+        assert np.all(np.isfinite(log["q"]))
+    partial = interrupted["partial"][0]
+    assert run.summary["controllers"][partial]["reason"].startswith("interrupted at t = ")
+    assert len(run.logs[partial]["t"]) < 40 / 0.005  # stopped before the end
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
+
+
+def test_sigkill_while_simulating_leaves_the_previous_run(previous, tmp_path):
+    """SIGKILL mid-run: nothing was written, the previous run folder is as it was."""
+    out = _fresh_copy(previous, tmp_path)
+    done = _signal_while_simulating(out, signal.SIGKILL)
+    assert done.returncode == EXIT[signal.SIGKILL]
+    assert (out / "summary.json").read_text() == previous[1]
+    load_run(out)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
+                         ids=["SIGINT", "SIGTERM", "SIGKILL"])
+def test_signal_while_saving_leaves_the_previous_run(previous, tmp_path, sig):
+    """A signal while the new folder is being written: the previous run folder is intact."""
+    out = _fresh_copy(previous, tmp_path)
+    proc = subprocess.Popen(_command(out, SHORT, "--quiet"), env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    def saving() -> bool:
+        return any(p.name.startswith(".run.new-") for p in tmp_path.iterdir())
+
+    _wait_for(saving, proc, timeout=240)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the save finished before the signal arrived")  # a race lost, not a defect
+    assert proc.returncode == EXIT[sig], stderr
+    assert (out / "summary.json").read_text() == previous[1]
+    assert json.loads(previous[1])["controllers"].keys() == load_run(out).logs.keys()
+    leftovers = [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    if sig == signal.SIGKILL:
+        assert all(p.name.startswith(".run.new-") for p in leftovers)  # hidden, never `run`
+    else:
+        assert not leftovers
