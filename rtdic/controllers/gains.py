@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtdic.errors import ParameterError
+from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.validation import as_vector
 
 
@@ -210,7 +211,10 @@ class StaGains:
         gamma02: ``γ02`` (constant part of ``λ2``).
         gamma11: ``γ11`` (state-dependent part of ``λ1``).
         gamma12: ``γ12`` (state-dependent part of ``λ2``).
-        epsilon: radius of the linear zone of ``s/‖s‖``.
+        epsilon: radius of the linear zone of ``s/‖s‖`` (explicit realisation only).
+        discretization: ``"explicit"`` (forward Euler, the paper's law sampled as written) or
+            ``"implicit"`` (backward Euler with the set-valued sign, chattering-free); see
+            :mod:`rtdic.law.sta`.
     """
 
     gamma01: float
@@ -218,6 +222,7 @@ class StaGains:
     gamma11: float
     gamma12: float
     epsilon: float = 1e-9
+    discretization: str = "explicit"
 
     def __post_init__(self) -> None:
         for name in ("gamma01", "gamma02", "gamma11", "gamma12"):
@@ -228,3 +233,8 @@ class StaGains:
             object.__setattr__(self, name, float(value))
         if not self.epsilon > 0:
             raise ParameterError(f"sta.epsilon must be > 0, got {self.epsilon}")
+        if self.discretization not in DISCRETIZATIONS:
+            raise ParameterError(
+                f"sta.discretization must be one of {DISCRETIZATIONS}, got "
+                f"{self.discretization!r}"
+            )

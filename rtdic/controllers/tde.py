@@ -115,6 +115,7 @@ class TdeImpedanceController(Controller):
             cfg[[law.G01, law.G02, law.G11, law.G12, law.EPS]] = [
                 g.gamma01, g.gamma02, g.gamma11, g.gamma12, g.epsilon
             ]
+            cfg[law.STA_IMPLICIT] = 1.0 if g.discretization == "implicit" else 0.0
         cfg[law.REDUNDANT] = 1.0 if self._redundant else 0.0
         if self._redundant:
             ns_k[:], ns_d[:] = self.nullspace.stiffness, self.nullspace.damping  # type: ignore[union-attr]

@@ -32,6 +32,7 @@ from rtdic.experiments.config import (
 )
 from rtdic.experiments.runfolder import check_name
 from rtdic.jit import BACKENDS
+from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.law.tde import ESTIMATORS
 from rtdic.model.robot import Robot
 from rtdic.model.urdf_edit import perturb_urdf
@@ -286,11 +287,13 @@ def _controller(
             cutoff = esec.number("cutoff_hz", positive=True) if esec.has("cutoff_hz") else None
         sta = None
         if kind == "rtdic":
-            ssec = sec.section("sta", ("gamma01", "gamma02", "gamma11", "gamma12", "epsilon"))
+            ssec = sec.section("sta", ("gamma01", "gamma02", "gamma11", "gamma12", "epsilon",
+                                       "discretization"))
             sta = StaGains(
                 ssec.number("gamma01", nonneg=True), ssec.number("gamma02", nonneg=True),
                 ssec.number("gamma11", nonneg=True), ssec.number("gamma12", nonneg=True),
                 ssec.number("epsilon", 1e-9, positive=True),
+                ssec.string("discretization", "explicit", DISCRETIZATIONS),
             )
         ctrl = TdeImpedanceController(
             robot, impedance, sampling, m_bar, gains, sta, estimator=est_kind,
@@ -314,7 +317,9 @@ def _controller(
         "integrators": {
             "e_f": "exact ZOH (F_e held over the period)",
             "int_alpha": "trapezoidal",
-            "y": "forward Euler" if kind == "rtdic" else None,
+            "y": None if sta is None else (
+                "forward Euler (explicit)" if sta.discretization == "explicit" else
+                "backward Euler with the set-valued sign, closed form (implicit)"),
         },
         "startup": "N_hat = 0 until F_u(t-h) and the estimator's samples exist",
     })

@@ -29,7 +29,7 @@ from rtdic.law.guard import (
     finite_vector,
 )
 from rtdic.law.rotation import task_coordinates, task_error
-from rtdic.law.sta import sta_gains, super_twisting, theta_norm
+from rtdic.law.sta import sta_gains, super_twisting, super_twisting_implicit, theta_norm
 from rtdic.law.tde import (
     FU_HEAD,
     HAS_PREV,
@@ -51,10 +51,10 @@ STATE_ROWS = ("e_f", "int_alpha", "alpha0", "alpha_prev", "y", "N_hat", "F_u", "
 
 #: Entries of the configuration block ``cfg`` (λ1, λ2 are written by each step).
 CFG_FIELDS = ("period", "delay_steps", "has_sta", "position_estimator", "beta", "gamma01",
-              "gamma02", "gamma11", "gamma12", "epsilon", "redundant", "fu_mean", "lambda1",
-              "lambda2")
+              "gamma02", "gamma11", "gamma12", "epsilon", "redundant", "fu_mean", "sta_implicit",
+              "lambda1", "lambda2")
 (PERIOD, DELAY, HAS_STA, POSITION_EST, BETA, G01, G02, G11, G12, EPS, REDUNDANT, FU_MEAN,
- LAMBDA1, LAMBDA2) = range(len(CFG_FIELDS))
+ STA_IMPLICIT, LAMBDA1, LAMBDA2) = range(len(CFG_FIELDS))
 
 #: Rows of the parameter block ``prm``: Γ1, Γ2, φ, (1−φ)/Γ2, M_m⁻¹ (see :func:`gfte_sample`).
 PRM_ROWS = 5
@@ -250,7 +250,10 @@ def tde_step(
     if cfg[HAS_STA] > 0.0:
         lam1, lam2 = sta_gains(cfg[G01], cfg[G02], cfg[G11], cfg[G12], theta_norm(e, e_dot))
         cfg[LAMBDA1], cfg[LAMBDA2] = lam1, lam2
-        super_twisting(st[S], lam1, lam2, cfg[EPS], T, st[Y], st[DELTA_A])
+        if cfg[STA_IMPLICIT] > 0.0:
+            super_twisting_implicit(st[S], lam1, lam2, T, st[Y], st[DELTA_A])
+        else:
+            super_twisting(st[S], lam1, lam2, cfg[EPS], T, st[Y], st[DELTA_A])
     # command and torques (eq. 19, 23), null-space posture term
     task_force(m_bar, st[A], st[DELTA_A], st[N_HAT], st[F_U])
     joint_torque(J6, rows, st[F_U], tau)
