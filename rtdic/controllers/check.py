@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtdic.law.condition import tde_condition_numbers
+from rtdic.law.condition import tde_condition_numbers, tde_lag_constant
 from rtdic.model.robot import Robot
 from rtdic.validation import as_spd_matrix
 
@@ -41,6 +41,10 @@ class TdeConditionReport:
     M_x_eigen_range: tuple[float, float]
     rho: np.ndarray | None = None
     max_rho: float = float("nan")
+
+    def lag(self, delay: float) -> float:
+        """Slowest time constant of the TDE's lag along the states [s] (``−h / ln max ρ``)."""
+        return tde_lag_constant(self.max_rho, delay)
 
     def describe(self) -> str:
         """One sentence for a report."""

@@ -122,9 +122,11 @@ class Experiment:
                 out[name] = {
                     "max_omega": rep.max_omega,
                     "max_rho": rep.max_rho,
+                    "lag_time_constant_s": rep.lag(ctrl.sampling.delay),
                     "satisfied": rep.satisfied,
                     "M_x_eigenvalue_range": list(rep.M_x_eigen_range),
-                    "describe": rep.describe(),
+                    "describe": rep.describe() + (
+                        f"; TDE lag time constant {1e3 * rep.lag(ctrl.sampling.delay):.3g} ms"),
                 }
         return out
 
