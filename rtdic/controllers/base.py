@@ -124,7 +124,14 @@ class Controller:
         return self._backend
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Forget all history; the next :meth:`step` is sample 0."""
+        """Forget all history; the next :meth:`step` is sample 0.
+
+        Raises:
+            ParameterError: ``q`` or ``v`` missing, not real or not finite.
+            DimensionError: a wrong length.
+        """
+        if q is None or v is None:
+            raise ParameterError(f"{self.name}: reset needs both q and v")
         self.robot.check_state(q, v)
         self._k = -1
         self._t_next = math.nan

@@ -184,8 +184,8 @@ class TdeImpedanceController(Controller):
         J6 = pin.computeFrameJacobian(robot.model, data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self._redundant:
             self._posture_error(q, self._perr)
-        return self._step_fn(J6, self._p_view, self._R_view, v, self._perr, f_e, x, xdot, xddot,
-                             R_d, self._W, self._iw, self._meta, tau)
+        return self._step_fn(J6, self._p_view, self._R_view, q, v, self._perr, f_e, x, xdot,
+                             xddot, R_d, self._W, self._iw, self._meta, tau)
 
 
 def _frame_views(robot: Robot) -> tuple[pin.Data, np.ndarray, np.ndarray]:

@@ -60,6 +60,8 @@ class _Loader(yaml.SafeLoader):
             self._depth -= 1
 
     def construct_mapping(self, node: Any, deep: bool = False) -> Any:  # noqa: D102
+        if not isinstance(node, yaml.MappingNode):  # "!!map [1]"
+            raise yaml.YAMLError(f"a !!map tag on a {node.id} (line {node.start_mark.line + 1})")
         seen: set[object] = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
@@ -95,8 +97,20 @@ _Loader.add_implicit_resolver(
 
 
 def load_yaml(text: str) -> Any:
-    """Parse YAML text with :class:`_Loader`."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    """Parse YAML text with :class:`_Loader`.
+
+    Raises:
+        yaml.YAMLError: for malformed YAML, and for a value PyYAML cannot construct (a tag
+            that does not fit its value, ``!!float abc``, ``!!bool maybe``; an integer of more
+            than 4300 digits), whose errors would otherwise escape as ``ValueError`` & co.
+    """
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError, OverflowError,
+            RecursionError) as e:
+        raise yaml.YAMLError(f"a value cannot be read: {_show(str(e))}") from None
 
 
 def _type_name(value: object) -> str:
@@ -227,7 +241,10 @@ def check_number(
     """Validate one real number for ``key``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(key, f"must be a number, got {_type_name(value)} {_show(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ConfigError(key, f"is out of range for a number: {_show(value)}") from None
     if not math.isfinite(value):
         raise ConfigError(key, f"must be finite, got {value}")
     if positive and value <= 0:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import zipfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -20,9 +21,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rtdic.errors import RtdicError
+from rtdic.errors import RtdicError, shown
 from rtdic.experiments.plots import save_figures
-from rtdic.experiments.runfolder import replace_file, write_atomically
+from rtdic.experiments.runfolder import SAFE_NAME, replace_file, write_atomically
 from rtdic.experiments.summary import ControllerSummary, RunSummary
 from rtdic.sim.loop import RunLog
 
@@ -160,16 +161,26 @@ def load_run(path: str | os.PathLike[str]) -> RunFolder:
         raise RtdicError(f"{p} is not a run folder (no summary.json)")
     try:
         summary = json.loads(sfile.read_text())
-    except (OSError, ValueError) as e:
-        raise RtdicError(f"{sfile} cannot be read: {e}") from e
+    except (OSError, ValueError, RecursionError) as e:
+        raise RtdicError(f"{sfile} cannot be read: {shown(str(e))}") from None
+    controllers = summary.get("controllers") if isinstance(summary, dict) else None
+    if not isinstance(controllers, dict) or not all(
+            isinstance(n, str) and SAFE_NAME.fullmatch(n) for n in controllers):
+        raise RtdicError(f"{sfile} is not a run summary (no mapping 'controllers' of safe "
+                         "controller names)")
     logs = {}
-    for name in summary.get("controllers", {}):
+    for name in controllers:
         f = p / name / "log.npz"
         if not f.is_file():
             raise RtdicError(f"{p} is an incomplete run folder: {f} is missing")
         try:
-            with open(f, "rb") as fh, np.load(fh) as data:
+            with open(f, "rb") as fh, np.load(fh, allow_pickle=False) as data:
                 logs[name] = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            raise RtdicError(f"{p} is an incomplete run folder: {f} is damaged ({e})") from e
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+            raise RtdicError(f"{p} is an incomplete run folder: {f} is damaged "
+                             f"({shown(str(e))})") from None
+        bad = [k for k, a in logs[name].items() if not isinstance(a, np.ndarray)]
+        if bad:
+            raise RtdicError(f"{p} is an incomplete run folder: {f} is damaged (member "
+                             f"{shown(bad[0])} is not an array)")
     return RunFolder(p, summary, logs)

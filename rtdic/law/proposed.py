@@ -181,9 +181,10 @@ def restore_step(st: np.ndarray, fu_buf: np.ndarray, u_buf: np.ndarray, prev_p: 
 
 
 def tde_step(
-    J6: np.ndarray, p: np.ndarray, R: np.ndarray, v: np.ndarray, posture_error: np.ndarray,
-    f_e: np.ndarray, x_d: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray, R_d: np.ndarray,
-    W: np.ndarray, iw: np.ndarray, meta: np.ndarray, tau: np.ndarray,
+    J6: np.ndarray, p: np.ndarray, R: np.ndarray, q: np.ndarray, v: np.ndarray,
+    posture_error: np.ndarray, f_e: np.ndarray, x_d: np.ndarray, xdot_d: np.ndarray,
+    xddot_d: np.ndarray, R_d: np.ndarray, W: np.ndarray, iw: np.ndarray, meta: np.ndarray,
+    tau: np.ndarray,
 ) -> int:
     """One sample of eq. (12)–(23): writes ``tau`` [N·m] and advances the state in place.
 
@@ -196,6 +197,7 @@ def tde_step(
         J6: the end-effector frame's ``LOCAL_WORLD_ALIGNED`` Jacobian ``(6, nv)``.
         p: the frame's world position [m] ``(3,)`` (read only: may be a view of Pinocchio).
         R: the frame's world rotation ``(3, 3)``.
+        q: joint configuration (only checked: the kinematics above were computed from it).
         v: joint velocities [rad/s | m/s].
         posture_error: ``q_n ⊖ q`` [rad | m] for the null-space term (read when redundant).
         f_e: measured interaction force in task coordinates [N | N·m].
@@ -208,7 +210,7 @@ def tde_step(
         meta: sizes (see ``META_*``).
         tau: joint torques, written.
     """
-    J6, p, R, v, posture_error, f_e = held(J6), held(p), held(R), held(v), \
+    J6, p, R, q, v, posture_error, f_e = held(J6), held(p), held(R), held(q), held(v), \
         held(posture_error), held(f_e)
     x_d, xdot_d, xddot_d, R_d, tau = held(x_d), held(xdot_d), held(xddot_d), held(R_d), held(tau)
     (st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes, backup,
@@ -219,7 +221,7 @@ def tde_step(
             and xdot_d.shape[0] == m and xddot_d.shape[0] == m and R_d.shape[0] == 3
             and R_d.shape[1] == 3):
         return BAD_SHAPE
-    if not (bounded_rows(J6, rows) and bounded_vector(p) and bounded_matrix(R)
+    if not (bounded_vector(q) and bounded_rows(J6, rows) and bounded_vector(p) and bounded_matrix(R)
             and bounded_vector(v) and bounded_vector(f_e) and bounded_vector(x_d)
             and bounded_vector(xdot_d) and bounded_vector(xddot_d)
             and (not orientation or bounded_matrix(R_d))
