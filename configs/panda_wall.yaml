@@ -71,7 +71,8 @@ controllers:
       - [0.0224, -0.3673, 0.0338, 0.081, 0.0073, -0.0001]
       - [1.1203, -0.0226, 0.2255, 0.0073, 0.2542, -0.0004]
       - [0.0016, 0.0002, 0.0, -0.0001, -0.0004, 0.0033]
-    sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03}
+    sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03,
+          discretization: implicit}   # Table I gains, implicit; auto gives these (lag 3-4 ms)
     nullspace: &ns {stiffness: 20, damping: [6.5, 11, 9, 9, 2, 2, 0.7], posture: initial}
   - name: tdic
     type: tdic

@@ -1,4 +1,4 @@
-# The paper's free-motion study with the three changes it needs to settle in discrete time
+# The paper's free-motion study with the four changes it needs to settle in discrete time
 # (see README, "Reproduction report"). Everything else is Table I / eq. 55 as printed.
 #  1. period = h = 1 ms instead of h = 5 ms: with M_bar << M_x the TDE closes an acceleration
 #     loop with lag ~ T * M_x / M_bar; at 5 ms (and M_bar = 0.01) that lag destabilises both
@@ -8,6 +8,13 @@
 #  3. gamma1, gamma2 omitted: factored from K_m = 60, D_m = 35, M_m = 1 (eq. 14) as
 #     Gamma1 = 33.19, Gamma2 = 1.81, so that the controller realises the impedance it is
 #     measured against; Table I's Gamma1 = Gamma2 = 10 realise K_m = 100, D_m = 20 instead.
+#  4. the robust term realised implicitly (backward Euler, set-valued sign: no numerical
+#     chattering) with gains for the TDE's lag (`sta.gains: auto`: Table I's gains x 0.1 at the
+#     55 ms lag of this M_bar, `rtdic check` prints them). With Table I's gains sampled
+#     explicitly the proposed law's eta bursts into oscillation (rms eta 0.54 / 0.17 in contact,
+#     2-7x TDIC's); with (4) it is 0.0056 / 0.0045, 13-19x below TDIC's (README, "The robust
+#     term"). The literal Table I law: `--set controllers.proposed.sta="{gamma01: 15,
+#     gamma02: 0.1, gamma11: 0.03, gamma12: 0.03}"`.
 name: paper-free-tuned
 description: Two-link arm in free motion (F_e = 0), 1 ms sampling, M_bar = 0.1 I, consistent gains.
 duration: 10.0                    # [s] the paper's plots span 10 s
@@ -39,7 +46,7 @@ controllers:
     m_bar: [0.1, 0.1]             # changed (2): 0.1 I instead of 0.01 I
     # gamma1, gamma2 omitted: changed (3), factored from the impedance (eq. 14)
     estimator: velocity_difference
-    sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03}   # Table I, unchanged
+    sta: {discretization: implicit, gains: auto}   # changed (4): see the header
   - name: tdic
     type: tdic
     period: 0.001

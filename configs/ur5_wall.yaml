@@ -72,7 +72,8 @@ controllers:
       - [0.2665, 0.0114, 0.1291, -0.0009, 0.1539, 0.0001]
       - [0.0002, 0.0001, 0.0001, -0.0001, 0.0001, 0.0086]
     # gamma1, gamma2 omitted: factored from the impedance (eq. 14)
-    sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03}   # Table I
+    sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03,
+          discretization: implicit}   # Table I gains, implicit; auto gives these (lag 3-4 ms)
   - name: tdic
     type: tdic
     period: 0.001

@@ -67,6 +67,11 @@ def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
                   f"({info['gains_source']}), M_bar diag {_fmt(_diag(info['m_bar']))}")
             print(f"      implied K_m = {_fmt(info['implied_K_m'])}, "
                   f"D_m = {_fmt(info['implied_D_m'])}; estimator {info['estimator']}")
+            if info.get("sta"):
+                sta = info["sta"]
+                print(f"      super-twisting ({sta['discretization']}, gains {sta['source']}): "
+                      f"gamma01 {sta['gamma01']:.4g}, gamma02 {sta['gamma02']:.4g}, "
+                      f"gamma11 {sta['gamma11']:.4g}, gamma12 {sta['gamma12']:.4g}")
             if name in tde:
                 print(f"      {tde[name]['describe']}")
         else:

@@ -199,6 +199,13 @@ class Sampling:
         return self.delay_steps * self.period
 
 
+#: Table I's super-twisting gains ``γ01, γ02, γ11, γ12``.
+TABLE_I_STA = (15.0, 0.1, 0.03, 0.03)
+#: The measured gain rule of :meth:`StaGains.for_lag`: factor at the reference lag, the
+#: reference lag [s] and the exponent.
+AUTO_FACTOR_REF, AUTO_TAU_REF, AUTO_EXPONENT = 0.1, 0.055, 1.7
+
+
 @dataclass(frozen=True)
 class StaGains:
     """Gains of eq. (22) and the regularisation ``ε`` of ``s/‖s‖``.
@@ -223,6 +230,26 @@ class StaGains:
     gamma12: float
     epsilon: float = 1e-9
     discretization: str = "explicit"
+
+    @classmethod
+    def for_lag(cls, tau: float, discretization: str = "implicit") -> StaGains:
+        """Gains for a TDE whose lag has time constant ``tau`` [s] (``sta.gains: auto``).
+
+        Table I's four gains scaled by one factor ``c = min(1, C_REF (TAU_REF/τ)^P)``: at the
+        lag of ``paper_contact_tuned.yaml`` (τ = 55 ms) ``c = 0.1``. The rule is *measured*,
+        not derived: a sweep of the two-link contact study over period × ``M̄_x`` × ``γ01``
+        (README, "The robust term") found the proposed law no worse than TDIC in rms η up to
+        ``γ01 ≈ 3 (55 ms/τ)^1.7``; ``auto`` takes half of that.
+        """
+        if not (math.isfinite(tau) and tau > 0):
+            raise ParameterError(f"the TDE lag must be a finite time constant > 0, got {tau}")
+        c = min(1.0, AUTO_FACTOR_REF * (AUTO_TAU_REF / tau) ** AUTO_EXPONENT)
+        g01, g02, g11, g12 = TABLE_I_STA
+        return cls(c * g01, c * g02, c * g11, c * g12, discretization=discretization)
+
+    def admissible_gamma01(self, tau: float) -> float:
+        """The largest ``γ01`` the measured rule admits at lag ``tau`` (twice ``for_lag``'s)."""
+        return 2.0 * StaGains.for_lag(tau).gamma01
 
     def __post_init__(self) -> None:
         for name in ("gamma01", "gamma02", "gamma11", "gamma12"):

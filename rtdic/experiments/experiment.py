@@ -110,23 +110,30 @@ class Experiment:
 
         The configurations come from inverse kinematics on ``n_samples`` reference points.
         """
-        qs, q = [], self.q0
         plant_robot = self.plant.robot
-        for t in np.linspace(0.0, self.duration, n_samples):
-            q = solve_ik(plant_robot, self.trajectory.sample(float(t)), q, tol=1e-8)
-            qs.append(q)
+        qs = path_states(plant_robot, self.trajectory, self.duration, self.q0, n_samples)
         out: dict[str, Any] = {}
         for name, ctrl in self.controllers.items():
             if isinstance(ctrl, TdeImpedanceController):
                 rep = tde_condition(plant_robot, ctrl.m_bar, qs)
+                tau = rep.lag(ctrl.sampling.delay)
+                sta = ctrl.sta
+                admissible = None if sta is None else bool(
+                    sta.gamma01 <= sta.admissible_gamma01(tau) * (1 + 1e-12))
                 out[name] = {
                     "max_omega": rep.max_omega,
                     "max_rho": rep.max_rho,
-                    "lag_time_constant_s": rep.lag(ctrl.sampling.delay),
+                    "lag_time_constant_s": tau,
+                    "sta_gains_admissible": admissible,
+                    "sta_gamma01_limit": None if sta is None else sta.admissible_gamma01(tau),
                     "satisfied": rep.satisfied,
                     "M_x_eigenvalue_range": list(rep.M_x_eigen_range),
                     "describe": rep.describe() + (
-                        f"; TDE lag time constant {1e3 * rep.lag(ctrl.sampling.delay):.3g} ms"),
+                        f"; TDE lag time constant {1e3 * tau:.3g} ms" + ("" if sta is None else (
+                            f"; STA gamma01 = {sta.gamma01:.3g} "
+                            + ("admissible" if admissible else "NOT admissible")
+                            + f" for this lag (limit {sta.admissible_gamma01(tau):.3g}, "
+                            "measured rule: README 'The robust term')"))),
                 }
         return out
 
@@ -219,8 +226,16 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     if not isinstance(raw_ctrls, list) or not raw_ctrls:
         raise ConfigError("controllers", "must be a non-empty list of controllers")
     resolved_ctrls = []
+    path_qs: list[np.ndarray] = []
+
+    def lag_of(m_bar: np.ndarray, delay: float) -> float:
+        """The TDE lag along the reference on the plant (for ``sta.gains: auto``)."""
+        if not path_qs:
+            path_qs.extend(path_states(plant.robot, trajectory, duration, q0))
+        return tde_condition(plant.robot, m_bar, path_qs).lag(delay)
+
     for i, raw in enumerate(raw_ctrls):
-        ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt)
+        ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of)
         if ctrl.name in controllers:
             raise ConfigError(f"controllers[{i}].name", f"duplicate controller name {ctrl.name!r}")
         controllers[ctrl.name] = ctrl
@@ -238,3 +253,13 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     )
 
 
+def path_states(
+    robot: Robot, trajectory: TaskTrajectory, duration: float, q0: np.ndarray,
+    n_samples: int = 60,
+) -> list[np.ndarray]:
+    """Configurations along the reference by inverse kinematics, ``n_samples`` from 0 to the end."""
+    qs, q = [], q0
+    for t in np.linspace(0.0, duration, n_samples):
+        q = solve_ik(robot, trajectory.sample(float(t)), q, tol=1e-8)
+        qs.append(q)
+    return qs

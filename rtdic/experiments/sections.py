@@ -7,6 +7,7 @@ and returns the object it describes, with errors naming the key.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +40,7 @@ from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
 from rtdic.sim.plant import INTEGRATORS, MAX_SEED, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
+from rtdic.validation import as_spd_matrix
 
 
 def _robot(sec: Section, base: Path) -> Robot:
@@ -210,7 +212,8 @@ def _frame_link(robot: Robot) -> str:
 
 
 def _controller(
-    raw: object, i: int, robot: Robot, impedance: TargetImpedance, plant_dt: float
+    raw: object, i: int, robot: Robot, impedance: TargetImpedance, plant_dt: float,
+    lag_of: Callable[[np.ndarray, float], float] | None = None,
 ) -> tuple[Controller, dict[str, Any], Section]:
     where = f"controllers[{i}]"
     if not isinstance(raw, dict):
@@ -288,13 +291,27 @@ def _controller(
         sta = None
         if kind == "rtdic":
             ssec = sec.section("sta", ("gamma01", "gamma02", "gamma11", "gamma12", "epsilon",
-                                       "discretization"))
-            sta = StaGains(
-                ssec.number("gamma01", nonneg=True), ssec.number("gamma02", nonneg=True),
-                ssec.number("gamma11", nonneg=True), ssec.number("gamma12", nonneg=True),
-                ssec.number("epsilon", 1e-9, positive=True),
-                ssec.string("discretization", "explicit", DISCRETIZATIONS),
-            )
+                                       "discretization", "gains"))
+            mode = ssec.string("gains", "explicit", ("explicit", "auto"))
+            disc = ssec.string("discretization", "explicit", DISCRETIZATIONS)
+            if mode == "auto":
+                given = [k for k in ("gamma01", "gamma02", "gamma11", "gamma12") if ssec.has(k)]
+                if given:
+                    raise ConfigError(f"{where}.sta.{given[0]}",
+                                      "sta.gains: auto chooses the gammas; remove them")
+                if lag_of is None:
+                    raise ConfigError(f"{where}.sta.gains", "auto needs the experiment's path")
+                tau = lag_of(as_spd_matrix(m_bar, m, "m_bar"), sampling.delay)
+                sta = StaGains.for_lag(tau, disc)
+                for k in ("gamma01", "gamma02", "gamma11", "gamma12"):
+                    ssec.resolved[k] = getattr(sta, k)
+                ssec.resolved["lag_time_constant_s"] = tau
+            else:
+                sta = StaGains(
+                    ssec.number("gamma01", nonneg=True), ssec.number("gamma02", nonneg=True),
+                    ssec.number("gamma11", nonneg=True), ssec.number("gamma12", nonneg=True),
+                    ssec.number("epsilon", 1e-9, positive=True), disc,
+                )
         ctrl = TdeImpedanceController(
             robot, impedance, sampling, m_bar, gains, sta, estimator=est_kind,
             cutoff_hz=cutoff, nullspace=ns, name=name,
@@ -314,6 +331,11 @@ def _controller(
         "gain_mismatch": gains.mismatch(impedance),
         "m_bar": np.asarray(ctrl.m_bar).tolist(),
         "estimator": est_kind, "estimator_cutoff_hz": cutoff,
+        "sta": None if sta is None else {
+            "discretization": sta.discretization, "gamma01": sta.gamma01,
+            "gamma02": sta.gamma02, "gamma11": sta.gamma11, "gamma12": sta.gamma12,
+            "source": "auto (for the TDE's lag)" if mode == "auto" else "explicit",
+        },
         "integrators": {
             "e_f": "exact ZOH (F_e held over the period)",
             "int_alpha": "trapezoidal",
