@@ -149,7 +149,7 @@ def choose_task(name: str) -> str | list[str]:
     return ["xyz"[i] for i in best]
 
 
-def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S):
+def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S, discretization: str = "explicit"):
     """Hold the pose of ``robot.q_neutral`` under the proposed law; returns the run log."""
     q0 = robot.q_neutral.copy()
     m, npos = robot.task.dim, robot.task.n_position
@@ -163,7 +163,8 @@ def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S):
         nullspace = NullSpaceGains.create(robot, k, 2.0 * np.sqrt(k * m_ii))
     ctrl = TdeImpedanceController(
         robot, impedance, Sampling.create(PERIOD_S, PERIOD_S), 0.5 * cm.M_x,
-        sta=StaGains(15.0, 0.1, 0.03, 0.03), nullspace=nullspace, name="proposed",
+        sta=StaGains(15.0, 0.1, 0.03, 0.03, discretization=discretization),
+        nullspace=nullspace, name="proposed",
     )
     plant = Plant(robot, PlantSettings(dt=PLANT_DT_S), NoContact(npos), Disturbance("none", m))
     start = robot.placement(q0)
@@ -211,14 +212,18 @@ def test_tree_robots_load_with_an_explicit_frame(name):
     assert robot.is_redundant and np.all(np.linalg.eigvalsh(cm.M_x) > 0)
 
 
+@pytest.mark.parametrize("discretization", ["explicit", "implicit"])
 @pytest.mark.parametrize("name", WORKING)
-def test_robot_holds_its_pose_for_one_second(name):
-    """Default frame, task by Jacobian rank, and a 1 s hold: bounded error, no divergence."""
+def test_robot_holds_its_pose_for_one_second(name, discretization):
+    """Default frame, task by Jacobian rank, and a 1 s hold: bounded error, no divergence.
+
+    The same bounds for the explicit and the implicit super-twisting realisations.
+    """
     dof, task, frame = EXPECTED[name]
     assert choose_task(name) == task
     robot = rtdic.Robot.from_example(name, task=_spec(task))
     assert (robot.nv, robot.ee_frame) == (dof, frame)
-    log = hold_pose(robot)
+    log = hold_pose(robot, discretization=discretization)
     assert not log.diverged, log.reason
     plant = log.info["backend"]["plant"]  # the chain ABA wherever every joint is 1-DoF
     assert plant["used"] == ("compiled" if robot.nq == robot.nv else "python"), plant
