@@ -20,6 +20,7 @@ from rtdic.errors import ParameterError, SingularityError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import model_based as law
 from rtdic.law.guard import OK
+from rtdic.model.cartesian import jacobian6
 from rtdic.model.robot import Robot
 
 _MODEL_BASED_STEP = kernel(law.model_based_step)
@@ -103,6 +104,8 @@ class ModelBasedImpedanceController(Controller):
         pin.updateFramePlacement(model, data, fid)
         J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
         Jdot6 = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        if J6.ndim == 1:  # a 1-DoF robot: Pinocchio returns 6×1 matrices as vectors
+            J6, Jdot6 = jacobian6(J6), jacobian6(Jdot6)
         if self._redundant:
             self._posture_error(q, self._perr)
         condition = self._step_fn(

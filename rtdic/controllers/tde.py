@@ -20,6 +20,7 @@ from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import proposed as law
 from rtdic.law.gfte import filter_coefficients
 from rtdic.law.tde import ESTIMATORS, lowpass_coefficient
+from rtdic.model.cartesian import jacobian6
 from rtdic.model.robot import Robot
 from rtdic.validation import as_spd_matrix
 
@@ -183,6 +184,8 @@ class TdeImpedanceController(Controller):
         if data is not self._view_data:
             self._view_data, self._p_view, self._R_view = _frame_views(robot)
         J6 = pin.computeFrameJacobian(robot.model, data, q, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        if J6.ndim == 1:  # a 1-DoF robot: Pinocchio returns a 6×1 matrix as a vector
+            J6 = jacobian6(J6)
         if self._redundant:
             self._posture_error(q, self._perr)
         return self._step_fn(J6, self._p_view, self._R_view, q, v, self._perr, f_e, x, xdot,

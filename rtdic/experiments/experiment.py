@@ -117,6 +117,7 @@ class Experiment:
             if isinstance(ctrl, TdeImpedanceController):
                 rep = tde_condition(plant_robot, ctrl.m_bar, qs)
                 tau = rep.lag(ctrl.sampling.delay)
+                damping_time = float(np.min(self.impedance.M_m / self.impedance.D_m))
                 sta = ctrl.sta
                 admissible = None if sta is None else bool(
                     sta.gamma01 <= sta.admissible_gamma01(tau) * (1 + 1e-12))
@@ -124,6 +125,8 @@ class Experiment:
                     "max_omega": rep.max_omega,
                     "max_rho": rep.max_rho,
                     "lag_time_constant_s": tau,
+                    "impedance_damping_time_s": damping_time,
+                    "lag_below_damping_time": bool(tau < damping_time),
                     "sta_gains_admissible": admissible,
                     "sta_gamma01_limit": None if sta is None else sta.admissible_gamma01(tau),
                     "satisfied": rep.satisfied,
@@ -133,7 +136,11 @@ class Experiment:
                             f"; STA gamma01 = {sta.gamma01:.3g} "
                             + ("admissible" if admissible else "NOT admissible")
                             + f" for this lag (limit {sta.admissible_gamma01(tau):.3g}, "
-                            "measured rule: README 'The robust term')"))),
+                            "measured rule: README 'The robust term'); the lag is "
+                            + ("below" if tau < damping_time else "ABOVE")
+                            + f" the impedance's damping time M_m/D_m = {1e3 * damping_time:.3g}"
+                            " ms" + ("" if tau < damping_time else
+                                     " (the robust term can ring, amplitude ~ gamma01^2)")))),
                 }
         return out
 

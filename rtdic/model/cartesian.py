@@ -90,8 +90,9 @@ def cartesian_model(
     pin.crba(model, data, q)
     pin.computeJointJacobiansTimeVariation(model, data, q, v)
     placement = pin.updateFramePlacement(model, data, fid)
-    J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-    Jdot6 = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    J6 = jacobian6(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+    Jdot6 = jacobian6(pin.getFrameJacobianTimeVariation(model, data, fid,
+                                                         pin.LOCAL_WORLD_ALIGNED))
     C = pin.computeCoriolisMatrix(model, data, q, v)
     g = pin.computeGeneralizedGravity(model, data, q)
     Minv = pin.computeMinverse(model, data, q)
@@ -107,3 +108,8 @@ def cartesian_model(
         g_x=g_x, c_x=c_x, J_bar=J_bar, M=M, C=C, g=g, condition=float(condition),
         placement=placement.copy(),
     )
+
+
+def jacobian6(J: np.ndarray) -> np.ndarray:
+    """A frame Jacobian as ``(6, nv)``: Pinocchio returns a 6×1 one (a 1-DoF robot) as ``(6,)``."""
+    return J if J.ndim == 2 else J.reshape(6, 1)

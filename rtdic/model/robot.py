@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError
 from rtdic.jit import Backend
-from rtdic.model.cartesian import CartesianModel, cartesian_model
+from rtdic.model.cartesian import CartesianModel, cartesian_model, jacobian6
 from rtdic.model.examples import (
     EXAMPLE_DEFAULTS,
     ExampleDefaults,
@@ -321,9 +321,9 @@ class Robot:
                 and v.dtype == np.float64 and q.shape == (self.model.nq,)
                 and v.shape == (self.model.nv,) and math.isfinite(q @ q + v @ v)):
             q, v = self._checked("q", q, self.nq), self._checked("v", v, self.nv)
-        J6 = pin.computeFrameJacobian(
+        J6 = jacobian6(pin.computeFrameJacobian(
             self.model, self.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        ))
         J = J6[self._rows]
         placement = self.data.oMf[self.frame_id].copy()
         return TaskKinematics(placement, self.task.coordinates(placement), J @ v, J)

@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from rtdic.model.cartesian import jacobian6
+
 #: The compiled implementation (in :mod:`rtdic.sim.dynamics`) of each interface function.
 COMPILED = {
     "open_engine": "rtdic.sim.dynamics.open_chain",
@@ -82,8 +84,8 @@ class PinocchioEngine:
                    vel: np.ndarray) -> None:
         """See :func:`kinematics`."""
         self._q, self._v = q, v
-        self._J6 = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id,
-                                            pin.LOCAL_WORLD_ALIGNED)
+        self._J6 = jacobian6(pin.computeFrameJacobian(self.model, self.data, q, self.frame_id,
+                                                      pin.LOCAL_WORLD_ALIGNED))
         placement = self.data.oMf[self.frame_id]
         p[:] = placement.translation
         R[:] = placement.rotation
