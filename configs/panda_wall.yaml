@@ -64,13 +64,7 @@ controllers:
     type: rtdic
     period: 0.001
     delay: 0.001
-    m_bar: &mbar                  # 0.5 M_x(q0) of the nominal model
-      - [5.5022, -0.0992, 0.5622, 0.0224, 1.1203, 0.0016]
-      - [-0.0992, 2.1513, -0.0188, -0.3673, -0.0226, 0.0002]
-      - [0.5622, -0.0188, 2.5381, 0.0338, 0.2255, 0.0]
-      - [0.0224, -0.3673, 0.0338, 0.081, 0.0073, -0.0001]
-      - [1.1203, -0.0226, 0.2255, 0.0073, 0.2542, -0.0004]
-      - [0.0016, 0.0002, 0.0, -0.0001, -0.0004, 0.0033]
+    m_bar: auto                   # 0.5 M_x(q0) of the nominal model, resolved at load
     sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03,
           discretization: implicit}   # Table I gains, implicit; auto gives these (lag 3-4 ms)
     nullspace: &ns {stiffness: 20, damping: [6.5, 11, 9, 9, 2, 2, 0.7], posture: initial}
@@ -78,7 +72,7 @@ controllers:
     type: tdic
     period: 0.001
     delay: 0.001
-    m_bar: *mbar
+    m_bar: auto
     nullspace: *ns
   - name: impedance
     type: impedance               # model-based: the nominal model, blind to the payload
@@ -88,5 +82,5 @@ controllers:
     type: tdic
     period: 0.001
     delay: 0.001
-    m_bar: *mbar
+    m_bar: auto
     nullspace: {stiffness: 0, damping: 0}   # no null-space term: the elbow drifts

@@ -64,13 +64,7 @@ controllers:
     type: rtdic
     period: 0.001
     delay: 0.001
-    m_bar: &m_bar                 # 0.5 M_x(q0) of the nominal model [kg | kg m | kg m^2]
-      - [4.4546, 0.0978, -1.062, -0.008, 0.2665, 0.0002]
-      - [0.0978, 2.0785, 0.0372, -0.1711, 0.0114, 0.0001]
-      - [-1.062, 0.0372, 2.3834, -0.0032, 0.1291, 0.0001]
-      - [-0.008, -0.1711, -0.0032, 0.1407, -0.0009, -0.0001]
-      - [0.2665, 0.0114, 0.1291, -0.0009, 0.1539, 0.0001]
-      - [0.0002, 0.0001, 0.0001, -0.0001, 0.0001, 0.0086]
+    m_bar: auto                   # 0.5 M_x(q0) of the nominal model, resolved at load
     # gamma1, gamma2 omitted: factored from the impedance (eq. 14)
     sta: {gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03,
           discretization: implicit}   # Table I gains, implicit; auto gives these (lag 3-4 ms)
@@ -78,7 +72,7 @@ controllers:
     type: tdic
     period: 0.001
     delay: 0.001
-    m_bar: *m_bar
+    m_bar: auto
   - name: impedance
     type: impedance               # model-based: the nominal model, blind to the payload
     period: 0.001

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import signal
 import sys
@@ -64,7 +65,9 @@ def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
         if info["type"] != "impedance":
             print(f", delay {info['delay']:g} s ({info['delay_steps']} periods), "
                   f"gamma1 {_fmt(info['gamma1'])}, gamma2 {_fmt(info['gamma2'])} "
-                  f"({info['gains_source']}), M_bar diag {_fmt(_diag(info['m_bar']))}")
+                  f"({info['gains_source']}), M_bar diag {_fmt(_diag(info['m_bar']))}"
+                  + ("" if info.get("m_bar_source", "given") == "given"
+                     else f" = {info['m_bar_source']}"))
             print(f"      implied K_m = {_fmt(info['implied_K_m'])}, "
                   f"D_m = {_fmt(info['implied_D_m'])}; estimator {info['estimator']}")
             if info.get("sta"):
@@ -171,6 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="rtdic", description="Robust TDE impedance control experiments (YAML in, runs out)."
     )
+    from rtdic import __version__
+
+    p.add_argument("--version", action="version", version=f"rtdic {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run every controller of an experiment file")
     run.add_argument("config", help="YAML experiment file")
@@ -212,7 +218,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     config, URDF, output folder); 130 interrupted by Ctrl-C, 143 by SIGTERM (which ``rtdic``
     treats as Ctrl-C: a run keeps what it computed, a save leaves the previous folder).
     """
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    commands = ("run", "check", "view", "sweep")
+    if words and not words[0].startswith("-") and words[0] not in commands:
+        near = difflib.get_close_matches(words[0], commands, n=1, cutoff=0.5)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        parser.print_usage(sys.stderr)
+        print(f"rtdic: error: unknown command {words[0]!r} (commands: {', '.join(commands)})"
+              f"{hint}", file=sys.stderr)
+        return 2
+    args = parser.parse_args(words)
     terminated = []
 
     def on_sigterm(signum: int, frame: object) -> None:

@@ -197,3 +197,19 @@ def test_missing_command_is_a_usage_error(capsys):
         main([])
     assert info.value.code == 2
     assert capsys.readouterr().err.startswith("usage: rtdic")
+
+
+def test_version_and_a_suggestion_for_a_mistyped_command(capsys):
+    """``--version`` prints the installed version; ``rn`` suggests ``run`` and exits 2."""
+    import importlib.metadata
+
+    import rtdic
+
+    assert rtdic.__version__ == importlib.metadata.version("rtdic")
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"rtdic {rtdic.__version__}"
+    assert main(["rn", "configs/paper_contact.yaml"]) == 2
+    assert "unknown command 'rn' (commands: run, check, view, sweep); did you mean 'run'?" in \
+        capsys.readouterr().err

@@ -241,8 +241,17 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
             path_qs.extend(path_states(plant.robot, trajectory, duration, q0))
         return tde_condition(plant.robot, m_bar, path_qs).lag(delay)
 
+    def inertia_at_q0() -> np.ndarray:
+        """The nominal model's Cartesian inertia at q0 (for ``m_bar: auto``), symmetrised."""
+        try:
+            M = robot.cartesian_model(q0, np.zeros(robot.nv), backend="python").M_x
+        except RtdicError as e:
+            raise ConfigError("initial.q", f"M_x(q0) for m_bar: auto: {e}") from e
+        return 0.5 * (M + M.T)
+
     for i, raw in enumerate(raw_ctrls):
-        ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of)
+        ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of,
+                                        inertia_at_q0)
         if ctrl.name in controllers:
             raise ConfigError(f"controllers[{i}].name", f"duplicate controller name {ctrl.name!r}")
         controllers[ctrl.name] = ctrl

@@ -214,6 +214,7 @@ def _frame_link(robot: Robot) -> str:
 def _controller(
     raw: object, i: int, robot: Robot, impedance: TargetImpedance, plant_dt: float,
     lag_of: Callable[[np.ndarray, float], float] | None = None,
+    inertia_at_q0: Callable[[], np.ndarray] | None = None,
 ) -> tuple[Controller, dict[str, Any], Section]:
     where = f"controllers[{i}]"
     if not isinstance(raw, dict):
@@ -278,7 +279,7 @@ def _controller(
                 raise ConfigError(f"{where}.gamma1", str(e)) from e
             sec.resolved["gamma1"] = gains.gamma1.tolist()
             sec.resolved["gamma2"] = gains.gamma2.tolist()
-        m_bar = sec.matrix_or_vector("m_bar", m)
+        m_bar, m_bar_source = _m_bar(sec, m, inertia_at_q0)
         est = sec.raw("estimator", "velocity_difference")
         if isinstance(est, str):
             est_kind, cutoff = est, None
@@ -302,6 +303,12 @@ def _controller(
                 if lag_of is None:
                     raise ConfigError(f"{where}.sta.gains", "auto needs the experiment's path")
                 tau = lag_of(as_spd_matrix(m_bar, m, "m_bar"), sampling.delay)
+                if not np.isfinite(tau):
+                    raise ConfigError(
+                        f"{where}.sta.gains",
+                        "auto: the TDE does not converge along the path (rho = max|1 - mu| >= 1 "
+                        "somewhere, M_bar >= 2 M_x): no gains suit it; lower m_bar "
+                        "(rtdic check shows rho)")
                 sta = StaGains.for_lag(tau, disc)
                 for k in ("gamma01", "gamma02", "gamma11", "gamma12"):
                     ssec.resolved[k] = getattr(sta, k)
@@ -329,7 +336,7 @@ def _controller(
         "K_p": gains.K_p.tolist(), "K_d": gains.K_d.tolist(),
         "implied_K_m": implied.K_m.tolist(), "implied_D_m": implied.D_m.tolist(),
         "gain_mismatch": gains.mismatch(impedance),
-        "m_bar": np.asarray(ctrl.m_bar).tolist(),
+        "m_bar": np.asarray(ctrl.m_bar).tolist(), "m_bar_source": m_bar_source,
         "estimator": est_kind, "estimator_cutoff_hz": cutoff,
         "sta": None if sta is None else {
             "discretization": sta.discretization, "gamma01": sta.gamma01,
@@ -346,3 +353,27 @@ def _controller(
         "startup": "N_hat = 0 until F_u(t-h) and the estimator's samples exist",
     })
     return ctrl, info, sec
+
+
+def _m_bar(sec: Section, m: int, inertia_at_q0: Callable[[], np.ndarray] | None
+           ) -> tuple[object, str]:
+    """``M̄_x``: a diagonal, a matrix, ``auto`` (½ M_x(q0)) or ``{fraction: F}`` (F·M_x(q0)).
+
+    ``M_x(q0)`` is the controller's nominal model's full Cartesian inertia at the initial
+    configuration; the resolved matrix replaces the spec in the resolved config.
+    """
+    spec = sec.raw("m_bar")
+    if spec != "auto" and not isinstance(spec, dict):
+        return sec.matrix_or_vector("m_bar", m), "given"
+    fraction = 0.5
+    if isinstance(spec, dict):
+        fraction = sec.section("m_bar", ("fraction",)).number("fraction", positive=True)
+        if not fraction < 2.0:
+            raise ConfigError(f"{sec.path}.m_bar.fraction",
+                              f"must be < 2 (M_bar < 2 M_x is the TDE condition), got {fraction:g}")
+    if inertia_at_q0 is None:
+        raise ConfigError(f"{sec.path}.m_bar", "auto needs the experiment's initial state")
+    M = fraction * inertia_at_q0()
+    sec.resolved["m_bar"] = M.tolist()
+    given = "auto" if spec == "auto" else f"{{fraction: {fraction:g}}}"
+    return M, f"{fraction:g} M_x(q0) of the nominal model (m_bar: {given})"
