@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import importlib.metadata
 import json
 import signal
 import sys
@@ -174,9 +175,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="rtdic", description="Robust TDE impedance control experiments (YAML in, runs out)."
     )
-    from rtdic import __version__
-
-    p.add_argument("--version", action="version", version=f"rtdic {__version__}")
+    try:
+        version = importlib.metadata.version("rtdic")
+    except importlib.metadata.PackageNotFoundError:  # a source tree that is not installed
+        version = "(not installed)"
+    p.add_argument("--version", action="version", version=f"rtdic {version}")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run every controller of an experiment file")
     run.add_argument("config", help="YAML experiment file")
