@@ -143,7 +143,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         html = out / "replay.html"
         write_html_replay(out, html)
         print(f"  replay: {html}")
-    return 1 if any(c["diverged"] for c in summary["controllers"].values()) and args.strict else 0
+    diverged = [n for n, c in summary["controllers"].items() if c["diverged"]]
+    if diverged and not args.allow_divergence:
+        print(f"rtdic: {len(diverged)} controller(s) diverged: {', '.join(diverged)} (exit 1; "
+              "--allow-divergence exits 0)", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -190,7 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--html", action="store_true", help="also write replay.html (meshcat)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--strict", action="store_true", help="exit 1 if a controller diverged")
+    run.add_argument("--allow-divergence", action="store_true",
+                     help="exit 0 even if a controller diverged (default: exit 1)")
+    run.add_argument("--strict", action="store_true",
+                     help="(the default now) exit 1 if a controller diverged")
     run.set_defaults(func=_cmd_run)
     chk = sub.add_parser("check", help="validate an experiment without running it")
     chk.add_argument("config")

@@ -213,3 +213,16 @@ def test_version_and_a_suggestion_for_a_mistyped_command(capsys):
     assert main(["rn", "configs/paper_contact.yaml"]) == 2
     assert "unknown command 'rn' (commands: run, check, view, sweep); did you mean 'run'?" in \
         capsys.readouterr().err
+
+
+def test_run_exits_1_on_divergence_naming_the_joint(tmp_path, capsys):
+    """A divergence exits 1 and names the joint, its value and the limit; the flag allows it."""
+    cfg = "configs/paper_contact.yaml"
+    sets = ["--set", "duration=0.3", "--set", "metrics.steady_from=0.1",
+            "--set", "plant.max_velocity=2", "--controller", "tdic", "--quiet", "--no-plots"]
+    assert main(["run", cfg, *sets, "--out", str(tmp_path / "a")]) == 1
+    captured = capsys.readouterr()
+    assert re.search(r"joint speed exceeds the limit \(joint 'joint\d': v = -?\d\.\d+ rad/s, "
+                     r"limit 2 rad/s\)", captured.out)
+    assert "1 controller(s) diverged: tdic" in captured.err
+    assert main(["run", cfg, *sets, "--out", str(tmp_path / "b"), "--allow-divergence"]) == 0

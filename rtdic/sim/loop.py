@@ -340,7 +340,8 @@ def _run(
                     s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=float), sshape))
                 code = run_interval(k, i, tau, s, True, W, iw, LOG, G, RF, engine, EW, EI)
             if code == BAD_TORQUE:
-                diverged, reason = True, f"t = {t:.4f} s: {STOP_REASONS[BAD_TORQUE]}"
+                diverged, reason = True, f"t = {t:.4f} s: {STOP_REASONS[BAD_TORQUE]}" + \
+                    _culprit(plant, tau, plant.settings.max_torque, "tau", ("N·m", "N"))
                 break
             k_done = k
             if progress is not None and k % every == 0:
@@ -348,6 +349,9 @@ def _run(
             if code == OK:
                 continue
             diverged, reason = True, f"t = {t + T:.4f} s: {STOP_REASONS[code]}"
+            if code == FAST_JOINT and k + 1 < n_samples:
+                reason += _culprit(plant, V[k + 1], plant.settings.max_velocity, "v",
+                                   ("rad/s", "m/s"))
             break
     except KeyboardInterrupt:  # Ctrl-C: keep every complete sample
         interrupted = True
@@ -394,3 +398,23 @@ def _torque(tau: object, nv: int) -> np.ndarray:
     if arr.shape != (nv,):
         raise DimensionError("tau", (nv,), arr.shape)
     return arr
+
+
+def _culprit(plant: Plant, values: np.ndarray, limit: float, what: str,
+             units: tuple[str, str]) -> str:
+    """``" (joint NAME: what = X unit, limit L unit)"`` for the first entry beyond ``limit``.
+
+    ``units`` are those of revolute and of prismatic joints.
+    """
+    bad = np.flatnonzero(~(np.abs(values) <= limit))
+    if bad.size == 0:
+        return ""
+    j = int(bad[0])
+    model = plant.robot.model
+    joint = next((i for i in range(1, model.njoints)
+                  if model.idx_vs[i] <= j < model.idx_vs[i] + model.nvs[i]), None)
+    if joint is None:
+        return f" (velocity index {j}: {what} = {values[j]:.4g}, limit {limit:g})"
+    unit = units[1] if model.joints[joint].shortname().startswith("JointModelP") else units[0]
+    return (f" (joint {model.names[joint]!r}: {what} = {values[j]:.4g} {unit}, "
+            f"limit {limit:g} {unit})")

@@ -260,13 +260,13 @@ def test_period_not_a_multiple_of_the_plant_step_is_refused(unilateral):
 
 
 # ----------------------------------------------------------------------------- divergence
-def run_cli(out, *sets, strict=False):
+def run_cli(out, *sets, strict=False, allow=False):
     """``rtdic run paper_contact.yaml`` for 0.5 s, tdic only, with extra ``--set`` items."""
     argv = ["run", str(PAPER_CONTACT), "--out", str(out), "--no-plots", "--quiet",
             "--controller", "tdic", "--set", "duration=0.5", "--set", "metrics.steady_from=0.25"]
     for s in sets:
         argv += ["--set", s]
-    return main(argv + (["--strict"] if strict else []))
+    return main(argv + (["--strict"] if strict else []) + (["--allow-divergence"] if allow else []))
 
 
 def test_diverging_run_stops_and_still_writes_truncated_logs(tmp_path, capsys):
@@ -286,18 +286,20 @@ def test_diverging_run_stops_and_still_writes_truncated_logs(tmp_path, capsys):
     assert "DIVERGED" in capsys.readouterr().out
 
 
-def test_diverged_run_without_strict_exits_zero(tmp_path):
-    """Without --strict a diverged run still exits 0."""
-    assert run_cli(tmp_path / "run", "controllers.tdic.m_bar=5") == 0
+def test_diverged_run_exits_one_unless_allowed(tmp_path):
+    """A diverged run exits 1 by default, 0 with --allow-divergence."""
+    assert run_cli(tmp_path / "run", "controllers.tdic.m_bar=5") == 1
+    assert run_cli(tmp_path / "run2", "controllers.tdic.m_bar=5", allow=True) == 0
 
 
 def test_torque_limit_at_the_first_sample_writes_empty_logs(tmp_path):
     """A tiny max_torque stops at t = 0: diverged, and log.npz holds zero-row arrays."""
     out = tmp_path / "run"
-    assert run_cli(out, "plant.max_torque=1.0e-6") == 0
+    assert run_cli(out, "plant.max_torque=1.0e-6", allow=True) == 0
     entry = json.loads((out / "summary.json").read_text())["controllers"]["tdic"]
     assert entry["diverged"] is True
-    assert entry["reason"] == "t = 0.0000 s: torque is NaN or exceeds the limit"
+    assert entry["reason"].startswith("t = 0.0000 s: torque is NaN or exceeds the limit (joint ")
+    assert entry["reason"].endswith("limit 1e-06 N·m)")
     with np.load(out / "tdic" / "log.npz") as data:
         assert data["t"].shape == (0,) and data["q"].shape == (0, 2)
 
