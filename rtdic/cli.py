@@ -90,6 +90,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
     exp = load_experiment(args.config, args.set or ())
     tde = exp.tde_check()
     _print_check(exp, tde)
+    stuck = [name for name, t in tde.items() if not t["converges"]]
+    if stuck:
+        print(f"config has TDE controllers that cannot converge (max rho >= 1): "
+              f"{', '.join(stuck)}")
+        return 1
     print("config OK")
     return 0
 

@@ -136,8 +136,9 @@ def test_check_reports_max_omega(check_output):
     code, out = check_output
     assert code == 0 and out.rstrip().endswith("config OK")
     found = re.findall(
-        r"TDE condition \|\|M_x\^-1 M_bar - I\|\| < 1 satisfied: max Omega = ([0-9.]+) over "
-        r"60 states \(M_x eigenvalues in \[([0-9.]+), ([0-9.]+)\]\)", out)
+        r"max rho = [0-9.]+ over 60 states: the TDE converges; the paper's condition "
+        r"\|\|M_x\^-1 M_bar - I\|\| < 1 satisfied: max Omega = ([0-9.]+) \(Omega >= rho; .*?\) "
+        r"\(M_x eigenvalues in \[([0-9.]+), ([0-9.]+)\]\)", out)
     assert len(found) == 2
     omega, _, lam_max = map(float, found[0])
     assert omega == pytest.approx(1.0 - 0.01 / lam_max, abs=1e-4)
@@ -226,3 +227,14 @@ def test_run_exits_1_on_divergence_naming_the_joint(tmp_path, capsys):
                      r"limit 2 rad/s\)", captured.out)
     assert "1 controller(s) diverged: tdic" in captured.err
     assert main(["run", cfg, *sets, "--out", str(tmp_path / "b"), "--allow-divergence"]) == 0
+
+
+
+def test_check_fails_when_the_tde_cannot_converge(capsys):
+    """M̄_x = 30 exceeds 2 M_x on the path: check names the controllers and exits 1."""
+    code = main(["check", "configs/paper_contact.yaml", "--set", "controllers.proposed.m_bar=30",
+                 "--set", "controllers.tdic.m_bar=30"])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "the TDE CANNOT CONVERGE (rho >= 1: lower m_bar below 2 M_x)" in out
+    assert out.rstrip().endswith("cannot converge (max rho >= 1): proposed, tdic")

@@ -46,14 +46,23 @@ class TdeConditionReport:
         """Slowest time constant of the TDE's lag along the states [s] (``−h / ln max ρ``)."""
         return tde_lag_constant(self.max_rho, delay)
 
+    @property
+    def converges(self) -> bool:
+        """Whether the TDE error contracts everywhere on the states (``max ρ < 1``)."""
+        return bool(self.max_rho < 1.0)
+
     def describe(self) -> str:
-        """One sentence for a report."""
-        verdict = "satisfied" if self.satisfied else "VIOLATED"
+        """One sentence for a report: ``ρ`` first (what decides), then the paper's ``Ω``."""
         lo, hi = self.M_x_eigen_range
+        rho = (f"TDE error contraction per delay max rho = {self.max_rho:.4g} over "
+               f"{self.omega.size} states: " + (
+                   "the TDE converges" if self.converges else
+                   "the TDE CANNOT CONVERGE (rho >= 1: lower m_bar below 2 M_x)"))
+        verdict = "satisfied" if self.satisfied else "VIOLATED"
         return (
-            f"TDE condition ||M_x^-1 M_bar - I|| < 1 {verdict}: max Omega = {self.max_omega:.4g} "
-            f"over {self.omega.size} states (M_x eigenvalues in [{lo:.4g}, {hi:.4g}]); "
-            f"spectral radius max rho = {self.max_rho:.4g}"
+            f"{rho}; the paper's condition ||M_x^-1 M_bar - I|| < 1 {verdict}: max Omega = "
+            f"{self.max_omega:.4g} (Omega >= rho; for pose tasks it mixes metres and radians and "
+            f"can exceed 1 while rho < 1) (M_x eigenvalues in [{lo:.4g}, {hi:.4g}])"
         )
 
 

@@ -119,8 +119,20 @@ class Experiment:
                 tau = rep.lag(ctrl.sampling.delay)
                 damping_time = float(np.min(self.impedance.M_m / self.impedance.D_m))
                 sta = ctrl.sta
-                admissible = None if sta is None else bool(
-                    sta.gamma01 <= sta.admissible_gamma01(tau) * (1 + 1e-12))
+                limit = None if sta is None else (
+                    sta.admissible_gamma01(tau) if np.isfinite(tau) else 0.0)
+                admissible = None if sta is None or limit is None else bool(
+                    sta.gamma01 <= limit * (1 + 1e-12))
+                text = rep.describe() + f"; TDE lag time constant {1e3 * tau:.3g} ms"
+                if sta is not None:
+                    text += (f"; STA gamma01 = {sta.gamma01:.3g} "
+                             + ("admissible" if admissible else "NOT admissible")
+                             + f" for this lag (limit {limit:.3g}, measured rule: README 'The "
+                             "robust term')")
+                    text += ("; the lag is " + ("below" if tau < damping_time else "ABOVE")
+                             + f" the impedance's damping time M_m/D_m = {1e3 * damping_time:.3g}"
+                             " ms" + ("" if tau < damping_time else
+                                      " (the robust term can ring, amplitude ~ gamma01^2)"))
                 out[name] = {
                     "max_omega": rep.max_omega,
                     "max_rho": rep.max_rho,
@@ -128,19 +140,11 @@ class Experiment:
                     "impedance_damping_time_s": damping_time,
                     "lag_below_damping_time": bool(tau < damping_time),
                     "sta_gains_admissible": admissible,
-                    "sta_gamma01_limit": None if sta is None else sta.admissible_gamma01(tau),
+                    "sta_gamma01_limit": limit,
                     "satisfied": rep.satisfied,
+                    "converges": rep.converges,
                     "M_x_eigenvalue_range": list(rep.M_x_eigen_range),
-                    "describe": rep.describe() + (
-                        f"; TDE lag time constant {1e3 * tau:.3g} ms" + ("" if sta is None else (
-                            f"; STA gamma01 = {sta.gamma01:.3g} "
-                            + ("admissible" if admissible else "NOT admissible")
-                            + f" for this lag (limit {sta.admissible_gamma01(tau):.3g}, "
-                            "measured rule: README 'The robust term'); the lag is "
-                            + ("below" if tau < damping_time else "ABOVE")
-                            + f" the impedance's damping time M_m/D_m = {1e3 * damping_time:.3g}"
-                            " ms" + ("" if tau < damping_time else
-                                     " (the robust term can ring, amplitude ~ gamma01^2)")))),
+                    "describe": text,
                 }
         return out
 

@@ -414,7 +414,7 @@ def test_tde_condition_large_m_bar_violated(two_link_robot):
     report = tde_condition(two_link_robot, 10.0, TDE_CONFIGS)
     assert report.max_omega > 1.0
     assert not report.satisfied
-    assert report.describe().startswith("TDE condition ||M_x^-1 M_bar - I|| < 1 VIOLATED")
+    assert "the paper's condition ||M_x^-1 M_bar - I|| < 1 VIOLATED" in report.describe()
 
 
 @pytest.mark.parametrize("t_bad", [0.0015, 0.002, 0.0])
