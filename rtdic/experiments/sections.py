@@ -47,7 +47,7 @@ def _robot(sec: Section, base: Path) -> Robot:
     has_urdf, has_example = sec.has("urdf"), sec.has("example")
     if has_urdf == has_example:
         raise ConfigError(sec.path, "give exactly one of 'urdf' (a file) or 'example' (a name)")
-    task = sec.raw("task")
+    task = sec.raw("task", "pose")  # as Robot.from_example / from_urdf callers default
     gravity = sec.vector("gravity", 3) if sec.has("gravity") else None
     cond_limit = sec.number("cond_limit", 1e8, positive=True)
     lock = sec.raw("lock_joints", None)

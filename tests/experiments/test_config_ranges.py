@@ -76,3 +76,16 @@ def test_seed_at_the_bounds_is_accepted(tmp_path):
     """Seeds 0 and 2**63 - 1 are valid."""
     for seed in (0, 2**63 - 1):
         _load(tmp_path, _set("plant", "seed", seed))
+
+
+def test_robot_task_defaults_to_pose_as_in_the_python_api(tmp_path):
+    """Without robot.task an example arm gets the API's default, the 6-D pose task."""
+    import rtdic
+
+    doc = yaml.safe_load((TWO_LINK.parents[2] / "configs" / "ur5_wall.yaml").read_text())
+    del doc["robot"]["task"]
+    path = tmp_path / "ur5.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    exp = load_experiment(path)
+    assert exp.robot.task == rtdic.TaskSpace.from_spec("pose")
+    assert exp.resolved["robot"]["task"] == "pose"
