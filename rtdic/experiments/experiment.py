@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from rtdic.controllers import (
     Controller,
@@ -21,7 +22,7 @@ from rtdic.controllers import (
     TdeImpedanceController,
     tde_condition,
 )
-from rtdic.errors import RtdicError, RunInterrupted
+from rtdic.errors import RtdicError, RunInterrupted, shown
 from rtdic.experiments.config import (
     ConfigError,
     ExperimentFile,
@@ -177,7 +178,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     q_spec = init.raw("q", "auto")
     q_explicit = None
     if q_spec != "auto":
-        q_explicit = np.asarray(init.vector("q", robot.nq, per="joint"), float)
+        q_explicit = _initial_q(init, robot)
     origin_q = q_explicit if q_explicit is not None else robot.q_neutral
     origin = robot.placement(origin_q)
 
@@ -283,3 +284,23 @@ def path_states(
         q = solve_ik(robot, trajectory.sample(float(t)), q, tol=1e-8)
         qs.append(q)
     return qs
+
+
+def _initial_q(init: Section, robot: Robot) -> np.ndarray:
+    """``initial.q``: ``nq`` configuration values, or one angle per velocity DOF.
+
+    A continuous joint has two configuration values in Pinocchio, ``(cos θ, sin θ)``; given as
+    one angle per DOF (``nv`` values) they are converted with ``pin.integrate`` from neutral.
+    """
+    value = init.raw("q")
+    n = len(value) if isinstance(value, list) else -1
+    if robot.nq != robot.nv and n == robot.nv:
+        angles = np.asarray(init.vector("q", robot.nv, per="joint"), float)
+        return pin.integrate(robot.model, pin.neutral(robot.model), angles)
+    if n != robot.nq and robot.nq != robot.nv:
+        names = [robot.model.names[i] for i in range(1, robot.model.njoints)]
+        raise ConfigError(
+            "initial.q", f"must have {robot.nv} entries (one angle or position per joint: "
+            f"{', '.join(names)}) or {robot.nq} (Pinocchio's configuration, cos and sin for "
+            f"each continuous joint), got {n if n >= 0 else shown(value)}")
+    return np.asarray(init.vector("q", robot.nq, per="joint"), float)
