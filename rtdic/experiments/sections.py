@@ -25,7 +25,7 @@ from rtdic.controllers import (
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.errors import FrameError, RtdicError, TaskSpaceError
+from rtdic.errors import FrameError, RtdicError, TaskSpaceError, UrdfError
 from rtdic.experiments.config import (
     ConfigError,
     Section,
@@ -192,6 +192,12 @@ def _plant(
                 xml, mass_scale=mass_scale, payload_kg=payload, payload_link=link,
                 payload_xyz=pay.vector("xyz", 3, 0.0),
             )
+        except UrdfError as e:  # in the YAML's words: the key is payload.link
+            if "payload_link" in e.reason:
+                raise ConfigError(f"{sec.path}.payload.link",
+                                  e.reason.replace("unknown payload_link", "unknown link")
+                                  .replace("needs a payload_link", "needs a link")) from e
+            raise ConfigError(f"{sec.path}.payload", e.reason) from e
         except RtdicError as e:
             raise ConfigError(f"{sec.path}.payload", str(e)) from e
     plant_source = dataclasses.replace(src, urdf_xml=xml)

@@ -89,3 +89,11 @@ def test_robot_task_defaults_to_pose_as_in_the_python_api(tmp_path):
     exp = load_experiment(path)
     assert exp.robot.task == rtdic.TaskSpace.from_spec("pose")
     assert exp.resolved["robot"]["task"] == "pose"
+
+
+def test_payload_errors_use_the_yaml_key(tmp_path):
+    """An unknown payload link names plant.payload.link, not the Python argument or <string>."""
+    ur5 = TWO_LINK.parents[2] / "configs" / "ur5_wall.yaml"
+    with pytest.raises(ConfigError, match=r"^plant\.payload\.link: unknown link 'nolink'; the "
+                                          r"links are: base_link, "):
+        load_experiment(ur5, ["plant.payload.link=nolink"])
