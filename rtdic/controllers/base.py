@@ -227,12 +227,19 @@ class Controller:
                     "samples"
                 )
         q, v, f_e, ref = self._check_arrays(q, v, f_e, ref)
-        for name, a in (("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x),
-                        ("ref.xdot", ref.xdot), ("ref.xddot", ref.xddot)):
+        for name, a in self._named_inputs(q, v, f_e, ref):
             check_finite(a, name)
-        if self._pose_task:
-            check_finite(ref.rotation, "ref.rotation")  # type: ignore[arg-type]
         return t, q, v, f_e, ref
+
+    def _named_inputs(
+        self, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
+    ) -> list[tuple[str, np.ndarray]]:
+        """The array inputs of a step with the names errors give them."""
+        named = [("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x), ("ref.xdot", ref.xdot),
+                 ("ref.xddot", ref.xddot)]
+        if self._pose_task and ref.rotation is not None:
+            named.append(("ref.rotation", ref.rotation))
+        return named
 
     def _check_arrays(
         self, q: object, v: object, f_e: object, ref: object
@@ -261,10 +268,7 @@ class Controller:
         self, status: int, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, ref: Reference
     ) -> None:
         """Raise the typed error for a step the law refused (its state is as before)."""
-        arrays = [("q", q), ("v", v), ("f_e", f_e), ("ref.x", ref.x), ("ref.xdot", ref.xdot),
-                  ("ref.xddot", ref.xddot)]
-        if self._pose_task and ref.rotation is not None:
-            arrays.append(("ref.rotation", ref.rotation))
+        arrays = self._named_inputs(q, v, f_e, ref)
         if status == BAD_SHAPE:
             self._check_arrays(q, v, f_e, ref)  # raises the DimensionError naming the input
             raise RtdicError(f"{self.name}: the law refused the input lengths")  # not reached

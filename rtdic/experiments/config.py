@@ -30,7 +30,6 @@ _MISSING = object()
 #: Bounds of a document: nesting depth and anchors/aliases (an alias bomb expands them).
 MAX_DEPTH = 64
 MAX_ALIASES = 64
-_show = shown
 
 
 class _Loader(yaml.SafeLoader):
@@ -67,7 +66,7 @@ class _Loader(yaml.SafeLoader):
             key = self.construct_object(key_node, deep=deep)
             if isinstance(key, str | int | float | bool) and key in seen:
                 mark = key_node.start_mark
-                raise yaml.YAMLError(f"key {_show(key)} given twice (line {mark.line + 1})")
+                raise yaml.YAMLError(f"key {shown(key)} given twice (line {mark.line + 1})")
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -110,7 +109,7 @@ def load_yaml(text: str) -> Any:
         raise
     except (ValueError, TypeError, KeyError, AttributeError, OverflowError,
             RecursionError) as e:
-        raise yaml.YAMLError(f"a value cannot be read: {_show(str(e))}") from None
+        raise yaml.YAMLError(f"a value cannot be read: {shown(str(e))}") from None
 
 
 def _type_name(value: object) -> str:
@@ -130,7 +129,7 @@ class Section:
         if data is None:
             data = {}
         if not isinstance(data, Mapping):
-            raise ConfigError(path, f"must be a mapping, got {_type_name(data)} {_show(data)}")
+            raise ConfigError(path, f"must be a mapping, got {_type_name(data)} {shown(data)}")
         self.data = dict(data)
         self.path = path
         self.allowed = tuple(allowed)
@@ -184,14 +183,14 @@ class Section:
         if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
             low = "" if minimum is None else f"from {minimum} "
             high = "" if maximum is None else f"to {maximum}"
-            raise ConfigError(self._key(key), f"must be an integer {low}{high}, got {_show(value)}")
+            raise ConfigError(self._key(key), f"must be an integer {low}{high}, got {shown(value)}")
         return value
 
     def boolean(self, key: str, default: object = _MISSING) -> bool:
         """``true`` or ``false``."""
         value = self.raw(key, default)
         if not isinstance(value, bool):
-            raise ConfigError(self._key(key), f"must be true or false, got {_show(value)}")
+            raise ConfigError(self._key(key), f"must be true or false, got {shown(value)}")
         return value
 
     def string(self, key: str, default: object = _MISSING, choices: Sequence[str] = ()) -> str:
@@ -203,7 +202,7 @@ class Section:
             near = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
             hint = f"; did you mean {near[0]!r}?" if near else ""
             raise ConfigError(
-                self._key(key), f"{_show(value)} is not one of {', '.join(choices)}{hint}"
+                self._key(key), f"{shown(value)} is not one of {', '.join(choices)}{hint}"
             )
         return value
 
@@ -240,11 +239,11 @@ def check_number(
 ) -> float:
     """Validate one real number for ``key``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(key, f"must be a number, got {_type_name(value)} {_show(value)}")
+        raise ConfigError(key, f"must be a number, got {_type_name(value)} {shown(value)}")
     try:
         value = float(value)
     except OverflowError:
-        raise ConfigError(key, f"is out of range for a number: {_show(value)}") from None
+        raise ConfigError(key, f"is out of range for a number: {shown(value)}") from None
     if not math.isfinite(value):
         raise ConfigError(key, f"must be finite, got {value}")
     if positive and value <= 0:
@@ -263,7 +262,7 @@ def check_vector(
         return [check_number(value, key, positive=positive, nonneg=nonneg)] * n
     if not isinstance(value, list | tuple):
         raise ConfigError(key, f"must be a number or a list of {n} numbers, got "
-                               f"{_type_name(value)} {_show(value)}")
+                               f"{_type_name(value)} {shown(value)}")
     if len(value) != n:
         raise ConfigError(key, f"must have {n} entries (one per {per}), got {len(value)}")
     return [
@@ -275,11 +274,11 @@ def check_vector(
 def resolve_path(value: object, base: Path, key: str, *, folder: bool = False) -> Path:
     """A path relative to the config file's folder; must exist (as a folder if ``folder``)."""
     if not isinstance(value, str) or not value or "\0" in value:
-        raise ConfigError(key, f"must be a path (a non-empty string), got {_show(value)}")
+        raise ConfigError(key, f"must be a path (a non-empty string), got {shown(value)}")
     p = Path(os.path.expanduser(value))
     if not p.is_absolute():
         p = (base / p).resolve()
-    text = str(p) if len(str(p)) <= 4 * MAX_SHOWN else _show(str(p))
+    text = str(p) if len(str(p)) <= 4 * MAX_SHOWN else shown(str(p))
     try:
         exists, is_dir = p.exists(), p.is_dir()
     except OSError as e:  # a name too long for the file system
@@ -302,7 +301,7 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
     """
     for item in overrides:
         if "=" not in item:
-            raise ConfigError("--set", f"expected key.path=value, got {_show(item)}")
+            raise ConfigError("--set", f"expected key.path=value, got {shown(item)}")
         path, text = item.split("=", 1)
         try:
             value = load_yaml(text)
@@ -310,7 +309,7 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
             raise ConfigError("--set", f"cannot parse value of {path!r}: {e}") from e
         parts = [p for p in path.strip().split(".") if p]
         if not parts:
-            raise ConfigError("--set", f"empty key in {_show(item)}")
+            raise ConfigError("--set", f"empty key in {shown(item)}")
         _set_path(doc, parts, value, 0)
     return doc
 
@@ -347,7 +346,7 @@ def _list_index(node: list[Any], part: str, where: str) -> int:
         if isinstance(item, dict) and item.get("name") == part:
             return i
     names = [it.get("name") for it in node if isinstance(it, dict)]
-    raise ConfigError(where, f"no item named {_show(part)}; items are {names}")
+    raise ConfigError(where, f"no item named {shown(part)}; items are {names}")
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from rtdic.errors import ConfigError, RtdicError
+from rtdic.errors import ConfigError, RtdicError, shown
 
 #: What a name that becomes a path may be: one segment, not ``.`` or ``..``.
 SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
@@ -28,8 +28,7 @@ SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 def check_name(key: str, name: str) -> str:
     """``name`` if it is a safe single path segment (:data:`SAFE_NAME`), else ``ConfigError``."""
     if not SAFE_NAME.fullmatch(name):
-        shown = name if len(name) <= 80 else name[:77] + "..."
-        raise ConfigError(key, f"{shown!r} is not a safe name: use 1 to 64 letters, digits, "
+        raise ConfigError(key, f"{shown(name)} is not a safe name: use 1 to 64 letters, digits, "
                                "'.', '_' or '-', starting with a letter or digit (it names a "
                                "folder of the run)")
     return name
