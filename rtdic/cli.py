@@ -180,6 +180,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_keys(args: argparse.Namespace) -> int:
+    from rtdic.experiments.reference import render_reference, render_section
+    from rtdic.experiments.schema import SECTIONS
+
+    if args.section is None:
+        print(render_reference(), end="")
+        return 0
+    name = "" if args.section in ("top", "top level") else args.section
+    if name not in SECTIONS:
+        names = [n or "top" for n in SECTIONS]
+        near = difflib.get_close_matches(args.section, names, n=1, cutoff=0.5)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise RtdicError(f"no section {args.section!r} (sections: {', '.join(names)}){hint}")
+    print(render_section(name), end="")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rtdic``."""
     p = argparse.ArgumentParser(
@@ -224,6 +241,10 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--out", help="folder of sweep.json / sweep.csv")
     swp.add_argument("--jobs", type=int, help="parallel processes (default: CPU count)")
     swp.set_defaults(func=_cmd_sweep)
+    keys = sub.add_parser("keys", help="print the key reference of experiment files")
+    keys.add_argument("section", nargs="?",
+                      help="one section, e.g. plant or controllers[].sta (default: all)")
+    keys.set_defaults(func=_cmd_keys)
     return p
 
 
@@ -236,7 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     words = list(sys.argv[1:] if argv is None else argv)
-    commands = ("run", "check", "view", "sweep")
+    commands = ("run", "check", "view", "sweep", "keys")
     if words and not words[0].startswith("-") and words[0] not in commands:
         near = difflib.get_close_matches(words[0], commands, n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else ""

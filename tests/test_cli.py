@@ -165,11 +165,11 @@ def test_check_reports_the_table1_gain_mismatch(check_output):
         (["check", str(PAPER_CONTACT), "--set", "plant.dtt=0.001"],
          "plant.dtt: unknown key; did you mean 'dt'? (valid keys: dt, "),
         (["check", str(PAPER_CONTACT), "--set", "controllers.proposed.delay=0.007"],
-         "controllers[0].delay: delay 0.007 s is not a whole multiple of the period 0.005 s "
+         "controllers[proposed].delay: delay 0.007 s is not a whole multiple of the period 0.005 s "
          "(nearest: 0.005 s)"),
         (["check", str(PAPER_CONTACT), "--set", "plant.dt=0.01"],
-         "controllers[0].period: the plant step plant.dt = 0.01 s is larger than the control "
-         "period 0.005 s"),
+         "controllers[proposed].period: the plant step plant.dt = 0.01 s is larger than the "
+         "control period 0.005 s"),
         (["check", str(PAPER_CONTACT), "--set", "impedance.K_m=[60, 60, 60]"],
          "impedance.K_m: must have 2 entries (one per axis), got 3"),
         (["check", str(PAPER_CONTACT), "--set", "duration=ten"],
@@ -212,8 +212,8 @@ def test_version_and_a_suggestion_for_a_mistyped_command(capsys):
     assert info.value.code == 0
     assert capsys.readouterr().out.strip() == f"rtdic {rtdic.__version__}"
     assert main(["rn", "configs/paper_contact.yaml"]) == 2
-    assert "unknown command 'rn' (commands: run, check, view, sweep); did you mean 'run'?" in \
-        capsys.readouterr().err
+    assert ("unknown command 'rn' (commands: run, check, view, sweep, keys); did you mean "
+            "'run'?") in capsys.readouterr().err
 
 
 def test_run_exits_1_on_divergence_naming_the_joint(tmp_path, capsys):
@@ -238,3 +238,15 @@ def test_check_fails_when_the_tde_cannot_converge(capsys):
     assert code == 1
     assert "the TDE CANNOT CONVERGE (rho >= 1: lower m_bar below 2 M_x)" in out
     assert out.rstrip().endswith("cannot converge (max rho >= 1): proposed, tdic")
+
+
+def test_keys_prints_the_reference_and_one_section(capsys):
+    """``rtdic keys`` prints docs/config.md's text; ``rtdic keys plant`` one table; a typo hints."""
+    from rtdic.experiments.reference import render_reference, render_section
+
+    assert main(["keys"]) == 0
+    assert capsys.readouterr().out == render_reference()
+    assert main(["keys", "controllers[].sta"]) == 0
+    assert capsys.readouterr().out == render_section("controllers[].sta")
+    assert main(["keys", "plnt"]) == 2
+    assert "did you mean 'plant'?" in capsys.readouterr().err

@@ -31,7 +31,7 @@ import yaml
 import rtdic
 from rtdic.errors import RtdicError, shown
 from rtdic.experiments import Experiment, load_experiment, load_run
-from rtdic.experiments.keys import PLANT_KEYS, ROBOT_KEYS
+from rtdic.experiments.schema import SECTIONS
 from rtdic.model.examples import EXAMPLE_DEFAULTS
 from tests.conftest import CONFIGS, TWO_LINK_URDF
 from tests.controllers.test_inputs import KINDS, PERIOD, make, samples
@@ -176,6 +176,7 @@ _SECTION_KEYS = {
     "controller": ("name", "type", "period", "delay", "m_bar", "gamma1", "gamma2", "estimator",
                    "sta", "nullspace", "backend"),
 }
+ROBOT_KEYS, PLANT_KEYS = SECTIONS["robot"].names(), SECTIONS["plant"].names()
 KNOWN_PATHS: list[tuple[Any, ...]] = [
     ("name",), ("description",), ("duration",), ("metrics", "steady_from"),
     *(("robot", k) for k in ROBOT_KEYS), ("initial", "q"), ("initial", "v"),

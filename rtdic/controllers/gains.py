@@ -44,6 +44,20 @@ class TargetImpedance:
             K_m=as_vector(K_m, dim, "K_m", positive=True),
         )
 
+    @classmethod
+    def from_bandwidth(cls, M_m: object, bandwidth_hz: object, damping_ratio: object,
+                       dim: int) -> TargetImpedance:
+        """The impedance of natural frequency ``f`` and damping ratio ``ζ`` per axis.
+
+        ``K_m = M_m (2π f)²`` and ``D_m = 2 ζ √(K_m M_m)``: the free response of each axis is
+        that of a second-order system of bandwidth ``f`` [Hz] (ζ = 1: critically damped).
+        """
+        M = as_vector(M_m, dim, "M_m", positive=True)
+        f = as_vector(bandwidth_hz, dim, "bandwidth_hz", positive=True)
+        zeta = as_vector(damping_ratio, dim, "damping_ratio", positive=True)
+        K = M * (2.0 * np.pi * f) ** 2
+        return cls.create(M, 2.0 * zeta * np.sqrt(K * M), K, dim)
+
     @property
     def dim(self) -> int:
         """Number of task axes."""

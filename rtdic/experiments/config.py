@@ -1,21 +1,20 @@
-"""YAML experiment files: strict reading into plain, validated sections.
+"""YAML experiment files: parsing, bounds of the document, ``--set`` overrides, paths.
 
-Every section is read with :class:`Section`, which knows the keys it accepts; an unknown key is
-an error naming the closest valid key, a wrong type or vector length names the key path
-(``controllers[1].gamma1``). Paths resolve relative to the config file. ``--set`` overrides
-(``controllers.proposed.period=0.001``) are applied to the raw document before validation.
+Each section is then read with :class:`~rtdic.experiments.section.Section` against the schema
+(:mod:`rtdic.experiments.schema`): an unknown key is an error naming the closest valid key, a
+wrong type or vector length names the key path (``controllers[tdic].gamma1``). Paths resolve
+relative to the config file. ``--set`` overrides (``controllers.proposed.period=0.001``) are
+applied to the raw document before validation.
 
-The result is a fully resolved document (:attr:`ExperimentConfig.resolved`: every default made
-explicit), which is what a run writes to ``summary.json``.
+The result is a fully resolved document (every default made explicit), which is what a run
+writes to ``summary.json``.
 """
 
 from __future__ import annotations
 
-import difflib
-import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,9 +22,7 @@ from typing import Any
 import yaml
 
 from rtdic.errors import MAX_SHOWN, ConfigError, shown
-
-_MISSING = object()
-
+from rtdic.experiments.section import type_name
 
 #: Bounds of a document: nesting depth and anchors/aliases (an alias bomb expands them).
 MAX_DEPTH = 64
@@ -112,165 +109,6 @@ def load_yaml(text: str) -> Any:
         raise yaml.YAMLError(f"a value cannot be read: {shown(str(e))}") from None
 
 
-def _type_name(value: object) -> str:
-    return "null" if value is None else type(value).__name__
-
-
-class Section:
-    """Reader of one mapping of the document; every key must be consumed or is an error.
-
-    Args:
-        data: the mapping (``None`` reads as empty).
-        path: dotted path of the mapping, for messages.
-        allowed: every key this section accepts (for "did you mean").
-    """
-
-    def __init__(self, data: object, path: str, allowed: Sequence[str]):
-        if data is None:
-            data = {}
-        if not isinstance(data, Mapping):
-            raise ConfigError(path, f"must be a mapping, got {_type_name(data)} {shown(data)}")
-        self.data = dict(data)
-        self.path = path
-        self.allowed = tuple(allowed)
-        self.resolved: dict[str, Any] = {}
-        for key in self.data:
-            if not isinstance(key, str) or key not in self.allowed:
-                near = difflib.get_close_matches(str(key), self.allowed, n=1, cutoff=0.5)
-                hint = f"; did you mean {near[0]!r}?" if near else ""
-                raise ConfigError(
-                    self._key(str(key)),
-                    f"unknown key{hint} (valid keys: {', '.join(self.allowed)})",
-                )
-
-    def _key(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
-
-    def has(self, key: str) -> bool:
-        """Whether ``key`` is present with a value (``key: null`` counts as absent)."""
-        return self.data.get(key) is not None
-
-    def raw(self, key: str, default: object = _MISSING) -> Any:
-        """The value as written (no check); records it in :attr:`resolved`.
-
-        An absent key or ``key: null`` takes ``default`` (an error when there is none).
-        """
-        if self.data.get(key) is None:
-            if default is _MISSING:
-                raise ConfigError(self._key(key), "is required")
-            value = default
-        else:
-            value = self.data[key]
-        self.resolved[key] = value
-        return value
-
-    def number(
-        self, key: str, default: object = _MISSING, *, positive: bool = False,
-        nonneg: bool = False,
-    ) -> float:
-        """A real number (YAML ints accepted, booleans and strings refused)."""
-        value = self.raw(key, default)
-        return check_number(value, self._key(key), positive=positive, nonneg=nonneg)
-
-    def integer(
-        self, key: str, default: object = _MISSING, *, minimum: int | None = None,
-        maximum: int | None = None,
-    ) -> int:
-        """An integer, optionally within ``[minimum, maximum]``."""
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(self._key(key), f"must be an integer, got {_type_name(value)}")
-        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
-            low = "" if minimum is None else f"from {minimum} "
-            high = "" if maximum is None else f"to {maximum}"
-            raise ConfigError(self._key(key), f"must be an integer {low}{high}, got {shown(value)}")
-        return value
-
-    def boolean(self, key: str, default: object = _MISSING) -> bool:
-        """``true`` or ``false``."""
-        value = self.raw(key, default)
-        if not isinstance(value, bool):
-            raise ConfigError(self._key(key), f"must be true or false, got {shown(value)}")
-        return value
-
-    def string(self, key: str, default: object = _MISSING, choices: Sequence[str] = ()) -> str:
-        """A string, optionally one of ``choices``."""
-        value = self.raw(key, default)
-        if not isinstance(value, str):
-            raise ConfigError(self._key(key), f"must be a string, got {_type_name(value)}")
-        if choices and value not in choices:
-            near = difflib.get_close_matches(value, choices, n=1, cutoff=0.5)
-            hint = f"; did you mean {near[0]!r}?" if near else ""
-            raise ConfigError(
-                self._key(key), f"{shown(value)} is not one of {', '.join(choices)}{hint}"
-            )
-        return value
-
-    def vector(
-        self, key: str, n: int, default: object = _MISSING, *, positive: bool = False,
-        nonneg: bool = False, per: str = "axis",
-    ) -> list[float]:
-        """A list of ``n`` numbers (one ``per`` axis or joint); a scalar broadcasts."""
-        value = self.raw(key, default)
-        out = check_vector(value, n, self._key(key), positive=positive, nonneg=nonneg, per=per)
-        self.resolved[key] = out
-        return out
-
-    def matrix_or_vector(self, key: str, n: int, default: object = _MISSING) -> object:
-        """A diagonal (scalar or ``n`` numbers) or an ``n×n`` nested list."""
-        value = self.raw(key, default)
-        if isinstance(value, list) and value and all(isinstance(r, list) for r in value):
-            if len(value) != n:
-                raise ConfigError(self._key(key), f"must be {n}×{n}, got {len(value)} rows")
-            rows = [check_vector(r, n, f"{self._key(key)}[{i}]") for i, r in enumerate(value)]
-            return rows
-        return self.vector(key, n, positive=True)
-
-    def section(self, key: str, allowed: Sequence[str], default: object = _MISSING) -> Section:
-        """A nested mapping."""
-        value = self.raw(key, default)
-        sub = Section(value, self._key(key), allowed)
-        self.resolved[key] = sub.resolved
-        return sub
-
-
-def check_number(
-    value: object, key: str, *, positive: bool = False, nonneg: bool = False
-) -> float:
-    """Validate one real number for ``key``."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(key, f"must be a number, got {_type_name(value)} {shown(value)}")
-    try:
-        value = float(value)
-    except OverflowError:
-        raise ConfigError(key, f"is out of range for a number: {shown(value)}") from None
-    if not math.isfinite(value):
-        raise ConfigError(key, f"must be finite, got {value}")
-    if positive and value <= 0:
-        raise ConfigError(key, f"must be > 0, got {value:g}")
-    if nonneg and value < 0:
-        raise ConfigError(key, f"must be >= 0, got {value:g}")
-    return value
-
-
-def check_vector(
-    value: object, n: int, key: str, *, positive: bool = False, nonneg: bool = False,
-    per: str = "axis",
-) -> list[float]:
-    """Validate a list of ``n`` numbers (a scalar broadcasts) for ``key``."""
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        return [check_number(value, key, positive=positive, nonneg=nonneg)] * n
-    if not isinstance(value, list | tuple):
-        raise ConfigError(key, f"must be a number or a list of {n} numbers, got "
-                               f"{_type_name(value)} {shown(value)}")
-    if len(value) != n:
-        raise ConfigError(key, f"must have {n} entries (one per {per}), got {len(value)}")
-    return [
-        check_number(v, f"{key}[{i}]", positive=positive, nonneg=nonneg)
-        for i, v in enumerate(value)
-    ]
-
-
 def resolve_path(value: object, base: Path, key: str, *, folder: bool = False) -> Path:
     """A path relative to the config file's folder; must exist (as a folder if ``folder``)."""
     if not isinstance(value, str) or not value or "\0" in value:
@@ -333,7 +171,7 @@ def _set_path(node: Any, parts: list[str], value: Any, i: int) -> None:
             node[part] = {}
         _set_path(node[part], parts, value, i + 1)
     else:
-        raise ConfigError(where, f"cannot set a key inside a {_type_name(node)}")
+        raise ConfigError(where, f"cannot set a key inside a {type_name(node)}")
 
 
 def _list_index(node: list[Any], part: str, where: str) -> int:

@@ -26,12 +26,11 @@ from rtdic.errors import RtdicError, RunInterrupted, shown
 from rtdic.experiments.config import (
     ConfigError,
     ExperimentFile,
-    Section,
     read_experiment_file,
 )
-from rtdic.experiments.keys import PLANT_KEYS, ROBOT_KEYS, TOP_KEYS
 from rtdic.experiments.results import Results
 from rtdic.experiments.runfolder import check_name
+from rtdic.experiments.section import Section
 from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
 from rtdic.model.ik import solve_ik, task_velocity_to_joint
 from rtdic.model.robot import Robot
@@ -165,32 +164,28 @@ def load_experiment(path: str | os.PathLike[str], overrides: Sequence[str] = ())
 
 def build_experiment(ef: ExperimentFile) -> Experiment:
     """Build an :class:`Experiment` from a parsed document."""
-    top = Section(ef.doc, "", TOP_KEYS)
+    top = Section(ef.doc, "", "")
     name = check_name("name", top.string("name", ef.path.stem))
-    top.string("description", "")
-    duration = top.number("duration", positive=True)
+    top.string("description")
+    duration = top.number("duration")
 
-    robot = _robot(top.section("robot", ROBOT_KEYS), ef.base)
+    robot = _robot(top.section("robot"), ef.base)
     task = robot.task
     m = task.dim
 
-    init = top.section("initial", ("q", "v"), {})
-    q_spec = init.raw("q", "auto")
+    init = top.section("initial")
+    q_spec = init.raw("q")
     q_explicit = None
     if q_spec != "auto":
         q_explicit = _initial_q(init, robot)
     origin_q = q_explicit if q_explicit is not None else robot.q_neutral
     origin = robot.placement(origin_q)
 
-    trajectory = _trajectory(top.section("trajectory", ("type", "offset", "amplitude", "omega",
-                                                        "phase", "value", "relative",
-                                                        "orientation")), task, origin)
-    plant_sec = top.section("plant", PLANT_KEYS, {})
-    environment = _environment(top.section("environment", (
-        "type", "stiffness", "damping", "unilateral", "direction", "location", "normal"),
-        {"type": "none"}), task, origin)
-    dist_sec = top.section("disturbance", ("type", "amplitude", "omega", "phase"), {"type": "none"})
-    dist_kind = dist_sec.string("type", "none", ("none", "sine", "constant"))
+    trajectory = _trajectory(top.section("trajectory"), task, origin)
+    plant_sec = top.section("plant")
+    environment = _environment(top.section("environment"), task, origin)
+    dist_sec = top.section("disturbance")
+    dist_kind = dist_sec.string("type")
     extra = [k for k in ("amplitude", "omega", "phase") if dist_sec.has(k)
              and (dist_kind == "none" or (dist_kind == "constant" and k != "amplitude"))]
     if extra:
@@ -198,17 +193,13 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
                           f"is not used by a disturbance of type {dist_kind!r}; remove it")
     disturbance = Disturbance(
         dist_kind, m,
-        dist_sec.vector("amplitude", m, 0.0) if dist_kind != "none" else 0.0,
-        dist_sec.vector("omega", m, 0.0) if dist_kind == "sine" else 0.0,
-        dist_sec.vector("phase", m, 0.0) if dist_kind == "sine" else 0.0,
+        dist_sec.vector("amplitude", m) if dist_kind != "none" else 0.0,
+        dist_sec.vector("omega", m) if dist_kind == "sine" else 0.0,
+        dist_sec.vector("phase", m) if dist_kind == "sine" else 0.0,
     )
-    imp_sec = top.section("impedance", ("M_m", "D_m", "K_m"))
-    impedance = TargetImpedance.create(
-        imp_sec.vector("M_m", m, positive=True), imp_sec.vector("D_m", m, positive=True),
-        imp_sec.vector("K_m", m, positive=True), m,
-    )
-    metrics = top.section("metrics", ("steady_from",), {})
-    steady_from = metrics.number("steady_from", 0.5 * duration, nonneg=True)
+    impedance = _impedance(top.section("impedance"), m)
+    metrics = top.section("metrics")
+    steady_from = metrics.number("steady_from", 0.5 * duration)
     if steady_from >= duration:
         raise ConfigError("metrics.steady_from", f"must be < duration ({duration} s)")
 
@@ -221,13 +212,13 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
             raise ConfigError("initial.q", str(e)) from e
     else:
         q0 = q_explicit
-    v_spec = init.raw("v", "auto")
+    v_spec = init.raw("v")
     if v_spec == "auto":
         v0 = task_velocity_to_joint(robot, q0, ref0.xdot)
     elif v_spec == "zero":
         v0 = np.zeros(robot.nv)
     else:
-        v0 = np.asarray(init.vector("v", robot.nv, per="joint"), float)
+        v0 = np.asarray(init.vector("v", robot.nv), float)
 
     plant = _plant(plant_sec, robot, environment, disturbance)
 
@@ -295,7 +286,7 @@ def _initial_q(init: Section, robot: Robot) -> np.ndarray:
     value = init.raw("q")
     n = len(value) if isinstance(value, list) else -1
     if robot.nq != robot.nv and n == robot.nv:
-        angles = np.asarray(init.vector("q", robot.nv, per="joint"), float)
+        angles = np.asarray(init.vector("q", robot.nv), float)
         return pin.integrate(robot.model, pin.neutral(robot.model), angles)
     if n != robot.nq and robot.nq != robot.nv:
         names = [robot.model.names[i] for i in range(1, robot.model.njoints)]
@@ -303,4 +294,21 @@ def _initial_q(init: Section, robot: Robot) -> np.ndarray:
             "initial.q", f"must have {robot.nv} entries (one angle or position per joint: "
             f"{', '.join(names)}) or {robot.nq} (Pinocchio's configuration, cos and sin for "
             f"each continuous joint), got {n if n >= 0 else shown(value)}")
-    return np.asarray(init.vector("q", robot.nq, per="joint"), float)
+    return np.asarray(init.vector("q", robot.nq), float)
+
+
+def _impedance(sec: Section, m: int) -> TargetImpedance:
+    """``impedance``: ``M_m`` with ``D_m`` and ``K_m``, or with ``bandwidth_hz`` (and ζ)."""
+    M_m = sec.vector("M_m", m)
+    if not sec.has("bandwidth_hz"):
+        if sec.has("damping_ratio"):
+            raise ConfigError("impedance.damping_ratio", "applies with bandwidth_hz only")
+        return TargetImpedance.create(M_m, sec.vector("D_m", m), sec.vector("K_m", m), m)
+    given = [k for k in ("K_m", "D_m") if sec.has(k)]
+    if given:
+        raise ConfigError(f"impedance.{given[0]}",
+                          "give K_m and D_m, or bandwidth_hz (which computes them), not both")
+    imp = TargetImpedance.from_bandwidth(
+        M_m, sec.vector("bandwidth_hz", m), sec.vector("damping_ratio", m), m)
+    sec.resolved["K_m"], sec.resolved["D_m"] = imp.K_m.tolist(), imp.D_m.tolist()
+    return imp

@@ -1,6 +1,6 @@
 """Building each section of an experiment file: robot, trajectory, environment, plant, controllers.
 
-Every builder reads one :class:`~rtdic.experiments.config.Section` (strict keys, typed values)
+Every builder reads one :class:`~rtdic.experiments.section.Section` (strict keys, typed values)
 and returns the object it describes, with errors naming the key.
 """
 
@@ -15,7 +15,6 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.controllers import (
-    CONTROLLER_TYPES,
     Controller,
     GfteGains,
     ModelBasedImpedanceController,
@@ -28,17 +27,15 @@ from rtdic.controllers import (
 from rtdic.errors import FrameError, RtdicError, TaskSpaceError, UrdfError
 from rtdic.experiments.config import (
     ConfigError,
-    Section,
     resolve_path,
 )
-from rtdic.experiments.runfolder import check_name
-from rtdic.jit import BACKENDS
-from rtdic.law.sta import DISCRETIZATIONS
+from rtdic.experiments.runfolder import SAFE_NAME, check_name
+from rtdic.experiments.section import Section
 from rtdic.law.tde import ESTIMATORS
 from rtdic.model.robot import Robot
 from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
-from rtdic.sim.plant import INTEGRATORS, MAX_SEED, Plant, PlantSettings
+from rtdic.sim.plant import Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
 from rtdic.validation import as_spd_matrix
 
@@ -47,17 +44,17 @@ def _robot(sec: Section, base: Path) -> Robot:
     has_urdf, has_example = sec.has("urdf"), sec.has("example")
     if has_urdf == has_example:
         raise ConfigError(sec.path, "give exactly one of 'urdf' (a file) or 'example' (a name)")
-    task = sec.raw("task", "pose")  # as Robot.from_example / from_urdf callers default
+    task = sec.raw("task")  # "pose" by default, as Robot.from_example
     gravity = sec.vector("gravity", 3) if sec.has("gravity") else None
-    cond_limit = sec.number("cond_limit", 1e8, positive=True)
-    lock = sec.raw("lock_joints", None)
+    cond_limit = sec.number("cond_limit")
+    lock = sec.raw("lock_joints", None)  # None: the example's default
     if lock is not None and not (isinstance(lock, list) and all(isinstance(j, str) for j in lock)):
         raise ConfigError(f"{sec.path}.lock_joints", "must be a list of joint names")
     try:
         if has_urdf:
             path = resolve_path(sec.string("urdf"), base, f"{sec.path}.urdf")
             sec.resolved["urdf"] = str(path)
-            dirs = sec.raw("package_dirs", None)
+            dirs = sec.raw("package_dirs")
             package_dirs = None
             if dirs is not None:
                 if not isinstance(dirs, list):
@@ -94,8 +91,8 @@ def _robot(sec: Section, base: Path) -> Robot:
 
 
 def _path(sec: Section, dim: int, origin: np.ndarray) -> PathFunction:
-    kind = sec.string("type", "cosine", ("cosine", "constant"))
-    relative = sec.boolean("relative", False)
+    kind = sec.string("type")
+    relative = sec.boolean("relative")
     shift = origin if relative else np.zeros(dim)
     if kind == "constant":
         value = np.asarray(sec.vector("value", dim), float) + shift
@@ -103,8 +100,8 @@ def _path(sec: Section, dim: int, origin: np.ndarray) -> PathFunction:
         return Constant(value)
     offset = np.asarray(sec.vector("offset", dim), float) + shift
     return Cosine.create(
-        offset, sec.vector("amplitude", dim, 0.0), sec.vector("omega", dim, 0.0), dim,
-        sec.vector("phase", dim, 0.0),
+        offset, sec.vector("amplitude", dim), sec.vector("omega", dim), dim,
+        sec.vector("phase", dim),
     )
 
 
@@ -113,20 +110,18 @@ def _trajectory(sec: Section, task: Any, origin: pin.SE3) -> TaskTrajectory:
     path = _path(sec, npos, origin.translation[list(task.axes)])
     rotation = None
     if task.orientation:
-        spec = sec.raw("orientation", "initial")
-        if spec == "initial":
+        if sec.raw("orientation") == "initial":
             rotation = origin.rotation.copy()
         else:
-            osec = Section(spec, f"{sec.path}.orientation", ("rpy",))
+            osec = sec.section("orientation")
             rotation = pin.rpy.rpyToMatrix(np.asarray(osec.vector("rpy", 3), float))
-            sec.resolved["orientation"] = osec.resolved
     elif sec.has("orientation"):
         raise ConfigError(f"{sec.path}.orientation", "only 'pose' tasks take an orientation")
     return TaskTrajectory(task, path, rotation)
 
 
 def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
-    kind = sec.string("type", "none", ("none", "spring_wall", "plane_wall"))
+    kind = sec.string("type")
     npos = task.n_position
     if kind == "none":
         extra = [k for k in sec.data if k != "type" and sec.data[k] is not None]
@@ -134,33 +129,30 @@ def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
             raise ConfigError(f"{sec.path}.{extra[0]}",
                               "is not used by environment type 'none'; remove it")
         return NoContact(npos)
-    unilateral = sec.boolean("unilateral", True)
+    unilateral = sec.boolean("unilateral")
     if kind == "spring_wall":
-        loc = _path(sec.section("location", ("type", "offset", "amplitude", "omega", "phase",
-                                             "value", "relative")), npos,
-                    origin.translation[list(task.axes)])
-        direction = sec.vector("direction", npos, 1.0)
+        loc = _path(sec.section("location"), npos, origin.translation[list(task.axes)])
+        direction = sec.vector("direction", npos)
         if any(abs(d) != 1.0 for d in direction):
             raise ConfigError(
                 f"{sec.path}.direction",
                 f"must be +1 or -1 per axis (the side the wall fills), got {direction}",
             )
         return SpringWall(
-            stiffness=np.asarray(sec.vector("stiffness", npos, nonneg=True)),
+            stiffness=np.asarray(sec.vector("stiffness", npos)),
             location=loc,
-            damping=np.asarray(sec.vector("damping", npos, 0.0, nonneg=True)),
+            damping=np.asarray(sec.vector("damping", npos)),
             unilateral=unilateral,
             direction=np.asarray(direction),
         )
     if task.axes != (0, 1, 2):
         raise ConfigError(f"{sec.path}.type", "a plane_wall needs a task with x, y and z")
-    loc = _path(sec.section("location", ("type", "offset", "amplitude", "omega", "phase",
-                                         "value", "relative")), 3, origin.translation)
+    loc = _path(sec.section("location"), 3, origin.translation)
     try:
         return PlaneWall(
             normal=np.asarray(sec.vector("normal", 3)), location=loc,
-            stiffness=sec.number("stiffness", nonneg=True),
-            damping=sec.number("damping", 0.0, nonneg=True), unilateral=unilateral,
+            stiffness=sec.number("stiffness"),
+            damping=sec.number("damping"), unilateral=unilateral,
         )
     except RtdicError as e:
         raise ConfigError(sec.path, str(e)) from e
@@ -170,17 +162,17 @@ def _plant(
     sec: Section, robot: Robot, environment: Environment, disturbance: Disturbance
 ) -> Plant:
     settings = PlantSettings(
-        dt=sec.number("dt", 0.0005, positive=True),
-        integrator=sec.string("integrator", "rk4", INTEGRATORS),
-        force_noise_std=sec.number("force_noise_std", 0.0, nonneg=True),
-        seed=sec.integer("seed", 0, minimum=0, maximum=MAX_SEED),
-        max_velocity=sec.number("max_velocity", 1e3, positive=True),
-        max_torque=sec.number("max_torque", 1e6, positive=True),
-        backend=sec.string("backend", "auto", BACKENDS),  # type: ignore[arg-type]
+        dt=sec.number("dt"),
+        integrator=sec.string("integrator"),
+        force_noise_std=sec.number("force_noise_std"),
+        seed=sec.integer("seed"),
+        max_velocity=sec.number("max_velocity"),
+        max_torque=sec.number("max_torque"),
+        backend=sec.string("backend"),  # type: ignore[arg-type]
     )
-    mass_scale = sec.number("mass_scale", 1.0, positive=True)
-    pay = sec.section("payload", ("mass", "link", "xyz"), {})
-    payload = pay.number("mass", 0.0, nonneg=True)
+    mass_scale = sec.number("mass_scale")
+    pay = sec.section("payload")
+    payload = pay.number("mass")
     src = robot.source
     if src is None:
         raise ConfigError(sec.path, "the robot has no URDF source to build a plant from")
@@ -190,7 +182,7 @@ def _plant(
         try:
             xml = perturb_urdf(
                 xml, mass_scale=mass_scale, payload_kg=payload, payload_link=link,
-                payload_xyz=pay.vector("xyz", 3, 0.0),
+                payload_xyz=pay.vector("xyz", 3),
             )
         except UrdfError as e:  # in the YAML's words: the key is payload.link
             if "payload_link" in e.reason:
@@ -225,13 +217,14 @@ def _controller(
     where = f"controllers[{i}]"
     if not isinstance(raw, dict):
         raise ConfigError(where, "must be a mapping with at least 'name' and 'type'")
-    kind = Section({"type": raw.get("type")}, where, ("type",)).string(
-        "type", choices=tuple(CONTROLLER_TYPES)
-    )
-    sec = Section(raw, where, CONTROLLER_TYPES[kind].keys)
+    name_given = raw.get("name")
+    if isinstance(name_given, str) and SAFE_NAME.fullmatch(name_given):
+        where = f"controllers[{name_given}]"  # errors name the controller, as --set does
+    kind = Section({"type": raw.get("type")}, where, "controllers[]").string("type")
+    sec = Section(raw, where, "controllers[]", controller_type=kind)
     sec.string("type")
     name = check_name(f"{where}.name", sec.string("name", kind))
-    period = sec.number("period", 0.001, positive=True)
+    period = sec.number("period")
     if plant_dt > period * (1 + 1e-9):
         raise ConfigError(
             f"{where}.period",
@@ -248,14 +241,13 @@ def _controller(
     m = robot.task.dim
     ns = None
     if sec.has("nullspace"):
-        nsec = sec.section("nullspace", ("stiffness", "damping", "posture"))
-        posture = nsec.raw("posture", "initial")
+        nsec = sec.section("nullspace")
+        posture = nsec.raw("posture")
         ns = NullSpaceGains.create(
-            robot, nsec.vector("stiffness", robot.nv, 10.0, nonneg=True, per="joint"),
-            nsec.vector("damping", robot.nv, 2.0, nonneg=True, per="joint"),
-            None if posture == "initial" else nsec.vector("posture", robot.nq, per="joint"),
+            robot, nsec.vector("stiffness", robot.nv), nsec.vector("damping", robot.nv),
+            None if posture == "initial" else nsec.vector("posture", robot.nq),
         )
-    backend = sec.string("backend", "auto", BACKENDS)
+    backend = sec.string("backend")
     info: dict[str, Any] = {"type": kind, "period": period}
     try:
         if kind == "impedance":
@@ -266,7 +258,7 @@ def _controller(
             )
             info["model"] = "nominal robot model (M_x, c_x, g_x from Pinocchio)"
             return ctrl, info, sec
-        delay = sec.number("delay", period, positive=True)
+        delay = sec.number("delay", period)
         try:
             sampling = Sampling.create(period, delay)
         except RtdicError as e:
@@ -276,8 +268,7 @@ def _controller(
             raise ConfigError(where, "give both gamma1 and gamma2, or neither (then they are "
                                      "factored from the impedance)")
         if has_g1:
-            gains = GfteGains.create(sec.vector("gamma1", m, positive=True),
-                                     sec.vector("gamma2", m, positive=True), m)
+            gains = GfteGains.create(sec.vector("gamma1", m), sec.vector("gamma2", m), m)
         else:
             try:
                 gains = GfteGains.from_impedance(impedance)
@@ -286,21 +277,20 @@ def _controller(
             sec.resolved["gamma1"] = gains.gamma1.tolist()
             sec.resolved["gamma2"] = gains.gamma2.tolist()
         m_bar, m_bar_source = _m_bar(sec, m, inertia_at_q0)
-        est = sec.raw("estimator", "velocity_difference")
+        est = sec.raw("estimator")
         if isinstance(est, str):
             est_kind, cutoff = est, None
             if est_kind not in ESTIMATORS:
                 raise ConfigError(f"{where}.estimator", f"{est!r} is not one of {ESTIMATORS}")
         else:
-            esec = sec.section("estimator", ("type", "cutoff_hz"))
-            est_kind = esec.string("type", "velocity_difference", ESTIMATORS)
-            cutoff = esec.number("cutoff_hz", positive=True) if esec.has("cutoff_hz") else None
+            esec = sec.section("estimator")
+            est_kind = esec.string("type")
+            cutoff = esec.number("cutoff_hz") if esec.has("cutoff_hz") else None
         sta = None
         if kind == "rtdic":
-            ssec = sec.section("sta", ("gamma01", "gamma02", "gamma11", "gamma12", "epsilon",
-                                       "discretization", "gains"))
-            mode = ssec.string("gains", "explicit", ("explicit", "auto"))
-            disc = ssec.string("discretization", "explicit", DISCRETIZATIONS)
+            ssec = sec.section("sta")
+            mode = ssec.string("gains")
+            disc = ssec.string("discretization")
             if mode == "auto":
                 given = [k for k in ("gamma01", "gamma02", "gamma11", "gamma12") if ssec.has(k)]
                 if given:
@@ -321,9 +311,8 @@ def _controller(
                 ssec.resolved["lag_time_constant_s"] = tau
             else:
                 sta = StaGains(
-                    ssec.number("gamma01", nonneg=True), ssec.number("gamma02", nonneg=True),
-                    ssec.number("gamma11", nonneg=True), ssec.number("gamma12", nonneg=True),
-                    ssec.number("epsilon", 1e-9, positive=True), disc,
+                    ssec.number("gamma01"), ssec.number("gamma02"), ssec.number("gamma11"),
+                    ssec.number("gamma12"), ssec.number("epsilon"), disc,
                 )
         ctrl = TdeImpedanceController(
             robot, impedance, sampling, m_bar, gains, sta, estimator=est_kind,
@@ -373,7 +362,7 @@ def _m_bar(sec: Section, m: int, inertia_at_q0: Callable[[], np.ndarray] | None
         return sec.matrix_or_vector("m_bar", m), "given"
     fraction = 0.5
     if isinstance(spec, dict):
-        fraction = sec.section("m_bar", ("fraction",)).number("fraction", positive=True)
+        fraction = sec.section("m_bar").number("fraction")
         if not fraction < 2.0:
             raise ConfigError(f"{sec.path}.m_bar.fraction",
                               f"must be < 2 (M_bar < 2 M_x is the TDE condition), got {fraction:g}")

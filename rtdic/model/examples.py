@@ -57,7 +57,10 @@ EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
     "ur3_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
     "ur5_gripper": ExampleDefaults("tool0", posture=_UR_POSTURE),
     "kinova": ExampleDefaults("j2s6s200_end_effector"),
-    "z1": ExampleDefaults("gripperStator", ("jointGripper",)),
+    # its SRDF posture folds the arm over its base axis (the tool 5 cm from it): a point 5 cm
+    # away is reached by inverse kinematics only at a singular configuration
+    "z1": ExampleDefaults("gripperStator", ("jointGripper",),
+                          posture=(0.0, 1.5, -1.5, 0.0, 0.0, 0.0, 0.0)),  # the gripper last
     # grippers whose fingers are <mimic> joints: locked, since rtdic does not model the coupling
     "baxter": ExampleDefaults(None, tuple(
         f"{side}_gripper_{finger}_finger_joint" for side in "lr" for finger in "lr"

@@ -9,8 +9,12 @@ import pytest
 import yaml
 
 from rtdic.errors import ConfigError, RtdicError
-from rtdic.experiments.config import Section, apply_overrides, check_vector, read_experiment_file
-from rtdic.experiments.experiment import TOP_KEYS, load_experiment
+from rtdic.experiments.config import apply_overrides, read_experiment_file
+from rtdic.experiments.experiment import load_experiment
+from rtdic.experiments.schema import SECTIONS
+from rtdic.experiments.section import Section, check_vector
+
+TOP_KEYS = SECTIONS[""].names()
 
 ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
@@ -70,7 +74,8 @@ def test_unknown_nested_key_suggests_the_closest_key(tmp_path):
     """A misspelt key inside a section is reported with its dotted path and a suggestion."""
     with pytest.raises(
         ConfigError,
-        match=r"^impedance\.Km: unknown key; did you mean 'K_m'\? \(valid keys: M_m, D_m, K_m\)$",
+        match=r"^impedance\.Km: unknown key; did you mean 'K_m'\? \(valid keys: M_m, D_m, K_m, "
+        r"bandwidth_hz, damping_ratio\)$",
     ):
         load_with(tmp_path, lambda d: d["impedance"].update(Km=60))
     with pytest.raises(
@@ -79,19 +84,19 @@ def test_unknown_nested_key_suggests_the_closest_key(tmp_path):
         load_with(tmp_path, lambda d: d["plant"].update(dtt=0.001))
 
 
-def test_unknown_controller_key_names_the_controller_by_index(tmp_path):
+def test_unknown_controller_key_names_the_controller_by_name(tmp_path):
     """A misspelt controller key is reported as controllers[i].key with the valid keys."""
     with pytest.raises(ConfigError) as info:
         load_with(tmp_path, lambda d: d["controllers"][1].update(gama1=10))
     assert str(info.value) == (
-        "controllers[1].gama1: unknown key; did you mean 'gamma1'? (valid keys: name, type, "
+        "controllers[tdic].gama1: unknown key; did you mean 'gamma1'? (valid keys: name, type, "
         "period, nullspace, backend, delay, m_bar, gamma1, gamma2, estimator)"
     )
 
 
 def test_key_of_another_controller_type_is_unknown(tmp_path):
     """``sta`` on a tdic controller is an unknown key (only rtdic has a robust term)."""
-    with pytest.raises(ConfigError, match=r"^controllers\[1\]\.sta: unknown key"):
+    with pytest.raises(ConfigError, match=r"^controllers\[tdic\]\.sta: unknown key"):
         load_with(tmp_path, lambda d: d["controllers"][1].update(sta=STA))
 
 
@@ -105,7 +110,7 @@ def test_unknown_choice_suggests_the_closest_choice(tmp_path):
     """A misspelt controller type names the valid types and the closest one."""
     with pytest.raises(
         ConfigError,
-        match=r"^controllers\[1\]\.type: 'tdc' is not one of rtdic, tdic, impedance; "
+        match=r"^controllers\[tdic\]\.type: 'tdc' is not one of rtdic, tdic, impedance; "
         r"did you mean 'tdic'\?$",
     ):
         load_with(tmp_path, lambda d: d["controllers"][1].update(type="tdc"))
@@ -129,13 +134,13 @@ def test_unknown_choice_suggests_the_closest_choice(tmp_path):
          "impedance.K_m[1]: must be a number, got str 'x'"),
         (lambda d: d["impedance"].update(K_m=[60, -1]), "impedance.K_m[1]: must be > 0, got -1"),
         (lambda d: d["controllers"][0]["sta"].update(gamma01=-1),
-         "controllers[0].sta.gamma01: must be >= 0, got -1"),
+         "controllers[proposed].sta.gamma01: must be >= 0, got -1"),
         (lambda d: d.update(controllers=[]),
          "controllers: must be a non-empty list of controllers"),
         (lambda d: d["controllers"].__setitem__(2, "impedance"),
          "controllers[2]: must be a mapping with at least 'name' and 'type'"),
         (lambda d: d.pop("duration"), "duration: is required"),
-        (lambda d: d["controllers"][0].pop("sta"), "controllers[0].sta: is required"),
+        (lambda d: d["controllers"][0].pop("sta"), "controllers[proposed].sta: is required"),
     ],
 )
 def test_wrong_types_are_errors_naming_the_key(tmp_path, edit, message):
@@ -156,9 +161,9 @@ def test_wrong_types_are_errors_naming_the_key(tmp_path, edit, message):
         (lambda d: d["environment"].update(stiffness=[50, 50, 50]),
          "environment.stiffness: must have 2 entries (one per axis), got 3"),
         (lambda d: d["controllers"][1].update(m_bar=[0.5, 0.5, 0.5]),
-         "controllers[1].m_bar: must have 2 entries (one per axis), got 3"),
+         "controllers[tdic].m_bar: must have 2 entries (one per axis), got 3"),
         (lambda d: d["controllers"][1].update(gamma1=[10, 10, 10], gamma2=10),
-         "controllers[1].gamma1: must have 2 entries (one per axis), got 3"),
+         "controllers[tdic].gamma1: must have 2 entries (one per axis), got 3"),
         (lambda d: d.update(disturbance={"type": "sine", "amplitude": 1, "omega": [1, 2, 3]}),
          "disturbance.omega: must have 2 entries (one per axis), got 3"),
     ],
@@ -182,8 +187,8 @@ def test_delay_not_a_multiple_of_the_period_is_an_error(tmp_path):
     """A TDE delay of 1.3 periods is refused, naming the key and the nearest valid delay."""
     with pytest.raises(
         ConfigError,
-        match=r"^controllers\[0\]\.delay: delay 0\.0013 s is not a whole multiple of the period "
-        r"0\.001 s \(nearest: 0\.001 s\)$",
+        match=r"^controllers\[proposed\]\.delay: delay 0\.0013 s is not a whole multiple of the "
+        r"period 0\.001 s \(nearest: 0\.001 s\)$",
     ):
         load_with(tmp_path, lambda d: d["controllers"][0].update(delay=0.0013))
 
@@ -191,7 +196,7 @@ def test_delay_not_a_multiple_of_the_period_is_an_error(tmp_path):
 def test_delay_shorter_than_the_period_is_an_error(tmp_path):
     """A delay below one period is refused (h is at least one sample)."""
     with pytest.raises(
-        ConfigError, match=r"^controllers\[1\]\.delay: delay 0\.0005 s is not a whole multiple"
+        ConfigError, match=r"^controllers\[tdic\]\.delay: delay 0\.0005 s is not a whole multiple"
     ):
         load_with(tmp_path, lambda d: d["controllers"][1].update(delay=0.0005))
 
@@ -206,10 +211,10 @@ def test_plant_step_larger_than_the_control_period_is_an_error(tmp_path):
     """plant.dt > period is refused, naming the controller's period key and both values."""
     with pytest.raises(ConfigError) as info:
         load_with(tmp_path, lambda d: d["plant"].update(dt=0.002))
-    assert info.value.key == "controllers[0].period"
+    assert info.value.key == "controllers[proposed].period"
     assert str(info.value) == (
-        "controllers[0].period: the plant step plant.dt = 0.002 s is larger than the control "
-        "period 0.001 s; the plant must step at least once per control sample"
+        "controllers[proposed].period: the plant step plant.dt = 0.002 s is larger than the "
+        "control period 0.001 s; the plant must step at least once per control sample"
     )
 
 
@@ -217,8 +222,8 @@ def test_period_not_a_multiple_of_the_plant_step_is_an_error(tmp_path):
     """A period of 1.5 plant steps is refused (torque is held over whole steps)."""
     with pytest.raises(
         ConfigError,
-        match=r"^controllers\[2\]\.period: 0\.0015 s is not a whole multiple of plant\.dt = "
-        r"0\.001 s \(torque is held over whole plant steps\)$",
+        match=r"^controllers\[impedance\]\.period: 0\.0015 s is not a whole multiple of "
+        r"plant\.dt = 0\.001 s \(torque is held over whole plant steps\)$",
     ):
         load_with(tmp_path, lambda d: d["controllers"][2].update(period=0.0015))
 
@@ -227,7 +232,7 @@ def test_gamma1_without_gamma2_is_an_error(tmp_path):
     """Giving only one of gamma1, gamma2 is refused."""
     with pytest.raises(
         ConfigError,
-        match=r"^controllers\[1\]: give both gamma1 and gamma2, or neither \(then they are "
+        match=r"^controllers\[tdic\]: give both gamma1 and gamma2, or neither \(then they are "
         r"factored from the impedance\)$",
     ):
         load_with(tmp_path, lambda d: d["controllers"][1].update(gamma1=10))
@@ -237,7 +242,7 @@ def test_underdamped_impedance_cannot_be_factored(tmp_path):
     """Omitted gammas with D_m² < 4 K_m M_m is an error that says why."""
     with pytest.raises(
         ConfigError,
-        match=r"^controllers\[0\]\.gamma1: cannot factor gamma1, gamma2 from the impedance: "
+        match=r"^controllers\[proposed\]\.gamma1: cannot factor gamma1, gamma2 from the impedance: "
         r"K_d\^2 < 4 K_p on axes \[0, 1\]",
     ):
         load_with(tmp_path, lambda d: d["impedance"].update(D_m=10))
@@ -411,7 +416,7 @@ def test_overrides_are_validated_like_the_file(tmp_path):
     assert exp.controller_info["tdic"]["delay_steps"] == 4
     with pytest.raises(ConfigError, match=r"^plant\.dtt: unknown key; did you mean 'dt'\?"):
         load_experiment(path, ["plant.dtt=0.001"])
-    with pytest.raises(ConfigError, match=r"^controllers\[2\]\.delay: unknown key"):
+    with pytest.raises(ConfigError, match=r"^controllers\[impedance\]\.delay: unknown key"):
         load_experiment(path, ["controllers.*.delay=0.001"])
 
 
@@ -425,10 +430,10 @@ def test_overrides_do_not_change_the_file(tmp_path):
 
 # ----------------------------------------------------------------------------- Section
 def test_section_records_defaults_in_resolved():
-    """Values read with a default appear in ``resolved``; given values are normalised."""
-    sec = Section({"dt": 1}, "plant", ("dt", "integrator"))
+    """Values read with the schema's default appear in ``resolved``; given values are kept."""
+    sec = Section({"dt": 1}, "plant", "plant")
     assert sec.number("dt") == 1.0
-    assert sec.string("integrator", "rk4") == "rk4"
+    assert sec.string("integrator") == "rk4"
     assert sec.resolved == {"dt": 1, "integrator": "rk4"}
 
 

@@ -35,7 +35,7 @@ CASES = [
      "got int 42"),
     ("task-mapping", _set("robot", "task", {"x": 1}), "robot.task: task must be"),
     ("delay-huge", _set("controllers", "delay", 1e300, 0),
-     "controllers[0].delay: delay 1e+300 s is more than 100000 periods"),
+     "controllers[proposed].delay: delay 1e+300 s is more than 100000 periods"),
     ("seed-negative", _set("plant", "seed", -1),
      "plant.seed: must be an integer from 0 to 9223372036854775807, got -1"),
     ("seed-huge", _set("plant", "seed", 2**70), "plant.seed: must be an integer from 0 to"),

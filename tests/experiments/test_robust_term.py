@@ -76,8 +76,10 @@ def test_implicit_law_on_the_panda_is_no_worse_than_explicit():
 
 
 @pytest.mark.parametrize(("sta", "message"), [
-    ("{gains: auto, gamma01: 3}", r"controllers\[0\]\.sta\.gamma01: sta\.gains: auto chooses"),
-    ("{gains: manual}", r"controllers\[0\]\.sta\.gains: 'manual' is not one of explicit, auto"),
+    ("{gains: auto, gamma01: 3}",
+     r"controllers\[proposed\]\.sta\.gamma01: sta\.gains: auto chooses"),
+    ("{gains: manual}",
+     r"controllers\[proposed\]\.sta\.gains: 'manual' is not one of explicit, auto"),
     ("{discretization: implict, gains: auto}",
      r"sta\.discretization: 'implict' is not one of explicit, implicit; did you mean 'implicit'"),
 ])

@@ -1,0 +1,389 @@
+"""The schema of experiment files: every key, its type, default, unit and allowed values.
+
+This is the one description of the YAML format. The loader reads each section through a
+:class:`~rtdic.experiments.section.Section` built from a :class:`SectionSpec` here: an unknown
+key is refused against this list, and every accessor takes its default, bounds and choices from
+the :class:`Key` (a key the loader reads that is not declared here is a programming error). The
+key reference (``docs/config.md``, ``rtdic keys``) is rendered from the same objects by
+:mod:`rtdic.experiments.reference`; ``tests/experiments/test_schema.py`` checks the committed
+page against it and that the loader reads every declared key, so the reference cannot drift.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rtdic.controllers.registry import CONTROLLER_TYPES
+from rtdic.jit import BACKENDS
+from rtdic.law.sta import DISCRETIZATIONS
+from rtdic.law.tde import ESTIMATORS
+from rtdic.sim.plant import INTEGRATORS, MAX_SEED
+
+
+class Required:
+    """Marker default: the key must be given (where it applies)."""
+
+    def __repr__(self) -> str:
+        return "required"
+
+
+@dataclass(frozen=True)
+class Computed:
+    """A default computed at build time, described in words (e.g. "the control period")."""
+
+    text: str
+
+
+REQUIRED = Required()
+
+#: How each accessor of :class:`~rtdic.experiments.config.Section` is described.
+KIND_TEXT = {
+    "number": "number",
+    "integer": "integer",
+    "boolean": "true / false",
+    "string": "string",
+    "vector": "number or list",
+    "matrix": "number, list or matrix",
+    "section": "mapping",
+    "raw": "",
+}
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a section.
+
+    Attributes:
+        name: the key as written in YAML.
+        kinds: the accessors that may read it (``number``, ``vector``, ``section``, ``raw``…).
+        doc: what it means (one or two sentences).
+        default: a value, :data:`REQUIRED`, or :class:`Computed`.
+        unit: SI unit, ``""`` for none.
+        choices: the allowed strings, for a string key.
+        positive: the value must be ``> 0``; ``nonneg``: ``>= 0``.
+        minimum, maximum: integer bounds.
+        shape: for lists, what one entry is per (``"task axis"``, ``"joint"``, ``"3"``).
+        type_text: the type as the reference prints it, where the kinds do not say it.
+        section: the nested section's spec name, for a mapping.
+        types: the controller types that accept it (controller keys only).
+    """
+
+    name: str
+    kinds: tuple[str, ...]
+    doc: str
+    default: object = REQUIRED
+    unit: str = ""
+    choices: tuple[str, ...] = ()
+    positive: bool = False
+    nonneg: bool = False
+    minimum: int | None = None
+    maximum: int | None = None
+    shape: str = ""
+    type_text: str = ""
+    section: str = ""
+    types: tuple[str, ...] = ()
+
+    def type_description(self) -> str:
+        """The type column of the reference."""
+        if self.type_text:
+            return self.type_text
+        text = " or ".join(KIND_TEXT[k] for k in self.kinds if KIND_TEXT[k])
+        if self.shape:
+            text += f", one per {self.shape}" if self.shape[0].isalpha() else f" of {self.shape}"
+        return text
+
+    def allowed_description(self) -> str:
+        """The allowed-values column of the reference."""
+        if self.choices:
+            return " \\| ".join(f"`{c}`" for c in self.choices)
+        if self.minimum is not None or self.maximum is not None:
+            low = "" if self.minimum is None else str(self.minimum)
+            high = "2⁶³ − 1" if self.maximum == MAX_SEED else (
+                "" if self.maximum is None else str(self.maximum))
+            return f"{low} … {high}"
+        if self.positive:
+            return "> 0"
+        if self.nonneg:
+            return "≥ 0"
+        return ""
+
+    def default_description(self) -> str:
+        """The default column of the reference."""
+        d = self.default
+        if d is REQUIRED:
+            return "required"
+        if isinstance(d, Computed):
+            return d.text
+        if isinstance(d, bool):
+            return "`true`" if d else "`false`"
+        if d is None:
+            return "none"
+        if isinstance(d, dict) and not d:
+            return "`{}`"
+        if isinstance(d, dict):
+            return "`{" + ", ".join(f"{k}: {v}" for k, v in d.items()) + "}`"
+        if isinstance(d, float):
+            return f"`{d:g}`"
+        return f"`{d}`" if d != "" else '`""`'
+
+
+@dataclass(frozen=True)
+class SectionSpec:
+    """The keys of one mapping of the document.
+
+    Attributes:
+        name: the spec's name (its path with list items as ``[]``: ``controllers[].sta``).
+        doc: what the section describes.
+        keys: its keys, in the reference's order.
+    """
+
+    name: str
+    doc: str
+    keys: tuple[Key, ...]
+    by_name: dict[str, Key] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "by_name", {k.name: k for k in self.keys})
+        if len(self.by_name) != len(self.keys):
+            raise ValueError(f"schema section {self.name!r} repeats a key")
+
+    def names(self, controller_type: str | None = None) -> tuple[str, ...]:
+        """The key names, for one controller type where the keys depend on it."""
+        return tuple(k.name for k in self.keys
+                     if controller_type is None or not k.types or controller_type in k.types)
+
+
+def _path_keys(what: str, dim: str) -> tuple[Key, ...]:
+    """The keys of a path ``x(t)``: a cosine per axis or a constant."""
+    return (
+        Key("type", ("string",), f"form of the {what}: a cosine per axis or a constant",
+            "cosine", choices=("cosine", "constant")),
+        Key("offset", ("vector",), "cosine: `offset + amplitude·cos(omega·t + phase)`", REQUIRED,
+            "m", shape=dim),
+        Key("amplitude", ("vector",), "cosine amplitude", 0.0, "m", shape=dim),
+        Key("omega", ("vector",), "cosine angular frequency", 0.0, "rad/s", shape=dim),
+        Key("phase", ("vector",), "cosine phase", 0.0, "rad", shape=dim),
+        Key("value", ("vector",), "constant: the value (required for `type: constant`)",
+            REQUIRED, "m", shape=dim),
+        Key("relative", ("boolean",), "offsets/values are relative to the initial tool point",
+            False),
+    )
+
+
+TYPES_ALL = tuple(CONTROLLER_TYPES)
+"""Every controller type (a key that all accept)."""
+_TDE = ("rtdic", "tdic")
+
+#: Every section of an experiment file, by spec name.
+SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
+    SectionSpec("", "The top level of an experiment file.", (
+        Key("name", ("string",), "the experiment's name (letters, digits, `-`, `_`, `.`); "
+            "names the run folder", Computed("the file name without `.yaml`")),
+        Key("description", ("string",), "free text, copied into `summary.json`", ""),
+        Key("duration", ("number",), "simulated time", REQUIRED, "s", positive=True),
+        Key("robot", ("section",), "the robot (see `robot`)", REQUIRED, section="robot"),
+        Key("initial", ("section",), "the initial state (see `initial`)", {},
+            section="initial"),
+        Key("plant", ("section",), "the simulated robot (see `plant`)", {}, section="plant"),
+        Key("trajectory", ("section",), "the desired task path `x_d(t)` (see `trajectory`)",
+            REQUIRED, section="trajectory"),
+        Key("environment", ("section",), "contact (see `environment`)", {"type": "none"},
+            section="environment"),
+        Key("disturbance", ("section",), "an additive task-space force `d_x(t)` on the plant "
+            "(see `disturbance`)", {"type": "none"}, section="disturbance"),
+        Key("impedance", ("section",), "the target impedance, eq. (8) (see `impedance`)",
+            REQUIRED, section="impedance"),
+        Key("metrics", ("section",), "the metrics window (see `metrics`)", {},
+            section="metrics"),
+        Key("controllers", ("raw",), "the controllers run on the same plant, each a mapping "
+            "(see `controllers[]`)", REQUIRED, type_text="list of mappings"),
+    )),
+    SectionSpec("robot", "The robot: a URDF file or an example-robot-data model, its "
+                "end-effector frame and task space. The controllers' nominal model.", (
+        Key("urdf", ("string",), "a URDF file, relative to the config file; give exactly one "
+            "of `urdf` and `example`", REQUIRED, type_text="path"),
+        Key("example", ("string",), "an example-robot-data model name (`rtdic robots` lists "
+            "them); give exactly one of `urdf` and `example`", REQUIRED),
+        Key("ee_frame", ("string", "raw"), "the end-effector frame",
+            Computed("required for `urdf`; the example's tool frame")),
+        Key("task", ("raw",), "the task space: `pose` (6), `position` (3) or a list of "
+            "axes from x, y, z", "pose", type_text="string or list"),
+        Key("gravity", ("vector",), "gravity in the world frame", Computed("`[0, 0, -9.81]`"),
+            "m/s²", shape="3"),
+        Key("package_dirs", ("raw",), "folders that `package://` mesh paths resolve in "
+            "(`urdf` robots only)", None, type_text="list of folders"),
+        Key("lock_joints", ("raw",), "joints held at their neutral value (removed from the "
+            "model)", Computed("none; the example's grippers for examples"),
+            type_text="list of joint names"),
+        Key("cond_limit", ("number",), "largest condition number of `J M⁻¹ Jᵀ` accepted "
+            "before a singularity is reported", 1e8, positive=True),
+    )),
+    SectionSpec("initial", "The initial state of the plant.", (
+        Key("q", ("raw", "vector"), "`auto` (inverse kinematics onto `x_d(0)`), one angle "
+            "or position per joint, or Pinocchio's configuration (cos, sin per continuous "
+            "joint)", "auto", "rad | m", type_text="`auto` or list", shape="joint"),
+        Key("v", ("raw", "vector"), "`auto` (the joint velocity of `ẋ_d(0)`), `zero`, or one "
+            "value per joint", "auto", "rad/s | m/s", type_text="`auto`, `zero` or list",
+            shape="joint"),
+    )),
+    SectionSpec("trajectory", "The desired task path `x_d(t)` (positions) and, for `pose` "
+                "tasks, a constant desired orientation.", (
+        *_path_keys("path", "task position axis"),
+        Key("orientation", ("raw", "section"), "`pose` tasks: `initial` (the tool's orientation at "
+            "`initial.q`) or a mapping (see `trajectory.orientation`)", "initial",
+            type_text="`initial` or mapping", section="trajectory.orientation"),
+    )),
+    SectionSpec("trajectory.orientation", "A constant desired orientation.", (
+        Key("rpy", ("vector",), "roll, pitch, yaw (Pinocchio's `rpyToMatrix`)", REQUIRED, "rad",
+            shape="3"),
+    )),
+    SectionSpec("environment", "Contact, computed from the tool point. `spring_wall`: a "
+                "spring per task position axis, `F = K_e (x_e − x)` beyond the wall; "
+                "`plane_wall`: a plane of any normal (tasks with x, y and z).", (
+        Key("type", ("string",), "the contact model", "none",
+            choices=("none", "spring_wall", "plane_wall")),
+        Key("stiffness", ("vector", "number"), "wall stiffness `K_e` (per axis for "
+            "`spring_wall`, one number for `plane_wall`)", REQUIRED, "N/m", nonneg=True,
+            shape="task position axis"),
+        Key("damping", ("vector", "number"), "wall damping (per axis for `spring_wall`, one "
+            "number for `plane_wall`)", 0.0, "N·s/m", nonneg=True, shape="task position axis"),
+        Key("unilateral", ("boolean",), "the wall only pushes (no force off contact)", True),
+        Key("direction", ("vector",), "`spring_wall`: the side the wall fills, +1 or -1 per "
+            "axis", 1.0, shape="task position axis"),
+        Key("location", ("section",), "the wall's point `x_e(t)`, a path (see "
+            "`environment.location`)", REQUIRED, section="environment.location"),
+        Key("normal", ("vector",), "`plane_wall`: the plane's normal, pointing out of the "
+            "wall", REQUIRED, shape="3"),
+    )),
+    SectionSpec("environment.location", "The wall's point `x_e(t)`: the same form as the "
+                "trajectory's path (3 axes for `plane_wall`).",
+                _path_keys("wall location", "task position axis")),
+    SectionSpec("plant", "The simulated robot: integrator, noise, divergence limits and its "
+                "model's perturbation from the controllers' nominal one.", (
+        Key("dt", ("number",), "integrator step; each control period is a whole number of "
+            "steps", 0.0005, "s", positive=True),
+        Key("integrator", ("string",), "the integrator", "rk4", choices=INTEGRATORS),
+        Key("force_noise_std", ("number",), "standard deviation of the measured-force noise "
+            "per axis", 0.0, "N", nonneg=True),
+        Key("seed", ("integer",), "seed of the noise generator", 0, minimum=0, maximum=MAX_SEED),
+        Key("mass_scale", ("number",), "every link's mass and inertia of the plant scaled by "
+            "this (model uncertainty)", 1.0, positive=True),
+        Key("payload", ("section",), "a point mass added to the plant (see `plant.payload`)",
+            {}, section="plant.payload"),
+        Key("max_velocity", ("number",), "a joint speed beyond which the run is declared "
+            "diverged", 1e3, "rad/s | m/s", positive=True),
+        Key("max_torque", ("number",), "a joint torque beyond which the run is declared "
+            "diverged", 1e6, "N·m | N", positive=True),
+        Key("backend", ("string",), "`auto` (compiled chain ABA where it applies, else "
+            "Pinocchio), `compiled` or `python`", "auto", choices=BACKENDS),
+    )),
+    SectionSpec("plant.payload", "A point mass on one link of the plant only (the controllers "
+                "do not know it).", (
+        Key("mass", ("number",), "the payload's mass", 0.0, "kg", nonneg=True),
+        Key("link", ("string",), "the link that carries it",
+            Computed("the end-effector frame's link")),
+        Key("xyz", ("vector",), "its position in the link's frame", 0.0, "m", shape="3"),
+    )),
+    SectionSpec("disturbance", "An additive task-space force on the plant.", (
+        Key("type", ("string",), "`none`, `sine` (`amplitude·sin(omega·t + phase)`) or "
+            "`constant` (`amplitude`)", "none", choices=("none", "sine", "constant")),
+        Key("amplitude", ("vector",), "amplitude per task axis", 0.0, "N | N·m",
+            shape="task axis"),
+        Key("omega", ("vector",), "`sine`: angular frequency", 0.0, "rad/s", shape="task axis"),
+        Key("phase", ("vector",), "`sine`: phase", 0.0, "rad", shape="task axis"),
+    )),
+    SectionSpec("impedance", "The target impedance `M_m ë + D_m ė + K_m e = −F_e`, eq. (8): "
+                "give `D_m` and `K_m`, or `bandwidth_hz` (and `damping_ratio`), which computes "
+                "them.", (
+        Key("M_m", ("vector",), "target inertia", REQUIRED, "kg | kg·m²", positive=True,
+            shape="task axis"),
+        Key("D_m", ("vector",), "target damping", Computed("`2 ζ √(K_m M_m)` from "
+            "`bandwidth_hz`; else required"), "N·s/m | N·m·s/rad", positive=True,
+            shape="task axis"),
+        Key("K_m", ("vector",), "target stiffness", Computed("`M_m (2π f)²` from "
+            "`bandwidth_hz`; else required"), "N/m | N·m/rad", positive=True,
+            shape="task axis"),
+        Key("bandwidth_hz", ("vector",), "natural frequency `f` of each axis' target "
+            "response, instead of `K_m` and `D_m`", None, "Hz", positive=True,
+            shape="task axis"),
+        Key("damping_ratio", ("vector",), "damping ratio `ζ` with `bandwidth_hz` (1: "
+            "critically damped)", 1.0, positive=True, shape="task axis"),
+    )),
+    SectionSpec("metrics", "Where the summary metrics are taken.", (
+        Key("steady_from", ("number",), "start of the metrics window", Computed("`duration`/2"),
+            "s", nonneg=True),
+    )),
+    SectionSpec("controllers[]", "One controller. `type` chooses the law: " + "; ".join(
+        f"`{t.name}`: {t.description}" for t in CONTROLLER_TYPES.values()) + ".", (
+        Key("name", ("string",), "its name in logs, figures and `--set` paths",
+            Computed("the type"), types=TYPES_ALL),
+        Key("type", ("string",), "the controller type", REQUIRED, choices=TYPES_ALL,
+            types=TYPES_ALL),
+        Key("period", ("number",), "control period `T`", 0.001, "s", positive=True,
+            types=TYPES_ALL),
+        Key("nullspace", ("section",), "posture control in the task's null space (see "
+            "`controllers[].nullspace`)", None, section="controllers[].nullspace",
+            types=TYPES_ALL),
+        Key("backend", ("string",), "`auto`, `compiled` or `python` (the law's backend)",
+            "auto", choices=BACKENDS, types=TYPES_ALL),
+        Key("delay", ("number",), "TDE delay `h`, a whole number of periods", Computed(
+            "the period"), "s", positive=True, types=_TDE),
+        Key("m_bar", ("raw", "matrix", "section"), "`M̄_x` of eq. (9): a diagonal, an m×m "
+            "matrix, `auto` (½ `M_x(q0)` of the nominal model) or `{fraction: F}`", REQUIRED,
+            "kg | kg·m²", type_text="`auto`, mapping, number, list or matrix",
+            section="controllers[].m_bar", types=_TDE),
+        Key("gamma1", ("vector",), "`Γ1` of the GFTE, eq. (14) (give with `gamma2`)",
+            Computed("factored from the impedance"), "1/s", positive=True, shape="task axis",
+            types=_TDE),
+        Key("gamma2", ("vector",), "`Γ2` of the GFTE, eq. (14) (give with `gamma1`)",
+            Computed("factored from the impedance"), "1/s²", positive=True, shape="task axis",
+            types=_TDE),
+        Key("estimator", ("raw", "section"), "the TDE's acceleration estimate: a name or a "
+            "mapping (see `controllers[].estimator`)", "velocity_difference",
+            type_text="string or mapping", choices=ESTIMATORS,
+            section="controllers[].estimator", types=_TDE),
+        Key("sta", ("section",), "the super-twisting robust term, eq. (21–22) (see "
+            "`controllers[].sta`)", REQUIRED, section="controllers[].sta", types=("rtdic",)),
+    )),
+    SectionSpec("controllers[].nullspace", "Joint posture stiffness and damping projected "
+                "into the task's null space.", (
+        Key("stiffness", ("vector",), "posture stiffness", 10.0, "N·m/rad", nonneg=True,
+            shape="joint"),
+        Key("damping", ("vector",), "posture damping", 2.0, "N·m·s/rad", nonneg=True,
+            shape="joint"),
+        Key("posture", ("raw", "vector"), "`initial` (`initial.q`) or a configuration",
+            "initial", "rad", type_text="`initial` or list", shape="configuration value"),
+    )),
+    SectionSpec("controllers[].m_bar", "`M̄_x` as a fraction of the nominal Cartesian inertia "
+                "at `q0`.", (
+        Key("fraction", ("number",), "`M̄_x = F·M_x(q0)`; `F < 2` (the TDE condition)",
+            REQUIRED, positive=True),
+    )),
+    SectionSpec("controllers[].estimator", "The TDE's acceleration estimate, with an optional "
+                "low-pass filter.", (
+        Key("type", ("string",), "the estimate", "velocity_difference", choices=ESTIMATORS),
+        Key("cutoff_hz", ("number",), "first-order low-pass cutoff of the estimate", None,
+            "Hz", positive=True),
+    )),
+    SectionSpec("controllers[].sta", "Gains `λ1 = γ01 + γ11‖s‖`, `λ2 = γ02 + γ12‖s‖` of "
+                "eq. (22) and how the term is sampled.", (
+        Key("gains", ("string",), "`explicit` (the four gammas below) or `auto` (chosen for "
+            "the TDE's lag, printed by `rtdic check`)", "explicit", choices=("explicit", "auto")),
+        Key("discretization", ("string",), "`explicit` (forward Euler, the paper as written) "
+            "or `implicit` (backward Euler, chattering-free)", "explicit",
+            choices=DISCRETIZATIONS),
+        Key("gamma01", ("number",), "constant part of `λ1`", REQUIRED, "m/s² per √(m/s)",
+            nonneg=True),
+        Key("gamma02", ("number",), "constant part of `λ2`", REQUIRED, "m/s³ per (m/s)",
+            nonneg=True),
+        Key("gamma11", ("number",), "state-dependent part of `λ1`", REQUIRED, nonneg=True),
+        Key("gamma12", ("number",), "state-dependent part of `λ2`", REQUIRED, nonneg=True),
+        Key("epsilon", ("number",), "radius of the linear zone of `s/‖s‖` (explicit only)",
+            1e-9, "m/s", positive=True),
+    )),
+)}
+
+
+def spec(name: str) -> SectionSpec:
+    """The section spec called ``name`` (a ``KeyError`` is a programming error)."""
+    return SECTIONS[name]
