@@ -233,7 +233,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
 
     controllers: dict[str, Controller] = {}
     info: dict[str, dict[str, Any]] = {}
-    notes: list[str] = []
+    notes: list[str] = list(dict.fromkeys((*robot.notes, *plant.robot.notes)))
     raw_ctrls = top.raw("controllers")
     if not isinstance(raw_ctrls, list) or not raw_ctrls:
         raise ConfigError("controllers", "must be a non-empty list of controllers")

@@ -94,6 +94,8 @@ class Robot:
         self.task = TaskSpace.from_spec(task)
         self.name = name or model.name
         self.source = source
+        #: Facts about the URDF a user must know (accepted oddities), set by :meth:`from_source`.
+        self.notes: tuple[str, ...] = ()
         self.cond_limit = float(cond_limit)
         if not (ee_frame and model.existFrame(ee_frame)):
             raise FrameError(ee_frame, self.frame_names)
@@ -167,7 +169,7 @@ class Robot:
         cond_limit: float = 1e8,
     ) -> Robot:
         """Build a robot from URDF text (used for plants rebuilt from an edited URDF)."""
-        validate_urdf_string(source.urdf_xml, source.path, locked=source.locked_joints)
+        notes = validate_urdf_string(source.urdf_xml, source.path, locked=source.locked_joints)
         full = _build_model(source.urdf_xml, source.path)
         if gravity is not None:
             g = np.asarray(gravity, dtype=float)
@@ -200,10 +202,12 @@ class Robot:
             )
         if ee_frame is None:
             ee_frame = default_ee_frame(model)
-        return cls(
+        robot = cls(
             model, ee_frame, task, q_neutral=q0, cond_limit=cond_limit, source=source,
             name=source.example or model.name,
         )
+        robot.notes = tuple(notes)
+        return robot
 
     @classmethod
     def from_example(

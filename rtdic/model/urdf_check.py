@@ -26,7 +26,14 @@ The checks mirror urdfdom where urdfdom is right, and go further only on physics
 * tree: no link has two parents; exactly one root link; every link is reachable from it (no
   cycle);
 * inertia: ``<mass value>`` and all six ``<inertia>`` attributes present as numbers; and, unless
-  ``physics=False``, mass > 0 and the tensor physically realisable (see :func:`check_inertia`).
+  ``physics=False``, mass > 0 and the tensor physically realisable (see :func:`check_inertia`),
+  except for links welded to the world (below).
+
+A link *welded to the world* — the root link, or a link joined to it by ``fixed`` joints only —
+cannot move in a fixed-base robot, so its inertial cannot affect the dynamics (Pinocchio adds it
+to the world body). Its inertial may be anything (pybullet's ``kuka_iiwa/model.urdf`` gives its
+root link ``lbr_iiwa_link_0`` mass 0 and a non-zero tensor): it is accepted, and
+:func:`validate_urdf_string` returns a note saying so (the numbers are still checked).
 
 Two allowances exist because real robots need them (see the tests for the list):
 
@@ -48,7 +55,8 @@ from collections.abc import Collection, Iterable
 
 import numpy as np
 
-from rtdic.errors import DimensionError, UrdfError, shown
+from rtdic.errors import UrdfError, shown
+from rtdic.model.urdf_inertia import INERTIA_RTOL, check_inertia, welded_to_world
 from rtdic.model.urdf_text import (
     MAX_URDF_BYTES,
     decode_urdf,
@@ -57,6 +65,9 @@ from rtdic.model.urdf_text import (
     read_urdf,
     too_large,
 )
+
+__all__ = ["INERTIA_RTOL", "JOINT_TYPES", "MAX_URDF_LINKS", "MIN_AXIS_NORM", "check_inertia",
+           "validate_urdf", "validate_urdf_string"]
 
 JOINT_TYPES = frozenset({"revolute", "continuous", "prismatic", "fixed", "floating", "planar"})
 """The joint types urdfdom (hence Pinocchio) knows; names are case-sensitive."""
@@ -67,9 +78,6 @@ MAX_URDF_LINKS = 1000
 MIN_AXIS_NORM = 1e-6
 """Shortest joint axis accepted (URDF axes are unit vectors, normalised by the parser)."""
 
-INERTIA_RTOL = 1e-3
-"""Relative tolerance of the inertia checks, as a fraction of the largest principal moment."""
-
 _LIMITED_TYPES = frozenset({"revolute", "prismatic"})
 _AXIS_TYPES = frozenset({"revolute", "continuous", "prismatic", "planar"})
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -77,7 +85,7 @@ _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 
-def validate_urdf(path: str | os.PathLike[str], *, physics: bool = True) -> None:
+def validate_urdf(path: str | os.PathLike[str], *, physics: bool = True) -> list[str]:
     """Check that a URDF file exists and describes a valid, physically consistent robot.
 
     Args:
@@ -86,17 +94,20 @@ def validate_urdf(path: str | os.PathLike[str], *, physics: bool = True) -> None
             Turn off only for a URDF whose inertias are known to be wrong but harmless (some
             example-robot-data models have dummy links with indefinite tensors).
 
+    Returns:
+        Notes on what was accepted although unusual (see :func:`validate_urdf_string`).
+
     Raises:
         UrdfError: the file is missing, is not a regular file, cannot be read, or fails one of the
             checks listed in the module docstring; the message names the link or joint.
     """
-    validate_urdf_string(read_urdf(path), os.fspath(path), physics=physics)
+    return validate_urdf_string(read_urdf(path), os.fspath(path), physics=physics)
 
 
 def validate_urdf_string(
     xml: str | bytes, path_for_messages: str = "<string>", *, physics: bool = True,
     locked: Collection[str] | None = None,
-) -> None:
+) -> list[str]:
     """Check URDF text; see the module docstring for the list of checks.
 
     Args:
@@ -107,6 +118,10 @@ def validate_urdf_string(
             locked together with the joint it follows. ``None`` skips that check (a URDF read
             before its locked joints are known).
 
+    Returns:
+        Notes, one per link welded to the world whose inertial would fail the physics checks
+        (accepted: it cannot affect the dynamics); empty for most robots.
+
     Raises:
         UrdfError: the first problem found, with a message that names the link or joint.
     """
@@ -115,56 +130,9 @@ def validate_urdf_string(
     elif len(xml) > MAX_URDF_BYTES:
         raise UrdfError(path_for_messages, too_large(len(xml)))
     root = parse_urdf_xml(xml, path_for_messages)
-    _Checker(root, path_for_messages, physics=physics, locked=locked).run()
-
-
-def check_inertia(
-    tensor: np.ndarray, where: str, path_for_messages: str = "<string>"
-) -> np.ndarray:
-    """Check that an inertia tensor about the centre of mass is physically realisable.
-
-    A tensor is realisable when its principal moments ``a <= b <= c`` are non-negative and satisfy
-    the triangle inequality ``a + b >= c`` (then all three permutations hold). Both are checked
-    with the tolerance :data:`INERTIA_RTOL` times ``c``, so rounded URDF values pass. Such a tensor
-    is positive definite except in two degenerate limits, which are accepted: the all-zero tensor
-    (a point mass) and ``(0, a, a)`` (a thin rod).
-
-    Args:
-        tensor: the symmetric 3x3 inertia tensor in [kg m^2].
-        where: what to call it in messages (``"link 'wrist'"``).
-        path_for_messages: the name error messages give the document.
-
-    Returns:
-        The principal moments in [kg m^2], ascending.
-
-    Raises:
-        UrdfError: a principal moment is negative, or the triangle inequality fails.
-        DimensionError: ``tensor`` is not 3x3.
-    """
-    tensor = np.asarray(tensor, dtype=float)
-    if tensor.shape != (3, 3):
-        raise DimensionError("tensor", (3, 3), tensor.shape)
-    moments = np.linalg.eigvalsh(tensor)
-    if not moments.any():
-        return moments
-    a, b, c = moments
-    tol = INERTIA_RTOL * abs(c)
-    shown = ", ".join(f"{x:.6g}" for x in moments)
-    if a < -tol:
-        raise UrdfError(
-            path_for_messages,
-            f"{where}: inertia tensor is not positive definite: principal moments "
-            f"[{shown}] kg m^2 (a negative moment is impossible; check the signs of the "
-            "products of inertia ixy, ixz, iyz)",
-        )
-    if a + b < c - tol:
-        raise UrdfError(
-            path_for_messages,
-            f"{where}: inertia tensor violates the triangle inequality: principal moments "
-            f"[{shown}] kg m^2, but the two smallest sum to {a + b:.6g} < {c:.6g} (no rigid "
-            "body has these moments; was the tensor taken about the wrong point?)",
-        )
-    return moments
+    checker = _Checker(root, path_for_messages, physics=physics, locked=locked)
+    checker.run()
+    return checker.notes
 
 
 def _children(element: ET.Element, tag: str) -> Iterable[ET.Element]:
@@ -187,6 +155,8 @@ class _Checker:
         self.path = path
         self.physics = physics
         self.locked = locked
+        self.notes: list[str] = []
+        self.welded: set[str] = set()
 
     def fail(self, reason: str) -> UrdfError:
         return UrdfError(self.path, reason)
@@ -220,6 +190,7 @@ class _Checker:
                 f"has {len(links)} links; rtdic accepts at most {MAX_URDF_LINKS} (Pinocchio's "
                 "parser recurses once per link)"
             )
+        self.welded = welded_to_world(links, joints)
         for name, link in links.items():
             self.check_link(name, link)
         parent_of: dict[str, tuple[str, str]] = {}
@@ -292,6 +263,20 @@ class _Checker:
             return
         if mass == 0.0 and not tensor.any():
             return  # a massless frame written out explicitly
+        if name in self.welded:
+            try:
+                self.check_physical(mass, tensor, where)
+            except UrdfError as e:
+                self.notes.append(
+                    f"{self.path}: link {name!r} is welded to the world (the root link, or fixed "
+                    f"to it), so its inertial cannot affect the dynamics: accepted (on a moving "
+                    f"link it would be rejected: {e.reason.removeprefix(where + ': ')})"
+                )
+            return
+        self.check_physical(mass, tensor, where)
+
+    def check_physical(self, mass: float, tensor: np.ndarray, where: str) -> None:
+        """Raise unless ``mass > 0`` and ``tensor`` is realisable (:func:`check_inertia`)."""
         if mass <= 0.0:
             raise self.fail(
                 f"{where}: mass is {mass:g} kg; it must be > 0 (or 0 with an all-zero inertia "

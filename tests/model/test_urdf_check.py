@@ -411,10 +411,9 @@ def test_example_robot_data_real_ur3_validates():
 
 
 # Fixed-base example-robot-data models whose URDF has inertias no rigid body can have.
+# (tiago's base_antenna_*_link tensors are indefinite too, but the antennas are fixed to the
+# root link, welded to the world: accepted with a note, see test_tiago_antennas_are_noted.)
 KNOWN_BAD = {
-    "tiago": "link 'base_antenna_left_link': inertia tensor is not positive definite",
-    "tiago_dual": "link 'base_antenna_left_link': inertia tensor is not positive definite",
-    "tiago_no_hand": "link 'base_antenna_left_link': inertia tensor is not positive definite",
     "allegro_right_hand": "link 'link_3.0': inertia tensor violates the triangle inequality",
     "allegro_left_hand": "link 'link_11.0': inertia tensor violates the triangle inequality",
     "alex_psyonic_hands": (
@@ -444,3 +443,52 @@ def test_every_fixed_base_example_robot(name):
             validate_urdf(path, physics=False)
     else:
         validate_urdf(path)
+
+
+WELDED_ROOT = Path(__file__).resolve().parents[2] / "robots" / "welded_root" / "welded_root.urdf"
+MASSLESS_TENSOR = inertial(mass="0", inertia=tensor(0.05, 0.06, 0.03))
+
+
+def test_root_link_welded_to_the_world_accepts_any_inertial_with_a_note():
+    """pybullet's iiwa root (mass 0, non-zero tensor) and a link fixed to it pass, with notes."""
+    notes = validate_urdf(WELDED_ROOT)
+    assert [n.split("'")[1] for n in notes] == ["lbr_iiwa_link_0", "lbr_iiwa_mount"]
+    assert notes[0] == (
+        f"{WELDED_ROOT}: link 'lbr_iiwa_link_0' is welded to the world (the root link, or fixed "
+        "to it), so its inertial cannot affect the dynamics: accepted (on a moving link it would "
+        "be rejected: mass is 0 kg; it must be > 0 (or 0 with an all-zero inertia tensor for a "
+        "massless frame))"
+    )
+    pin.buildModelFromUrdf(str(WELDED_ROOT))
+
+
+def test_welded_root_with_a_non_physical_tensor_is_accepted():
+    """A root link's indefinite tensor, or one fixed to the root, is noted, not rejected."""
+    bad = inertial(inertia=tensor(1, 1, 1, ixy=2))
+    text = ('<robot name="r">' + link("base", bad) + link("plate", bad)
+            + joint("weld", "base", "plate", "fixed", "") + link("l1", inertial())
+            + joint("j", "plate", "l1") + "</robot>")
+    notes = validate_urdf_string(text)
+    assert len(notes) == 2 and "not positive definite" in notes[1] and "'plate'" in notes[1]
+    assert validate_urdf_string(arm(inertial())) == []
+
+
+@pytest.mark.parametrize("where", ["moving", "fixed-to-moving"])
+def test_the_same_inertial_on_a_link_that_moves_is_still_rejected(where):
+    """Mass 0 with a non-zero tensor on a moving link (or one fixed to it) keeps its error."""
+    bad_link = "l1" if where == "moving" else "tip"
+    parts = [link("l1", MASSLESS_TENSOR if where == "moving" else inertial()),
+             joint("j", "base", "l1")]
+    if where != "moving":
+        parts += [link("tip", MASSLESS_TENSOR), joint("t", "l1", "tip", "fixed", "")]
+    with pytest.raises(UrdfError, match=re.escape(
+            f"<string>: link '{bad_link}': mass is 0 kg; it must be > 0 (or 0 with an all-zero "
+            "inertia tensor for a massless frame)")):
+        validate_urdf_string(robot(*parts))
+
+
+@pytest.mark.parametrize("name", ["tiago", "tiago_dual", "tiago_no_hand"])
+def test_tiago_antennas_are_noted(name):
+    """Tiago's indefinite antenna tensors sit on links welded to the world: a note each."""
+    notes = validate_urdf(erd_urdf(ROBOTS[name]))
+    assert notes and all("welded to the world" in n and "antenna" in n for n in notes)

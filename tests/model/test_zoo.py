@@ -12,11 +12,10 @@ robot with a URDF either
 
 Robots that cannot work, and why:
 
-* ``tiago``, ``tiago_dual``, ``tiago_no_hand`` — ``UrdfError``: link ``base_antenna_left_link``
-  has a non-positive-definite inertia tensor (a negative principal moment).
 * ``allegro_right_hand``, ``allegro_left_hand``, ``alex_psyonic_hands`` — ``UrdfError``: link
   inertias violate the triangle inequality (not a physical rigid body).
-* ``baxter``, ``alex_nub_hands``, ``alex_sake_hands``, ``tiago_pro`` — ``FrameError`` asking for
+* ``baxter``, ``alex_nub_hands``, ``alex_sake_hands``, ``tiago_pro``, ``tiago``, ``tiago_dual``,
+  ``tiago_no_hand`` — ``FrameError`` asking for
   an end-effector frame: their trees branch (two arms, head, hands), so no default exists. With
   an explicit frame they load (``test_tree_robots_load_with_an_explicit_frame``).
 * ``double_pendulum``, ``double_pendulum_continuous`` — ``SingularityError``: their only frames
@@ -73,9 +72,6 @@ MAX_DRIFT_RAD = 0.2
 
 #: Robots that cannot work: the error and a fragment of its message.
 CANNOT_WORK: dict[str, tuple[type[Exception], str]] = {
-    "tiago": (UrdfError, "inertia tensor is not positive definite"),
-    "tiago_dual": (UrdfError, "inertia tensor is not positive definite"),
-    "tiago_no_hand": (UrdfError, "inertia tensor is not positive definite"),
     "allegro_right_hand": (UrdfError, "triangle inequality"),
     "allegro_left_hand": (UrdfError, "triangle inequality"),
     "alex_psyonic_hands": (UrdfError, "triangle inequality"),
@@ -83,6 +79,9 @@ CANNOT_WORK: dict[str, tuple[type[Exception], str]] = {
     "alex_nub_hands": (FrameError, "no end-effector frame given"),
     "alex_sake_hands": (FrameError, "no end-effector frame given"),
     "tiago_pro": (FrameError, "no end-effector frame given"),
+    "tiago": (FrameError, "no end-effector frame given"),
+    "tiago_dual": (FrameError, "no end-effector frame given"),
+    "tiago_no_hand": (FrameError, "no end-effector frame given"),
     "double_pendulum": (SingularityError, "task Jacobian is singular"),
     "double_pendulum_continuous": (SingularityError, "task Jacobian is singular"),
 }
