@@ -60,6 +60,7 @@ def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
     print(f"  robot: {exp.robot!r}; plant: {exp.plant.robot!r}")
     print(f"  duration {exp.duration} s, plant dt {exp.plant.settings.dt} s "
           f"({exp.plant.settings.integrator}), metrics from t = {exp.steady_from} s")
+    print(f"  plant {exp.plant.friction.describe()}")
     print(f"  q0 = {exp.q0.round(4).tolist()}")
     for name, info in exp.controller_info.items():
         print(f"  controller {name} ({info['type']}): period {info['period']} s", end="")

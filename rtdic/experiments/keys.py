@@ -9,5 +9,5 @@ ROBOT_KEYS = (
 )
 PLANT_KEYS = (
     "dt", "integrator", "force_noise_std", "seed", "mass_scale", "payload", "max_velocity",
-    "max_torque", "backend",
+    "max_torque", "backend", "joint_friction", "friction_velocity",
 )

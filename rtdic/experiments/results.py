@@ -91,6 +91,7 @@ class Results:
             q0=exp.q0.tolist(),
             v0=exp.v0.tolist(),
             tde_condition=tde_check,
+            plant={"joint_friction": exp.plant.friction.as_dict()},
             interrupted={
                 "partial": [n for n, log in self.logs.items() if log.info.get("interrupted")],
                 "not_run": self.not_run,

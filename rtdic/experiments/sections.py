@@ -25,7 +25,7 @@ from rtdic.controllers import (
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.errors import FrameError, RtdicError, TaskSpaceError, UrdfError
+from rtdic.errors import FrameError, ParameterError, RtdicError, TaskSpaceError, UrdfError
 from rtdic.experiments.config import (
     ConfigError,
     Section,
@@ -38,7 +38,7 @@ from rtdic.law.tde import ESTIMATORS
 from rtdic.model.robot import Robot
 from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
-from rtdic.sim.plant import INTEGRATORS, MAX_SEED, Plant, PlantSettings
+from rtdic.sim.plant import INTEGRATORS, JOINT_FRICTION, MAX_SEED, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
 from rtdic.validation import as_spd_matrix
 
@@ -177,6 +177,9 @@ def _plant(
         max_velocity=sec.number("max_velocity", 1e3, positive=True),
         max_torque=sec.number("max_torque", 1e6, positive=True),
         backend=sec.string("backend", "auto", BACKENDS),  # type: ignore[arg-type]
+        joint_friction=sec.string("joint_friction", "urdf", JOINT_FRICTION),
+        friction_velocity=None if sec.raw("friction_velocity", "auto") == "auto"
+        else sec.number("friction_velocity", positive=True),
     )
     mass_scale = sec.number("mass_scale", 1.0, positive=True)
     pay = sec.section("payload", ("mass", "link", "xyz"), {})
@@ -206,7 +209,12 @@ def _plant(
         cond_limit=robot.cond_limit,
     )
     sec.resolved["mass_scale"] = mass_scale
-    return Plant(plant_robot, settings, environment, disturbance)
+    try:
+        return Plant(plant_robot, settings, environment, disturbance)
+    except ParameterError as e:  # the joint friction's stiffness: in the YAML's words
+        if "joint friction" not in str(e):
+            raise
+        raise ConfigError(f"{sec.path}.joint_friction", str(e)) from e
 
 
 def _frame_link(robot: Robot) -> str:

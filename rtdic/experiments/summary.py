@@ -101,6 +101,9 @@ class RunSummary:
         tde_condition: ``Ω``/``ρ`` of every TDE controller, when checked.
         interrupted: for a run stopped by Ctrl-C: the controllers whose log is partial and
             those never run; ``None`` for a complete run.
+        plant: what the plant modelled beyond the URDF's inertias (``joint_friction``: the
+            damping and Coulomb friction per joint, applied or ignored; see
+            :meth:`rtdic.sim.plant.JointFriction.as_dict`).
     """
 
     experiment: str
@@ -115,6 +118,7 @@ class RunSummary:
     v0: list[float]
     tde_condition: dict[str, Any] | None = None
     interrupted: dict[str, list[str]] | None = None
+    plant: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``summary.json`` document."""
@@ -132,6 +136,8 @@ class RunSummary:
         }
         if self.tde_condition is not None:
             doc["tde_condition"] = self.tde_condition
+        if self.plant is not None:
+            doc["plant"] = self.plant
         if self.interrupted is not None:
             doc["interrupted"] = self.interrupted
         return to_json(doc)

@@ -41,6 +41,7 @@ SOURCE_MODULES = (
     "rtdic.law.cartesian",
     "rtdic.law.impedance",
     "rtdic.sim.contact",
+    "rtdic.sim.friction",
     "rtdic.sim.chain",
     "rtdic.sim.aba",
     "rtdic.sim.dynamics",

@@ -8,7 +8,8 @@ Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
    acceleration ``q̈(t_k)``; from it the frame's classical acceleration, ``η`` (eq. 11) and
    ``∫η dt``; logs row ``k``;
 3. integrates the remaining stages and plant steps with ``τ_k`` held (ZOH; RK4, semi-implicit
-   or explicit Euler), the wall and the disturbance on the half-step grid ``t + j dt/2``;
+   or explicit Euler), the wall and the disturbance on the half-step grid ``t + j dt/2``, the
+   joints' friction (:mod:`rtdic.sim.friction`) at every stage's velocity;
 4. stops on a NaN state or a joint faster than ``max_velocity``; else measures sample
    ``k + 1`` (:func:`measure`: task coordinates, errors, contact force, measured force with
    its pre-drawn noise, disturbance, wall location, null-space drift) into the log, whose rows
@@ -42,6 +43,7 @@ from rtdic.sim.engine import (
     kinematics,
     open_engine,
 )
+from rtdic.sim.friction import friction_torque
 
 #: Log fields the loop writes, in the order of their offsets in ``iw``.
 FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", "xddot", "eta",
@@ -60,9 +62,9 @@ INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
 
 #: Scalar entries at the head of ``iw``.
 INT_FIELDS = ("nv", "nq", "m", "npos", "orientation", "kind", "damped", "unilateral",
-              "integrator", "n_sub", "n_samples", "redundant", "has_wall")
+              "integrator", "n_sub", "n_samples", "redundant", "has_wall", "friction")
 (I_NV, I_NQ, I_M, I_NPOS, I_ORIENT, I_KIND, I_DAMPED, I_UNILATERAL, I_INTEGRATOR, I_NSUB,
- I_NSAMPLES, I_REDUNDANT, I_HAS_WALL) = range(len(INT_FIELDS))
+ I_NSAMPLES, I_REDUNDANT, I_HAS_WALL, I_FRICTION) = range(len(INT_FIELDS))
 
 
 class LoopViews(NamedTuple):
@@ -93,11 +95,12 @@ class LoopViews(NamedTuple):
     wrench: np.ndarray  # external wrench (6,)
     scratch: np.ndarray  # (3, 3)
     J6: np.ndarray  # frame Jacobian (6, nv)
+    friction: np.ndarray  # joint friction (4, nv): d, F, v_s (rtdic.sim.friction), net torque
 
 
 def loop_sizes(nv: int, nq: int, m: int, p: int) -> tuple[int, int]:
     """Lengths of ``W`` and ``iw``."""
-    nf = (3 * p + 5) + 4 + 3 * m + 9 + nq + 4 * m + 3 * nq + 8 * nv + 8 * m + 39 + 6 * nv
+    nf = (3 * p + 5) + 4 + 3 * m + 9 + nq + 4 * m + 3 * nq + 8 * nv + 8 * m + 39 + 6 * nv + 4 * nv
     return nf, len(INT_FIELDS) + p + m + 2 * len(FIELDS)
 
 
@@ -128,10 +131,10 @@ def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
     p3, R, vel = block(W, f, (3,)), block(W, f + 3, (3, 3)), block(W, f + 12, (6,))
     acc6, wrench, scratch = block(W, f + 18, (6,)), block(W, f + 24, (6,)), block(W, f + 30, (3, 3))
     f += 39
-    J6 = block(W, f, (6, nv))
+    J6, friction = block(W, f, (6, nv)), block(W, f + 6 * nv, (4, nv))
     return LoopViews(contact, rows, log, scal, kp, kd, inv_mm, R_d, q0, s_int, eta_prev, e_id,
                      ed_id, q_stage, v_stage, a_stage, dq, tmp, p3, R, vel, acc6, wrench,
-                     scratch, J6)
+                     scratch, J6, friction)
 
 
 def log_row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:
@@ -227,14 +230,20 @@ def log_sample(k: int, tau: np.ndarray, s: np.ndarray, has_s: bool, xddot_d: np.
 def stage_acceleration(eng: Any, c: ContactParams, p: np.ndarray, R: np.ndarray,
                        vel: np.ndarray, scratch: np.ndarray, wrench: np.ndarray, q: np.ndarray,
                        v: np.ndarray, tau: np.ndarray, G: np.ndarray, i: int, j: int,
-                       qdd: np.ndarray) -> None:
-    """``q̈`` under ``τ + Jᵀ(F_e − d_x)`` at ``(q, v)``, exogenous inputs at grid point ``j``.
+                       qdd: np.ndarray, has_friction: bool, fr: np.ndarray) -> None:
+    """``q̈`` under ``τ + τ_f(q̇) + Jᵀ(F_e − d_x)`` at ``(q, v)``, exogenous inputs at ``j``.
 
-    ``p, R, vel, scratch, wrench`` are the frame and contact scratch of :class:`LoopViews`.
+    ``p, R, vel, scratch, wrench`` are the frame and contact scratch of :class:`LoopViews`;
+    ``fr`` its ``friction`` block, the joint friction ``τ_f`` (:mod:`rtdic.sim.friction`)
+    applied when ``has_friction`` (else ``τ`` goes to the dynamics untouched).
     """
     kinematics(eng, q, v, p, R, vel)
     external_wrench(c, p, vel[:3], G[0, i, j], G[1, i, j], G[2, i, j], scratch, wrench)
-    forward_dynamics(eng, tau, wrench, qdd)
+    if has_friction:
+        friction_torque(fr[0], fr[1], fr[2], v, tau, fr[3])
+        forward_dynamics(eng, fr[3], wrench, qdd)
+    else:
+        forward_dynamics(eng, tau, wrench, qdd)
 
 
 def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.ndarray,
@@ -276,7 +285,8 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
             qs, vs, half = stage_state(eng, stage, dt, qn, vn, lv.q_stage, lv.v_stage,
                                        lv.a_stage, lv.dq)
             stage_acceleration(eng, lv.contact, lv.p, lv.R, lv.vel, lv.scratch, lv.wrench, qs,
-                               vs, tau, G, i, 2 * step + half, lv.a_stage[stage])
+                               vs, tau, G, i, 2 * step + half, lv.a_stage[stage],
+                               iw[I_FRICTION] == 1, lv.friction)
             if step == 0 and stage == 0:  # the pass at (q_k, v_k, τ_k): the true q̈(t_k)
                 frame_acceleration(eng, lv.a_stage[0], lv.acc6)
                 log_sample(k, tau, s, has_s, RF[i, 1], lv.acc6, LOG, lv.log, lv.rows, lv.kp,
@@ -358,5 +368,6 @@ def plant_steps(q: np.ndarray, v: np.ndarray, tau: np.ndarray, W: np.ndarray, iw
             qs, vs, half = stage_state(eng, stage, dt, q, v, lv.q_stage, lv.v_stage, lv.a_stage,
                                        lv.dq)
             stage_acceleration(eng, lv.contact, lv.p, lv.R, lv.vel, lv.scratch, lv.wrench, qs,
-                               vs, tau, G, 0, 2 * step + half, lv.a_stage[stage])
+                               vs, tau, G, 0, 2 * step + half, lv.a_stage[stage],
+                               iw[I_FRICTION] == 1, lv.friction)
         integrate_step(eng, integrator, dt, q, v, lv.v_stage, lv.a_stage, lv.dq)

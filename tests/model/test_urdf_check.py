@@ -450,7 +450,7 @@ MASSLESS_TENSOR = inertial(mass="0", inertia=tensor(0.05, 0.06, 0.03))
 
 
 def test_root_link_welded_to_the_world_accepts_any_inertial_with_a_note():
-    """pybullet's iiwa root (mass 0, non-zero tensor) and a link fixed to it pass, with notes."""
+    """The pybullet iiwa root (mass 0, non-zero tensor) and a link fixed to it pass, with notes."""
     notes = validate_urdf(WELDED_ROOT)
     assert [n.split("'")[1] for n in notes] == ["lbr_iiwa_link_0", "lbr_iiwa_mount"]
     assert notes[0] == (
