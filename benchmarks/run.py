@@ -314,7 +314,7 @@ def load_mujoco(robot: rtdic.Robot):
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
     m.opt.gravity[:] = robot.model.gravity.linear
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-    m.dof_damping[:] = 0.0  # Pinocchio's plant has no joint damping or friction
+    m.dof_damping[:] = 0.0  # compared with rtdic's plant under joint_friction: none
     m.dof_frictionloss[:] = 0.0
     m.dof_armature[:] = robot.model.armature
     names = [m.joint(i).name for i in range(m.njnt)]
@@ -335,7 +335,8 @@ def plant_vs_mujoco(robot: rtdic.Robot, repeats: int, steps: int) -> dict:
     tau = pin.computeGeneralizedGravity(robot.model, robot.data, q0)
     # the plant alone: the closed loop's stages and integrator, compiled (rtdic.sim.advance)
     task = robot.task
-    plant = Plant(robot, PlantSettings(dt=DT, integrator="rk4", backend="compiled"),
+    plant = Plant(robot, PlantSettings(dt=DT, integrator="rk4", backend="compiled",
+                                       joint_friction="none"),  # as MuJoCo's, zeroed below
                   NoContact(task.dim), Disturbance("none", task.dim))
     advance(plant, q0, v0, tau, 10)  # compile or load the kernel
 

@@ -5,16 +5,13 @@ Timeline of one control sample ``k`` (``t_k = k T``, plant step ``dt = T / n``):
     measure q, v, F_e (+ noise)  ->  τ_k = controller.step(t_k, ...)  ->  log (incl. the true
     acceleration q̈(t_k) under τ_k)  ->  integrate n plant steps with τ_k held (ZOH)
 
-The plant sees ``τ + τ_f + Jᵀ(F_e − d_x)`` at every integrator stage (``τ_f`` the joints'
-friction from the URDF, :mod:`rtdic.sim.friction`, unless ``plant.joint_friction: none``; the
-wall is a spring of the plant state, the disturbance a function of time). Python does only what
-must stay Python — build the :class:`~rtdic.model.task_space.Reference` and call
-``controller.step`` (any object with that method) — and one call of
-:func:`rtdic.sim.interval.interval` per sample does the rest, compiled or as plain Python, on
-the plant's engine. The reference, the wall and the disturbance on the half-step grid, the force
-noise and the ideal impedance response
-(:mod:`rtdic.sim.ideal`) are computed :data:`CHUNK` samples at a time, so memory is the log
-plus a constant.
+The plant sees ``τ + τ_f + Jᵀ(F_e − d_x)`` at every integrator stage (``τ_f``: joint friction,
+:mod:`rtdic.sim.friction`; the wall is a spring of the plant state, the disturbance a function
+of time). Python does only what must stay Python (the :class:`~rtdic.model.task_space.Reference`
+and ``controller.step``); one call of :func:`rtdic.sim.interval.interval` per sample does the
+rest, compiled or as plain Python, on the plant's engine. The reference, the wall and the
+disturbance on the half-step grid, the force noise and the ideal impedance response
+(:mod:`rtdic.sim.ideal`) are computed :data:`CHUNK` samples at a time (memory: log + constant).
 """
 
 from __future__ import annotations
@@ -213,10 +210,7 @@ def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
     lv.kp[:], lv.kd[:], lv.inv_mm[:] = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
     lv.R_d[:] = np.eye(3) if rotation is None else rotation
     lv.q0[:] = q0
-    fr = plant.friction
-    if fr.modelled:
-        lv.friction[0], lv.friction[1] = fr.urdf_damping, fr.urdf_coulomb
-        lv.friction[2] = 1.0 if fr.velocity_scale is None else fr.velocity_scale
+    plant.friction.pack(lv.friction)
     return W, iw
 
 

@@ -149,6 +149,12 @@ class JointFriction:
                 f"{self.stiffness:.3g}; the TDE controllers see it as unknown dynamics, the "
                 f"model-based controller's nominal model leaves it out")
 
+    def pack(self, out: np.ndarray) -> None:
+        """Fill the loop's friction block ``(4, nv)``: ``d``, ``F``, ``v_s`` (if modelled)."""
+        if self.modelled:
+            out[0], out[1] = self.urdf_damping, self.urdf_coulomb
+            out[2] = 1.0 if self.velocity_scale is None else self.velocity_scale
+
     def as_dict(self) -> dict[str, Any]:
         """The ``summary.json`` entry (``plant.joint_friction``)."""
         return {

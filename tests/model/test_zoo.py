@@ -30,7 +30,9 @@ Robots that cannot work, and why:
 
 The hold (``hold_pose``): proposed law, ``M̄_x = ½ M_x(q0)`` (the rule of
 ``configs/ur5_wall.yaml``), ``K_p = 100 s⁻², K_d = 25 s⁻¹`` (``ω_n = 10 rad/s``, ``ζ = 1.25``),
-Table I's super-twisting gains, period = delay = 2 ms, plant = the same robot, RK4 at 1 ms.
+Table I's super-twisting gains, period = delay = 2 ms, plant = the same robot, RK4 at 1 ms,
+with the URDF's joint damping and friction (talos_arm, z1: ``d, F`` ≈ 1; panda: ``d`` = 0.003)
+except xArm7's, too stiff at 1 ms (:data:`FRICTION_TOO_STIFF`).
 Redundant robots get a null-space posture term with per-joint stiffness
 ``K_i = ω² M_ii + 10 |g_i|`` (``ω = 20 rad/s``; gravity alone bends a joint by < 0.1 rad) and
 damping ``2 √(K_i M_ii)``. Bounds: no divergence; final position error < 10 µm, final
@@ -56,7 +58,7 @@ from rtdic.controllers import (
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.errors import FrameError, RtdicError, SingularityError, UrdfError
+from rtdic.errors import FrameError, ParameterError, RtdicError, SingularityError, UrdfError
 from rtdic.model.robot import EXAMPLE_DEFAULTS, ExampleDefaults
 from rtdic.sim.environment import Disturbance, NoContact
 from rtdic.sim.loop import simulate
@@ -69,6 +71,10 @@ PLANT_DT_S = 0.001
 FINAL_POS_M, FINAL_ROT_RAD = 1e-5, 2e-4
 MAX_POS_M, MAX_ROT_RAD = 2e-3, 0.05
 MAX_DRIFT_RAD = 0.2
+#: Arms whose URDF joint damping is too stiff for the explicit plant at PLANT_DT_S (the plant
+#: refuses it, see rtdic.sim.plant.joint_friction): xArm7's d = 2 N·m·s/rad on a 1e-4 kg·m²
+#: wrist gives dt·λ = 14.4 at 1 ms; held with plant.joint_friction: none.
+FRICTION_TOO_STIFF = {"xarm7"}
 
 #: Robots that cannot work: the error and a fragment of its message.
 CANNOT_WORK: dict[str, tuple[type[Exception], str]] = {
@@ -165,7 +171,9 @@ def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S, discretization: str 
         sta=StaGains(15.0, 0.1, 0.03, 0.03, discretization=discretization),
         nullspace=nullspace, name="proposed",
     )
-    plant = Plant(robot, PlantSettings(dt=PLANT_DT_S), NoContact(npos), Disturbance("none", m))
+    friction = "none" if robot.name in FRICTION_TOO_STIFF else "urdf"
+    plant = Plant(robot, PlantSettings(dt=PLANT_DT_S, joint_friction=friction), NoContact(npos),
+                  Disturbance("none", m))
     start = robot.placement(q0)
     reference = TaskTrajectory(
         robot.task, Constant(start.translation[list(robot.task.axes)].copy()),
@@ -251,3 +259,11 @@ def test_a_name_shared_by_a_link_and_a_joint_selects_the_link():
     robot = rtdic.Robot.from_example("z1", task="pose")
     frame = robot.model.frames[robot.frame_id]
     assert (frame.name, frame.type) == ("gripperStator", pin.FrameType.BODY)
+
+
+def test_xarm7_friction_is_refused_at_the_zoo_step():
+    """xArm7's URDF damping at 1 ms is refused with its stiffness and the step that would do."""
+    robot = rtdic.Robot.from_example("xarm7", task="pose")
+    with pytest.raises(ParameterError, match=r"dt\*lambda_max.* = 14\.4 .* Use plant\.dt <= "
+                       r"9\.6e-05 s, or plant\.joint_friction: none"):
+        Plant(robot, PlantSettings(dt=PLANT_DT_S), NoContact(3), Disturbance("none", 6))
