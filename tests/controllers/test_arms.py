@@ -16,8 +16,9 @@ full 5-s runs (README, "Other arms: UR5 and Panda in contact"):
   the force, ``F_n − F > 0.5 m_p g`` (measured +12.0 N with m_p g = 9.8 N on the UR5, +9.7 N with
   7.4 N on the Panda), and the tangential error exceeds 1 mm (4.9 mm, 5.7 mm).
 * Panda null space: with the posture term the drift stays below 0.1 rad over the run (measured
-  0.041 rad); without it (``tdic-no-nullspace``) it exceeds 1 rad (12.7 rad at 3 s, 22 rad at
-  5 s) and the orientation error exceeds 5 mrad (24 mrad on the 5-s run).
+  0.041 rad); without it (``tdic-no-nullspace``) it exceeds 1 rad (20.5 rad at 5 s with the
+  URDF's joint damping, 22 rad without) and the orientation error exceeds 5 mrad (26 mrad on
+  the 5-s run).
 * ``rtdic check``: the spectral radius ρ of ``I − M_x⁻¹M̄_x`` on the true plant along the path
   stays below 0.8 (0.66 UR5, 0.74 Panda).
 
