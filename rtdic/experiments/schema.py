@@ -17,7 +17,7 @@ from rtdic.controllers.registry import CONTROLLER_TYPES
 from rtdic.jit import BACKENDS
 from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.law.tde import ESTIMATORS
-from rtdic.sim.plant import INTEGRATORS, MAX_SEED
+from rtdic.sim.plant import FRICTION_VELOCITY_MIN, INTEGRATORS, JOINT_FRICTION, MAX_SEED
 
 
 class Required:
@@ -276,6 +276,13 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "diverged", 1e6, "N·m | N", positive=True),
         Key("backend", ("string",), "`auto` (compiled chain ABA where it applies, else "
             "Pinocchio), `compiled` or `python`", "auto", choices=BACKENDS),
+        Key("joint_friction", ("string",), "`urdf`: the plant applies the URDF's joint "
+            "`<dynamics damping friction>` (`τ_f = −d q̇ − F tanh(q̇/v_s)`); `none`: ignored "
+            "(the controllers' nominal model never includes it)", "urdf",
+            choices=JOINT_FRICTION),
+        Key("friction_velocity", ("raw", "number"), "`v_s` of the Coulomb term: `auto` (the "
+            f"smallest ≥ {FRICTION_VELOCITY_MIN:g} that the integrator keeps stable) or a number",
+            "auto", "rad/s | m/s", positive=True, type_text="`auto` or number"),
     )),
     SectionSpec("plant.payload", "A point mass on one link of the plant only (the controllers "
                 "do not know it).", (

@@ -24,7 +24,7 @@ from rtdic.controllers import (
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.errors import FrameError, RtdicError, TaskSpaceError, UrdfError
+from rtdic.errors import FrameError, ParameterError, RtdicError, TaskSpaceError, UrdfError
 from rtdic.experiments.config import (
     ConfigError,
     resolve_path,
@@ -169,6 +169,9 @@ def _plant(
         max_velocity=sec.number("max_velocity"),
         max_torque=sec.number("max_torque"),
         backend=sec.string("backend"),  # type: ignore[arg-type]
+        joint_friction=sec.string("joint_friction"),
+        friction_velocity=None if sec.raw("friction_velocity") == "auto"
+        else sec.number("friction_velocity"),
     )
     mass_scale = sec.number("mass_scale")
     pay = sec.section("payload")
@@ -198,7 +201,12 @@ def _plant(
         cond_limit=robot.cond_limit,
     )
     sec.resolved["mass_scale"] = mass_scale
-    return Plant(plant_robot, settings, environment, disturbance)
+    try:
+        return Plant(plant_robot, settings, environment, disturbance)
+    except ParameterError as e:  # the joint friction's stiffness: in the YAML's words
+        if "joint friction" not in str(e):
+            raise
+        raise ConfigError(f"{sec.path}.joint_friction", str(e)) from e
 
 
 def _frame_link(robot: Robot) -> str:

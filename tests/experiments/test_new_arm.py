@@ -3,11 +3,12 @@
 Written from ``docs/config.md`` alone: its minimal experiment (:data:`MINIMAL_EXAMPLE`, a UR10
 against a plane wall with ``m_bar: auto``, ``sta.gains: auto`` and the impedance from a
 bandwidth) and, by ``--set`` overrides of the keys that page lists, the same study on a Kinova
-Jaco 2, a Unitree Z1 and an xArm7 given by URDF path with ``package_dirs``. Each passes
+Jaco 2, a Unitree Z1 and a UR3 given by URDF path with ``package_dirs``. Each passes
 ``rtdic check`` (exit 0) and the proposed law tracks the ideal impedance response with the robot
 zoo's bounds (``tests/model/test_zoo.py``): no divergence; final position error < 10 µm and
-orientation error < 0.2 mrad; largest over the run < 2 mm and 50 mrad; null-space drift < 0.2 rad
-for the redundant arm. The shipped configs use the two-link arm, the UR5 and the Panda only.
+orientation error < 0.2 mrad; largest over the run < 2 mm and 50 mrad. The shipped configs use
+the two-link arm, the UR5 and the Panda only. An xArm7 given by path is refused in one message
+that says why (its URDF joint damping is too stiff for RK4 at 0.5 ms) and what to change.
 """
 
 from __future__ import annotations
@@ -26,24 +27,19 @@ from tests.conftest import CONFIGS
 
 FINAL_POS_M, FINAL_ROT_RAD = 10e-6, 0.2e-3
 MAX_POS_M, MAX_ROT_RAD = 2e-3, 50e-3
-MAX_DRIFT_RAD = 0.2
 DURATION_S = 2.0
 
-_XARM7 = "xarm_description/urdf/xarm7.urdf"
-XARM7 = Path(getModelPath(_XARM7)) / _XARM7  # the installed example-robot-data's file
-SHARE = XARM7.parents[3]  # where its package:// mesh paths resolve
+_UR3 = "ur_description/urdf/ur3_robot.urdf"
+UR3 = Path(getModelPath(_UR3)) / _UR3  # the installed example-robot-data's file
+SHARE = UR3.parents[3]  # where its package:// mesh paths resolve
+XARM7 = SHARE / "robots" / "xarm_description" / "urdf" / "xarm7.urdf"
 
 #: The arm and the overrides of the minimal experiment that bring it in.
 ARMS = {
     "ur10": [],
     "kinova": ["robot.example=kinova", "initial.q=auto"],
     "z1": ["robot.example=z1", "initial.q=auto"],
-    "xarm7_urdf": [
-        f"robot={{urdf: {XARM7}, ee_frame: link_eef, package_dirs: "
-        f"[{SHARE}]}}",
-        "initial.q=[0.0, -0.4, 0.0, 0.9, 0.0, 1.3, 0.0]",
-        "controllers.*.nullspace={}",
-    ],
+    "ur3_urdf": [f"robot={{urdf: {UR3}, ee_frame: tool0, package_dirs: [{SHARE}]}}"],
 }
 
 
@@ -59,7 +55,7 @@ def test_minimal_example_is_the_one_the_reference_shows():
     """``docs/config.md`` shows exactly the file this test runs; no shipped config uses its arms."""
     assert MINIMAL_EXAMPLE.rstrip("\n") in render_reference()
     shipped = " ".join(p.read_text() for p in CONFIGS.glob("*.yaml"))
-    for arm in ("ur10", "kinova", "z1", "xarm"):
+    for arm in ("ur10", "kinova", "z1", "ur3", "xarm"):
         assert arm not in shipped
     assert yaml.safe_load(MINIMAL_EXAMPLE)["controllers"][0]["m_bar"] == "auto"
 
@@ -82,5 +78,14 @@ def test_new_arm_passes_check_and_tracks(arm, minimal_file, capsys):
     assert pos[-1] < FINAL_POS_M and rot[-1] < FINAL_ROT_RAD, (pos[-1], rot[-1])
     assert pos.max() < MAX_POS_M and rot.max() < MAX_ROT_RAD, (pos.max(), rot.max())
     assert np.mean(a["F_e"][-100:, 2]) > 1.0  # it presses the wall
-    if exp.robot.is_redundant:
-        assert np.max(a["nullspace_drift"]) < MAX_DRIFT_RAD
+
+
+def test_stiff_urdf_damping_is_refused_with_the_step_that_would_work(minimal_file, capsys):
+    """xArm7's URDF damping is not silently dropped: ``check`` names it and the fix."""
+    argv = ["check", str(minimal_file), "--set",
+            f"robot={{urdf: {XARM7}, ee_frame: link_eef, package_dirs: [{SHARE}]}}",
+            "--set", "initial.q=[0.0, -0.4, 0.0, 0.9, 0.0, 1.3, 0.0]"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "plant.joint_friction: " in err and "joint friction is too stiff" in err
+    assert "Use plant.dt <= " in err and "plant.joint_friction: none" in err

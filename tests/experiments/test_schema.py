@@ -84,7 +84,10 @@ def test_schema_defaults_are_the_python_api_defaults():
     """Defaults of the YAML equal the dataclass defaults of the Python API they build."""
     plant = {k.name: k.default for k in SECTIONS["plant"].keys}
     for f in dataclasses.fields(PlantSettings):
-        assert plant[f.name] == f.default, f.name
+        yaml_default = plant[f.name]
+        if yaml_default == "auto" and f.default is None:  # friction_velocity: auto is None
+            yaml_default = None
+        assert yaml_default == f.default, f.name
     sta = {k.name: k.default for k in SECTIONS["controllers[].sta"].keys}
     assert sta["epsilon"] == StaGains.__dataclass_fields__["epsilon"].default
     assert sta["discretization"] == StaGains.__dataclass_fields__["discretization"].default
