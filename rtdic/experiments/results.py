@@ -25,6 +25,7 @@ from rtdic.errors import RtdicError, shown
 from rtdic.experiments.plots import save_figures
 from rtdic.experiments.runfolder import SAFE_NAME, replace_file, write_atomically
 from rtdic.experiments.summary import ControllerSummary, RunSummary
+from rtdic.sim.environment import environment_params
 from rtdic.sim.loop import RunLog
 
 if TYPE_CHECKING:
@@ -116,12 +117,16 @@ class Results:
                 (folder / name).mkdir()
                 replace_file(folder / name / "log.npz", partial(_savez, arrays=log.arrays))
             if figures:
-                env = self.experiment.plant.environment
+                exp = self.experiment
+                env = exp.plant.environment
+                has_wall = getattr(env, "location", None) is not None
                 save_figures(
                     self.logs, folder, axis_names=summary["task_axes"],
-                    n_position=summary["n_position"], steady_from=self.experiment.steady_from,
-                    has_wall=getattr(env, "location", None) is not None,
-                    title=self.experiment.name,
+                    n_position=summary["n_position"], steady_from=exp.steady_from,
+                    has_wall=has_wall, title=exp.name,
+                    controller_types={n: i.get("type", "") for n, i in
+                                      exp.controller_info.items()},
+                    contact=environment_params(env, exp.robot.task) if has_wall else None,
                 )
             replace_file(folder / "summary.json",  # last: its presence means complete
                          lambda f: f.write_text(json.dumps(summary, indent=2) + "\n"))

@@ -8,7 +8,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from rtdic.experiments.plots import _limits, save_figures
+from rtdic.experiments.plots import save_figures
+from rtdic.experiments.plots.common import limits as _limits
 from rtdic.sim.loop import LOG_FIELDS, RunLog
 
 N, M, NV = 200, 2, 2
