@@ -51,6 +51,13 @@ def _fmt(values: Sequence[float | None]) -> str:
     return "[" + ", ".join("-" if v is None else f"{v:.4g}" for v in values) + "]"
 
 
+def _fmt_units(values: Sequence[float | None], n_position: int, position: str,
+               rotation: str) -> str:
+    """Per-axis values with units: ``[0.001, 0.002] m, [3e-05] rad`` (positions first)."""
+    parts = [(values[:n_position], position), (values[n_position:], rotation)]
+    return ", ".join(f"{_fmt(v)} {u}" for v, u in parts if len(v))
+
+
 def _diag(m: Sequence[Sequence[float]]) -> list[float]:
     return [row[i] for i, row in enumerate(m)]
 
@@ -136,12 +143,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     results.save(out, figures=not args.no_plots, tde_check=tde)
     summary = json.loads((out / "summary.json").read_text())
     print(f"run folder: {out}")
-    axes = summary["task_axes"]
+    axes, npos = summary["task_axes"], summary["n_position"]
     print(f"  metrics over t >= {exp.steady_from} s (per axis {axes}):")
     for name, c in summary["controllers"].items():
         flag = "  DIVERGED: " + c["reason"] if c["diverged"] else ""
-        print(f"  {name:<12} rms eta {_fmt(c['rms_eta'])}  rms e {_fmt(c['rms_e'])} m  "
-              f"rms(x - x_ideal) {_fmt(c['rms_x_minus_ideal'])} ({c['wall_time_s']:.1f} s){flag}")
+        print(f"  {name:<12} rms eta {_fmt_units(c['rms_eta'], npos, 'm/s²', 'rad/s²')}  "
+              f"rms e {_fmt_units(c['rms_e'], npos, 'm', 'rad')}  "
+              f"rms(x - x_ideal) {_fmt_units(c['rms_x_minus_ideal'], npos, 'm', 'rad')} "
+              f"({c['wall_time_s']:.1f} s){flag}")
     if args.html:
         from rtdic.viz import write_html_replay
 
@@ -164,7 +173,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         print(f"wrote {args.html}")
         return 0
     serve_replay(args.run_dir, controller=args.controller, zmq_url=args.zmq_url,
-                 loops=args.loops)
+                 loops=args.loops, hold=not args.no_hold)
     return 0
 
 
@@ -197,7 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
                      help="override a config value, e.g. controllers.proposed.period=0.001")
     run.add_argument("--controller", action="append", help="run only this controller")
-    run.add_argument("--html", action="store_true", help="also write replay.html (meshcat)")
+    run.add_argument("--html", action="store_true",
+                     help="also write replay.html (meshcat, every controller)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--allow-divergence", action="store_true",
@@ -211,10 +221,15 @@ def build_parser() -> argparse.ArgumentParser:
     chk.set_defaults(func=_cmd_check)
     view = sub.add_parser("view", help="replay a run folder in meshcat")
     view.add_argument("run_dir")
-    view.add_argument("--controller", help="which controller (default: the first)")
+    view.add_argument("--controller", action="append",
+                      help="replay only this controller (repeatable; default: every one)")
     view.add_argument("--zmq-url", help="connect to a running meshcat server")
     view.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay instead")
-    view.add_argument("--loops", type=int, default=1, help="times to play the motion")
+    view.add_argument("--loops", type=int, default=None,
+                      help="times to play the motion (default: until Ctrl-C)")
+    view.add_argument("--no-hold", action="store_true",
+                      help="exit after the last loop instead of holding the viewer up until "
+                           "Ctrl-C")
     view.set_defaults(func=_cmd_view)
     swp = sub.add_parser("sweep", help="run a grid of overrides and tabulate the metrics")
     swp.add_argument("config")

@@ -2,15 +2,18 @@
 
 The robot is rebuilt from the run's ``summary.json`` (its URDF or example-robot-data name, the
 locked joints) with its own visual geometry (meshes or URDF primitives), reduced like the
-model. The scene holds the robot, the end-effector path ``x``, the reference path ``x_d`` (task
-coordinates embedded in the world: the axes a task does not control take the end effector's
-actual world coordinate) and the wall, which moves with the logged ``x_e``.
+model. The scene holds one robot per controller (overlaid, tinted with the controller's colour
+of :mod:`rtdic.experiments.style`, as in the figures) with its end-effector path ``x``, the
+reference path ``x_d`` (task coordinates embedded in the world: the axes a task does not control
+take the end effector's actual world coordinate) and the wall, which moves with the logged
+``x_e``.
 
 * :func:`write_html_replay` builds a meshcat animation (:data:`FPS` frames per second of log
   time) and writes meshcat's ``static_html``: one file, every asset embedded, that plays in a
-  browser with no server.
+  browser with no server, with a legend (a check box per controller shows or hides its robot)
+  and a clock.
 * :func:`serve_replay` starts (or connects to) a meshcat server, prints its URL and plays the
-  motion in real time.
+  motion in real time, over and over until Ctrl-C by default.
 
 Every meshcat server this package starts is stopped before the function returns.
 
@@ -27,12 +30,13 @@ the module that defines it (``rtdic.viz.server.ZMQ_TIMEOUT_S``).
 """
 
 from rtdic.viz.camera import CAMERA_FOV_DEG, screen_coordinates, set_camera
-from rtdic.viz.html import write_html_replay
+from rtdic.viz.html import overlay, with_overlay, write_html_replay
 from rtdic.viz.motion import (
     PLANAR_WALL_HEIGHT_M,
     WALL_THICKNESS_M,
     Replay,
     load_replay,
+    load_replays,
     robot_from_summary,
 )
 from rtdic.viz.scene import (
@@ -41,8 +45,11 @@ from rtdic.viz.scene import (
     ROOT,
     animation,
     draw_scene,
+    replay_styles,
+    robot_path,
     show_frame,
     visual_model,
+    visuals_path,
 )
 from rtdic.viz.server import ZMQ_TIMEOUT_S, close_visualizer, serve_replay
 
@@ -59,11 +66,17 @@ __all__ = [
     "close_visualizer",
     "draw_scene",
     "load_replay",
+    "load_replays",
+    "overlay",
+    "replay_styles",
+    "robot_path",
     "robot_from_summary",
     "screen_coordinates",
     "serve_replay",
     "set_camera",
     "show_frame",
     "visual_model",
+    "visuals_path",
+    "with_overlay",
     "write_html_replay",
 ]

@@ -11,6 +11,7 @@ effector's actual world coordinate.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,7 +22,7 @@ from rtdic.errors import RtdicError
 from rtdic.experiments.results import RunFolder, load_run
 from rtdic.model.robot import Robot
 from rtdic.viz.camera import _camera
-from rtdic.viz.scene import _VISUALS, FPS, ROOT, visual_model
+from rtdic.viz.scene import FPS, ROOT, visual_model, visuals_path
 
 #: Wall slab thickness [m].
 WALL_THICKNESS_M = 0.015
@@ -35,12 +36,17 @@ class Replay:
 
     Attributes:
         controller: the controller whose log is replayed.
+        controller_type: its ``type`` (:mod:`rtdic.experiments.style` colours it), ``None``
+            when the summary does not say.
         robot: the controllers' robot model, rebuilt from the summary.
         visual_model: the robot's visual geometry, reduced like ``robot.model``.
         times: frame times from the start of the log [s], shape ``(K,)``.
         q: joint positions at the frames, shape ``(K, nq)``.
         poses: world pose (4×4, no scaling) of every animated scene node per frame,
-            shape ``(K, 4, 4)``, by meshcat path below the visualizer's root.
+            shape ``(K, 4, 4)``, by meshcat path below the visualizer's root: the robot's
+            visuals below ``rtdic/robots/<controller>/visuals``, the reference target and the
+            walls (shared by the controllers of a run) below ``rtdic/reference`` and
+            ``rtdic/environment``.
         scales: mesh scale of the robot's visual nodes (applied once, kept by the animation).
         ee_path: end-effector positions in the world [m], shape ``(N, 3)``.
         reference_path: the reference ``x_d`` embedded in the world [m], shape ``(N, 3)``.
@@ -49,6 +55,7 @@ class Replay:
     """
 
     controller: str
+    controller_type: str | None
     robot: Robot
     visual_model: pin.GeometryModel
     times: np.ndarray
@@ -157,22 +164,56 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
         RtdicError: for a missing or incomplete run folder, an unknown controller or a log
             with no finite sample.
     """
+    return _load(run_dir, None if controller is None else [controller], first_only=True)[0]
+
+
+def load_replays(run_dir: str | os.PathLike[str],
+                 controllers: Sequence[str] | None = None) -> list[Replay]:
+    """Read a run folder and prepare the replay of several controllers (default: all).
+
+    The robot and its visuals are loaded once and shared by the replays.
+
+    Args:
+        run_dir: the run folder.
+        controllers: which controllers, in this order (default: every one of the run).
+
+    Returns:
+        One replay per controller, its arrays read-only.
+
+    Raises:
+        RtdicError: as :func:`load_replay`.
+    """
+    return _load(run_dir, controllers, first_only=False)
+
+
+def _load(run_dir: str | os.PathLike[str], controllers: Sequence[str] | None,
+          first_only: bool) -> list[Replay]:
+    """The replays of ``controllers`` (default: all, or the first when ``first_only``)."""
     run: RunFolder = load_run(run_dir)
     if not run.logs:
         raise RtdicError(f"{run.path}: the run folder has no controller logs")
-    name = controller or next(iter(run.logs))
-    if name not in run.logs:
-        raise RtdicError(f"unknown controller {name!r}; the run has {list(run.logs)}")
+    names = list(controllers) if controllers else list(run.logs)[: 1 if first_only else None]
+    for name in names:
+        if name not in run.logs:
+            raise RtdicError(f"unknown controller {name!r}; the run has {list(run.logs)}")
+    robot = robot_from_summary(run.summary)
+    geom = visual_model(robot)
+    return [_replay(run, name, robot, geom) for name in names]
+
+
+def _replay(run: RunFolder, name: str, robot: Robot, geom: pin.GeometryModel) -> Replay:
+    """The replay of controller ``name`` of ``run``."""
     log = run.logs[name]
     ok = np.all(np.isfinite(log["q"]), axis=1)
     if not ok.any():
         raise RtdicError(f"{run.path / name}: the log has no finite joint positions")
     t, q = log["t"][ok], log["q"][ok]
-    robot = robot_from_summary(run.summary)
     if q.shape[1] != robot.nq:
         raise RtdicError(f"{run.path / name}: logged q has {q.shape[1]} joints, the robot "
                          f"{robot.nq}")
-    geom = visual_model(robot)
+    info = run.summary["controllers"].get(name, {}).get("controller", {})
+    kind = info.get("type") if isinstance(info, dict) else None
+    visuals = visuals_path(name)
     axes = list(robot.task.axes)
     npos = len(axes)
 
@@ -183,14 +224,14 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
     frames = _frame_indices(t)
     model, data = robot.model, robot.model.createData()
     gdata = geom.createData()
-    poses: dict[str, np.ndarray] = {f"{_VISUALS}/{g.name}": np.empty((len(frames), 4, 4))
+    poses: dict[str, np.ndarray] = {f"{visuals}/{g.name}": np.empty((len(frames), 4, 4))
                                     for g in geom.geometryObjects}
     bodies: list[np.ndarray] = []  # joint and visual origins over the motion, to frame the camera
     for k, row in enumerate(frames):
         pin.forwardKinematics(model, data, q[row])
         pin.updateGeometryPlacements(model, data, geom, gdata)
         for g, placement in zip(geom.geometryObjects, gdata.oMg, strict=True):
-            poses[f"{_VISUALS}/{g.name}"][k] = placement.homogeneous
+            poses[f"{visuals}/{g.name}"][k] = placement.homogeneous
         bodies.extend(m.translation.copy() for m in [*data.oMi, *gdata.oMg])
     target = np.tile(np.eye(4), (len(frames), 1, 1))
     target[:, :3, 3] = reference[frames]
@@ -205,9 +246,10 @@ def load_replay(run_dir: str | os.PathLike[str], controller: str | None = None) 
         walls, wall_poses = _walls(env, x_e[ok][frames], axes, ee, max(0.4, 0.8 * span))
         poses.update(wall_poses)
     return Replay(
-        controller=name, robot=robot, visual_model=geom, times=_frozen(t[frames] - t[0]),
+        controller=name, controller_type=kind if isinstance(kind, str) else None, robot=robot,
+        visual_model=geom, times=_frozen(t[frames] - t[0]),
         q=_frozen(q[frames]), poses={k: _frozen(v) for k, v in poses.items()},
-        scales={f"{_VISUALS}/{g.name}": _frozen(np.array(g.meshScale, float))
+        scales={f"{visuals}/{g.name}": _frozen(np.array(g.meshScale, float))
                 for g in geom.geometryObjects},
         ee_path=_frozen(ee), reference_path=_frozen(reference),
         walls={k: _frozen(v) for k, v in walls.items()},

@@ -1,14 +1,18 @@
-"""The meshcat scene of a replay: the robot's visual geometry, its meshes, paths and wall.
+"""The meshcat scene of a replay: the robots' visual geometry, their meshes, paths and wall.
 
-:func:`draw_scene` puts a :class:`~rtdic.viz.motion.Replay` in a meshcat scene (the robot with
-its own visuals, meshes sent as triangles, the end-effector and reference paths, the wall and
-the camera); :func:`show_frame` moves it to one frame and :func:`animation` makes a meshcat
-animation of the whole motion at :data:`FPS`.
+:func:`draw_scene` puts one or several :class:`~rtdic.viz.motion.Replay` (the controllers of a
+run) in a meshcat scene: one robot per controller, overlaid at the same base and tinted with the
+controller's colour (:mod:`rtdic.experiments.style`, as in the figures; semi-transparent when
+there are several), each under ``rtdic/robots/<controller>`` with its end-effector path, and
+once the reference path, its target and the wall, then the camera. :func:`show_frame` moves
+the scene to one frame and :func:`animation` makes a meshcat animation of the whole motion at
+:data:`FPS`.
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
@@ -17,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.errors import RtdicError
+from rtdic.experiments.style import ControllerStyle, controller_styles, hex_to_rgb
 from rtdic.viz.camera import set_camera
 
 if TYPE_CHECKING:
@@ -30,10 +35,28 @@ MAX_PATH_POINTS = 2000
 #: Root of everything rtdic draws in the meshcat tree.
 ROOT = "rtdic"
 
-_EE_COLOR = 0xD62728
-_REFERENCE_COLOR = 0x2CA02C
+#: How much of the controller's colour tints a robot's own colours (0: none, 1: flat).
+TINT = 0.65
+#: Opacity of each robot when several are overlaid.
+OVERLAY_OPACITY = 0.55
+#: Colour of the reference path and its target (the figures' dotted black reference).
+REFERENCE_COLOR = "#222222"
 _WALL_COLOR = 0x9E9E9E
-_VISUALS = f"{ROOT}/robot/visuals"
+
+
+def robot_path(controller: str) -> str:
+    """The meshcat path of one controller's robot and end-effector path."""
+    return f"{ROOT}/robots/{controller}"
+
+
+def visuals_path(controller: str) -> str:
+    """The meshcat path below which one controller's robot visuals are."""
+    return f"{robot_path(controller)}/visuals"
+
+
+def replay_styles(replays: Sequence[Replay]) -> dict[str, ControllerStyle]:
+    """The style of each replayed controller (as in the figures), by controller name."""
+    return controller_styles({r.controller: r.controller_type for r in replays})
 
 
 def _meshcat() -> SimpleNamespace:
@@ -92,8 +115,13 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     return geom
 
 
-def _material(mc: SimpleNamespace, rgba: Any) -> Any:
-    rgba = np.asarray(rgba, float)
+def _material(mc: SimpleNamespace, rgba: Any, tint: tuple[float, float, float] | None = None,
+              opacity: float = 1.0) -> Any:
+    """A Phong material of colour ``rgba``, mixed by :data:`TINT` towards ``tint``."""
+    rgba = np.array(rgba, float)
+    if tint is not None:
+        rgba[:3] = (1.0 - TINT) * rgba[:3] + TINT * np.asarray(tint)
+    rgba[3] = min(rgba[3], opacity)
     color = int(np.dot(np.round(np.clip(rgba[:3], 0, 1) * 255), [65536, 256, 1]))
     if rgba[3] < 1.0:
         return mc.geometry.MeshPhongMaterial(color=color, transparent=True, opacity=rgba[3])
@@ -142,15 +170,17 @@ def _mesh_parts(obj: pin.GeometryObject) -> list[tuple[np.ndarray, np.ndarray, A
     return parts or None
 
 
-def _draw_visual(vis: Any, mc: SimpleNamespace, loader: Any, obj: pin.GeometryObject) -> bool:
-    """Draw one visual geometry at its node; ``False`` when it cannot be drawn."""
-    node = vis[f"{_VISUALS}/{obj.name}"]
+def _draw_visual(vis: Any, mc: SimpleNamespace, loader: Any, obj: pin.GeometryObject,
+                 path: str, tint: tuple[float, float, float], opacity: float) -> bool:
+    """Draw one visual geometry at its node below ``path``; ``False`` when it cannot be drawn."""
+    node = vis[f"{path}/{obj.name}"]
     if obj.meshPath and Path(obj.meshPath).is_file():
         parts = _mesh_parts(obj)
         if parts is not None:
             for i, (vertices, faces, rgba) in enumerate(parts):
                 node[f"part_{i}"].set_object(
-                    mc.geometry.TriangularMeshGeometry(vertices, faces), _material(mc, rgba)
+                    mc.geometry.TriangularMeshGeometry(vertices, faces),
+                    _material(mc, rgba, tint, opacity)
                 )
             return True
         shape = loader.loadMeshFromFile(obj)
@@ -160,11 +190,10 @@ def _draw_visual(vis: Any, mc: SimpleNamespace, loader: Any, obj: pin.GeometryOb
         return False
     if type(shape).__name__ == "DaeMeshGeometry":  # pinocchio's Collada object
         shape.path = node.path
-        if obj.overrideMaterial:
-            shape.material = _material(mc, obj.meshColor)
+        shape.material = _material(mc, obj.meshColor, tint, opacity)
         node.window.send(shape)
     else:
-        node.set_object(shape, _material(mc, obj.meshColor))
+        node.set_object(shape, _material(mc, obj.meshColor, tint, opacity))
     return True
 
 
@@ -179,75 +208,120 @@ def _scaled(replay: Replay, path: str, T: np.ndarray) -> np.ndarray:
     return T if scale is None else T @ np.diag(np.append(scale, 1.0))
 
 
-def draw_scene(vis: Any, replay: Replay) -> None:
-    """Put the robot, the paths, the wall and the camera of ``replay`` in a meshcat scene.
+def _replays(replays: Replay | Sequence[Replay]) -> list[Replay]:
+    return [replays] if not isinstance(replays, Sequence) else list(replays)
+
+
+def _nodes(replays: Sequence[Replay]) -> list[tuple[str, Replay]]:
+    """Every animated node and the replay that moves it.
+
+    A robot's nodes belong to its replay; the shared ones (reference target, walls) to the
+    replay with the most frames (a diverged run stops early).
+    """
+    longest = max(replays, key=lambda r: len(r.times))
+    out: list[tuple[str, Replay]] = []
+    for r in replays:
+        own = f"{robot_path(r.controller)}/"
+        out.extend((path, r) for path in r.poses if path.startswith(own))
+    out.extend((path, longest) for path in longest.poses
+               if not path.startswith(f"{ROOT}/robots/"))
+    return out
+
+
+def draw_scene(vis: Any, replays: Replay | Sequence[Replay]) -> None:
+    """Put the robots, the paths, the wall and the camera of the replays in a meshcat scene.
 
     Args:
         vis: a ``meshcat.Visualizer``.
-        replay: from :func:`~rtdic.viz.motion.load_replay`; objects are placed at its first
-            frame.
+        replays: from :func:`~rtdic.viz.motion.load_replays` (or one replay), of the same
+            run; objects are placed at their first frame.
     """
     mc = _meshcat()
     g = mc.geometry
+    runs = _replays(replays)
+    styles = replay_styles(runs)
     vis[ROOT].delete()
-    loader = mc.PinocchioVisualizer(replay.robot.model, None, replay.visual_model)
-    failed = []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        for obj in replay.visual_model.geometryObjects:
-            if not _draw_visual(vis, mc, loader, obj):
-                failed.append(obj.name)
-    if failed:
-        notes = "; ".join(str(w.message).splitlines()[0] for w in caught)
-        warnings.warn(f"{replay.robot.name}: visuals not drawn: {failed} ({notes})",
-                      UserWarning, stacklevel=2)
-    for name, xyz, color in (("ee", replay.ee_path, _EE_COLOR),
-                             ("reference", replay.reference_path, _REFERENCE_COLOR)):
-        points = _subsample(xyz).T.astype(np.float32)
-        vis[f"{ROOT}/{name}/path"].set_object(
-            g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=color, linewidth=2))
-        )
-    radius = 0.01 * max(1.0, float(np.linalg.norm(replay.camera_position)))
+    opacity = 1.0 if len(runs) == 1 else OVERLAY_OPACITY
+    first = runs[0]
+    loader = mc.PinocchioVisualizer(first.robot.model, None, first.visual_model)
+    for r in runs:
+        style = styles[r.controller]
+        tint = hex_to_rgb(style.shade)
+        failed = []
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for obj in r.visual_model.geometryObjects:
+                if not _draw_visual(vis, mc, loader, obj, visuals_path(r.controller), tint,
+                                    opacity):
+                    failed.append(obj.name)
+        if failed:
+            notes = "; ".join(str(w.message).splitlines()[0] for w in caught)
+            warnings.warn(f"{r.robot.name}: visuals not drawn: {failed} ({notes})",
+                          UserWarning, stacklevel=2)
+        _line(vis, g, f"{robot_path(r.controller)}/ee/path", r.ee_path, style.shade)
+    _line(vis, g, f"{ROOT}/reference/path", first.reference_path, REFERENCE_COLOR)
+    radius = 0.01 * max(1.0, float(np.linalg.norm(first.camera_position)))
     vis[f"{ROOT}/reference/target"].set_object(
-        g.Sphere(radius), g.MeshLambertMaterial(color=_REFERENCE_COLOR)
+        g.Sphere(radius), g.MeshLambertMaterial(color=_hex(REFERENCE_COLOR))
     )
-    for path, size in replay.walls.items():
+    for path, size in max(runs, key=lambda r: len(r.times)).walls.items():
         vis[path].set_object(
             g.Box(size.tolist()),
             g.MeshLambertMaterial(color=_WALL_COLOR, opacity=0.45, transparent=True),
         )
-    show_frame(vis, replay, 0)
-    set_camera(vis, replay.camera_position)
+    show_frame(vis, runs, 0)
+    set_camera(vis, _camera_position(runs))
 
 
-def show_frame(vis: Any, replay: Replay, k: int) -> None:
-    """Move every animated node of the scene to frame ``k``.
+def _camera_position(replays: Sequence[Replay]) -> np.ndarray:
+    """The farthest of the replays' camera positions (they look along the same direction)."""
+    return max((r.camera_position for r in replays), key=lambda c: float(np.linalg.norm(c)))
+
+
+def _hex(color: str) -> int:
+    return int(color.lstrip("#"), 16)
+
+
+def _line(vis: Any, g: Any, path: str, xyz: np.ndarray, color: str) -> None:
+    points = _subsample(xyz).T.astype(np.float32)
+    vis[path].set_object(
+        g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=_hex(color), linewidth=2))
+    )
+
+
+def show_frame(vis: Any, replays: Replay | Sequence[Replay], k: int) -> None:
+    """Move every animated node of the scene to frame ``k`` (a shorter replay's last frame).
 
     Args:
         vis: a ``meshcat.Visualizer`` holding the scene drawn by :func:`draw_scene`.
-        replay: the replay drawn.
-        k: the frame index, ``0 <= k < len(replay.times)``.
+        replays: the replays drawn (or one).
+        k: the frame index, ``0 <= k`` (frames past a replay's end show its last one).
     """
-    for path, T in replay.poses.items():
-        vis[path].set_transform(_scaled(replay, path, T[k]))
+    for path, r in _nodes(_replays(replays)):
+        T = r.poses[path]
+        vis[path].set_transform(_scaled(r, path, T[min(k, len(T) - 1)]))
 
 
-def animation(vis: Any, replay: Replay) -> Any:
-    """A ``meshcat.animation.Animation`` of the replay, one keyframe per frame at :data:`FPS`.
+def animation(vis: Any, replays: Replay | Sequence[Replay]) -> Any:
+    """A ``meshcat.animation.Animation`` of the replays, one keyframe per frame at :data:`FPS`.
 
     Keyframes hold position and orientation only; mesh scales set by :func:`draw_scene` stay.
 
     Args:
         vis: the ``meshcat.Visualizer`` the animation is for.
-        replay: the replay to animate.
+        replays: the replays to animate (or one).
 
     Returns:
         The animation, for ``vis.set_animation``.
     """
     mc = _meshcat()
     anim = mc.Animation(default_framerate=FPS)
-    for k, t in enumerate(replay.times):
-        with anim.at_frame(vis, float(t) * FPS) as f:
-            for path, T in replay.poses.items():
-                f[path].set_transform(T[k])
+    runs = _replays(replays)
+    nodes = _nodes(runs)
+    for r in runs:  # each at its own frame times
+        own = [path for path, owner in nodes if owner is r]
+        for k, t in enumerate(r.times):
+            with anim.at_frame(vis, float(t) * FPS) as f:
+                for path in own:
+                    f[path].set_transform(r.poses[path][k])
     return anim
