@@ -238,3 +238,12 @@ def test_check_fails_when_the_tde_cannot_converge(capsys):
     assert code == 1
     assert "the TDE CANNOT CONVERGE (rho >= 1: lower m_bar below 2 M_x)" in out
     assert out.rstrip().endswith("cannot converge (max rho >= 1): proposed, tdic")
+
+
+def test_summary_prints_rad_for_rotational_axes():
+    """The run summary's per-axis values carry m for positions and rad for orientations."""
+    from rtdic.cli import _fmt_units
+
+    assert _fmt_units([0.001, 0.002, 0.003, 1e-4, 2e-4, 3e-4], 3, "m", "rad") == \
+        "[0.001, 0.002, 0.003] m, [0.0001, 0.0002, 0.0003] rad"
+    assert _fmt_units([1.0, 2.0], 2, "m/s²", "rad/s²") == "[1, 2] m/s²"

@@ -8,8 +8,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from rtdic.experiments.plots import save_figures
+from rtdic.controllers.registry import CONTROLLER_TYPES
+from rtdic.experiments.plots import make_figures, predicted_force, save_figures
 from rtdic.experiments.plots.common import limits as _limits
+from rtdic.experiments.plots.common import prepare
+from rtdic.experiments.plots.time_series import PREDICTED_FORCE
+from rtdic.experiments.style import TYPE_STYLES, controller_styles
+from rtdic.sim.contact import SPRING_WALL, ContactParams
 from rtdic.sim.loop import LOG_FIELDS, RunLog
 
 N, M, NV = 200, 2, 2
@@ -129,3 +134,129 @@ def test_limits_ignore_diverged_run():
     lo, hi = _limits([(t, good, True), (t, bad, False)], 0.0, (0.0, 100.0))
     assert lo == pytest.approx(-1.0 - 0.16, abs=1e-3)
     assert hi == pytest.approx(1.0 + 0.16, abs=1e-3)
+
+
+# ----------------------------------------------------------------------------- informative
+K_E, K_M, INSIDE = 50.0, 60.0, 0.05  # wall [N/m], impedance [N/m], reference inside [m]
+
+
+def _spring_wall(p: int = 2) -> ContactParams:
+    """A unilateral spring wall on every position axis, filling x > x_e."""
+    return ContactParams(SPRING_WALL, np.arange(p), False, np.full(p, K_E), np.zeros(p),
+                         np.ones(p), False, True, np.zeros(3), 0.0, 0.0)
+
+
+def _contact_logs() -> dict[str, RunLog]:
+    """Three runs against a wall: two tracking (0.5 mm and 2 mm off the ideal), one lost."""
+    t = np.linspace(0.0, 4.0, 401)
+    x_d = np.column_stack([0.1 - 0.1 * np.cos(2.0 * t)] * 2)
+    x_e = x_d - INSIDE
+    offset = K_E * INSIDE / (K_M + K_E)  # the ideal response's static compliance [m]
+    x_ideal = x_d - offset * (1.0 - np.exp(-5.0 * t))[:, None]
+    wobble = np.column_stack([np.sin(3.0 * t), np.cos(3.0 * t)])
+    logs = {}
+    for name, amp in (("proposed", 5e-4), ("tdic", 2e-3), ("lost", 0.3)):
+        x = x_ideal + amp * wobble
+        arrays = _arrays(len(t), 2, 2, 2)
+        arrays.update(t=t, x=x, x_d=x_d, x_ideal=x_ideal, e=x_d - x, e_ideal=x_d - x_ideal,
+                      x_e=x_e, F_e=np.minimum(K_E * (x_e - x), 0.0))
+        logs[name] = RunLog(name, arrays)
+    return logs
+
+
+TYPES = {"proposed": "rtdic", "tdic": "tdic", "lost": "tdic"}
+
+
+def _contact_figures():
+    return make_figures(_contact_logs(), axis_names=("x", "y"), n_position=2, steady_from=2.0,
+                        controller_types=TYPES, contact=_spring_wall())
+
+
+def test_contact_path_figure_zooms_to_the_tracking_controllers():
+    """The tracking-error panel spans the tracking runs' window data, not the lost run's."""
+    fig = _contact_figures()["trajectory"]
+    [err] = [ax for ax in fig.axes if ax.get_title() == "tracking error in the plane"]
+    assert err.get_xlabel() == "x − x_d [mm]"
+    logs = _contact_logs()
+    window = logs["tdic"].arrays["t"] >= 2.0
+    d = 1e3 * (logs["tdic"].arrays["x"] - logs["tdic"].arrays["x_d"])[window]
+    lo, hi = err.get_xlim()
+    assert lo <= d[:, 0].min() and hi >= d[:, 0].max()
+    assert hi - lo < 2.0 * (d[:, 0].max() - d[:, 0].min()) + 1.0  # zoomed: mm, not the 0.3 m
+    notes = " ".join(t.get_text() for t in err.texts)
+    assert "not in the zoom: lost (TDIC)" in notes
+    penetration = [ax for ax in fig.axes if ax.get_ylabel().startswith("into wall")]
+    assert [ax.get_ylabel() for ax in penetration] == ["into wall x [mm]", "into wall y [mm]"]
+
+
+def test_predicted_force_is_the_wall_on_the_ideal_response():
+    """force.png's dashed line is K_e (x_e − x_ideal) where the wall pushes, zero elsewhere."""
+    logs = _contact_logs()
+    fig = _contact_figures()["force"]
+    a = logs["proposed"].arrays
+    expected = np.where(a["x_e"] - a["x_ideal"] < 0.0, K_E * (a["x_e"] - a["x_ideal"]), 0.0)
+    for col, ax in enumerate(fig.axes):
+        [line] = [ln for ln in ax.get_lines() if ln.get_label() == PREDICTED_FORCE]
+        np.testing.assert_allclose(line.get_ydata(), expected[:, col], atol=1e-12)
+
+
+def test_predicted_force_at_rest_is_the_series_spring():
+    """At the ideal response's rest point the prediction is −K_m K_e / (K_m + K_e) · p."""
+    t = np.linspace(0.0, 1.0, 11)
+    x_d, x_e = np.zeros((11, 2)), np.full((11, 2), -INSIDE)
+    x_rest = (K_M * x_d + K_E * x_e) / (K_M + K_E)  # K_m (x − x_d) = K_e (x_e − x)
+    f = predicted_force(_spring_wall(), t, x_rest, x_e)
+    np.testing.assert_allclose(f, -K_M * K_E / (K_M + K_E) * INSIDE, rtol=1e-12)
+
+
+def test_legends_sit_outside_the_axes():
+    """Every figure has one legend, and its box overlaps no axes' box."""
+    for stem, fig in _contact_figures().items():
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        assert len(fig.legends) == 1, stem
+        box = fig.legends[0].get_window_extent(renderer)
+        for ax in fig.axes:
+            assert not box.overlaps(ax.get_window_extent(renderer)), stem
+
+
+def test_one_colour_and_name_per_controller_type():
+    """Runs of one type share its colour (next line style); names come from the type."""
+    runs = prepare(_contact_logs(), TYPES)
+    style = {run.style.label.split(" (")[0]: run.style for run in runs}
+    assert [run.label for run in runs] == ["proposed (TDE + STA)", "TDIC", "lost (TDIC)"]
+    assert runs[1].style.color == runs[2].style.color == TYPE_STYLES["tdic"].color
+    assert (runs[1].style.linestyle, runs[2].style.linestyle) == ("-", "--")
+    assert style["proposed"].color == TYPE_STYLES["rtdic"].color
+    assert controller_styles({"impedance": "impedance"})["impedance"].label == \
+        "model-based impedance"
+    assert set(TYPE_STYLES) == set(CONTROLLER_TYPES)
+
+
+def test_rotational_axes_are_labelled_in_rad():
+    """For a pose task the orientation axes' labels say rad (and rad/s² for η)."""
+    logs = {"TDE": RunLog("TDE", _arrays(N, 6, 7, 3))}
+    figs = make_figures(logs, axis_names=("x", "y", "z", "rx", "ry", "rz"), n_position=3,
+                        has_wall=False)
+    e_labels = [ax.get_ylabel() for ax in figs["position_error"].axes]
+    eta_labels = [ax.get_ylabel() for ax in figs["impedance_error"].axes]
+    assert e_labels == ["e_x [m]", "e_y [m]", "e_z [m]", "e_rx [rad]", "e_ry [rad]",
+                        "e_rz [rad]"]
+    assert all(lab.endswith("[rad/s²]") for lab in eta_labels[3:])
+    assert all(lab.endswith("[m/s²]") for lab in eta_labels[:3])
+
+
+def test_nullspace_drift_figure_only_for_redundant_arms(tmp_path):
+    """A log with nullspace_drift adds nullspace_drift.png (log scale when drifts differ)."""
+    plain = _arrays(N, 3, 7, 3)
+    drift = dict(plain, nullspace_drift=np.linspace(0.0, 2.0, N))
+    held = dict(plain, nullspace_drift=np.linspace(0.0, 1e-3, N))
+    logs = {"free": RunLog("free", drift), "held": RunLog("held", held)}
+    paths = save_figures(logs, tmp_path, axis_names=("x", "y", "z"), n_position=3)
+    assert [p.name for p in paths] == [*NAMES, "nullspace_drift.png"]
+    fig = make_figures(logs, axis_names=("x", "y", "z"), n_position=3)["nullspace_drift"]
+    assert fig.axes[0].get_yscale() == "log"
+    assert fig.axes[0].get_ylabel() == "‖(I − J⁺J)(q − q0)‖ [rad]"
+    none = save_figures({"a": RunLog("a", plain)}, tmp_path / "b", axis_names=("x", "y", "z"),
+                        n_position=3)
+    assert "nullspace_drift.png" not in [p.name for p in none]

@@ -20,6 +20,7 @@ import threading
 import time
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -88,6 +89,18 @@ def two_link_html(two_link_run: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
+def two_link_browser_html(two_link_run: Path) -> Path:
+    """The two-link run's HTML replay of its first controller alone (the browser test's)."""
+    return viz.write_html_replay(two_link_run, two_link_run.parent / "one.html", "proposed")
+
+
+@pytest.fixture(scope="module")
+def ur5_browser_html(ur5_html: Path) -> Path:
+    """The UR5 run's HTML replay (one controller)."""
+    return ur5_html
+
+
+@pytest.fixture(scope="module")
 def ur5_html(ur5_run: Path) -> Path:
     """The UR5 run's offline HTML replay."""
     return viz.write_html_replay(ur5_run, ur5_run.parent / "replay.html")
@@ -149,7 +162,7 @@ def test_replay_frames_sample_the_log_at_fps(two_link_run: Path, two_link_replay
     pin.forwardKinematics(model, data, r.q[-1])
     pin.updateGeometryPlacements(model, data, r.visual_model, gdata)
     for obj, placement in zip(r.visual_model.geometryObjects, gdata.oMg, strict=True):
-        np.testing.assert_allclose(r.poses[f"rtdic/robot/visuals/{obj.name}"][-1],
+        np.testing.assert_allclose(r.poses[f"rtdic/robots/proposed/visuals/{obj.name}"][-1],
                                    placement.homogeneous, atol=1e-12)
 
 
@@ -253,15 +266,17 @@ def test_html_replay_is_self_contained(two_link_html: Path):
     assert "new MeshCat.Viewer(" in html
 
 
-def test_html_replay_embeds_the_animation(two_link_html: Path, two_link_replay: viz.Replay):
+def test_html_replay_embeds_the_animation(two_link_html: Path, two_link_run: Path,
+                                          two_link_replay: viz.Replay):
     """One animation, played once, a track per moving node, keyframes at FPS, last = last pose."""
     r = two_link_replay
     commands = _commands(two_link_html.read_text())
     [anim] = [c for c in commands if c["type"] == "set_animation"]
     assert anim["options"] == {"play": True, "repetitions": 1}
     clips = {a["path"]: a["clip"] for a in anim["animations"]}
-    assert set(clips) == {f"/meshcat/{p}" for p in r.poses}
-    node = "rtdic/robot/visuals/link2_0"
+    replays = viz.load_replays(two_link_run)
+    assert set(clips) == {f"/meshcat/{p}" for q in replays for p in q.poses}
+    node = "rtdic/robots/proposed/visuals/link2_0"
     clip = clips[f"/meshcat/{node}"]
     assert clip["fps"] == viz.FPS
     [position] = [t for t in clip["tracks"] if t["name"] == ".position"]
@@ -269,8 +284,8 @@ def test_html_replay_embeds_the_animation(two_link_html: Path, two_link_replay: 
     np.testing.assert_allclose(times, r.times * viz.FPS, atol=1e-9)
     np.testing.assert_allclose(position["keys"][-1]["value"], r.poses[node][-1, :3, 3])
     drawn = {c["path"] for c in commands if c["type"] == "set_object"}
-    for p in (*[f"/meshcat/{q}" for q in r.walls], "/meshcat/rtdic/ee/path",
-              "/meshcat/rtdic/reference/path"):
+    for p in (*[f"/meshcat/{q}" for q in r.walls], "/meshcat/rtdic/reference/path",
+              *[f"/meshcat/rtdic/robots/{q.controller}/ee/path" for q in replays]):
         assert p in drawn
 
 
@@ -279,7 +294,7 @@ def test_html_replay_draws_meshes_as_triangles(ur5_html: Path, ur5_replay: viz.R
     commands = _commands(ur5_html.read_text())
     objects = [c for c in commands if c["type"] == "set_object"]
     for obj in ur5_replay.visual_model.geometryObjects:
-        parts = [c for c in objects if c["path"].startswith(f"/meshcat/rtdic/robot/visuals/"
+        parts = [c for c in objects if c["path"].startswith(f"/meshcat/rtdic/robots/imp/visuals/"
                                                              f"{obj.name}/part_")]
         assert parts, obj.name
         for c in parts:
@@ -308,7 +323,7 @@ def test_cli_view_html(two_link_run: Path, tmp_path: Path, capsys: pytest.Captur
 def test_serve_replay_plays_in_real_time(two_link_run: Path, capsys: pytest.CaptureFixture[str]):
     """It prints the viewer URL, plays each loop in the log's duration and stops its server."""
     start = time.perf_counter()
-    viz.serve_replay(two_link_run, loops=2, wait_for_browser=False)
+    viz.serve_replay(two_link_run, loops=2, wait_for_browser=False, hold=False)
     elapsed = time.perf_counter() - start
     out = capsys.readouterr().out
     assert re.fullmatch(r"meshcat viewer: http://127\.0\.0\.1:\d+/static/\n", out)
@@ -327,8 +342,9 @@ def _drain(sock: socket.socket) -> None:
 def test_serve_replay_waits_for_a_browser(two_link_run: Path, capsys: pytest.CaptureFixture[str]):
     """On its own server it plays only once a viewer connects (a bare websocket here)."""
     done = threading.Event()
-    worker = threading.Thread(target=lambda: (viz.serve_replay(two_link_run), done.set()),
-                              daemon=True)
+    worker = threading.Thread(
+        target=lambda: (viz.serve_replay(two_link_run, loops=1, hold=False), done.set()),
+        daemon=True)
     worker.start()
     try:
         out = ""
@@ -358,11 +374,11 @@ def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
     """With zmq_url the scene goes to that server, which is left running."""
     vis = _meshcat_server()
     try:
-        viz.serve_replay(two_link_run, zmq_url=vis.window.zmq_url, loops=0)
+        viz.serve_replay(two_link_run, zmq_url=vis.window.zmq_url, loops=0, hold=False)
         assert capsys.readouterr().out == f"meshcat viewer: {vis.url()}\n"
         assert vis.window.server_proc.poll() is None
         paths = {c["path"] for c in _commands(vis.static_html()) if c["type"] == "set_object"}
-        assert "/meshcat/rtdic/robot/visuals/link1_0" in paths
+        assert "/meshcat/rtdic/robots/proposed/visuals/link1_0" in paths
     finally:
         viz.close_visualizer(vis)
 
@@ -447,7 +463,7 @@ def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.Fixtur
     # compared with an empty scene from the same camera: along the links nearly every pixel
     # differs; where the two-link arm started (it moves in 0.2 s) almost none does, so the
     # animation played to its end
-    html: Path = request.getfixturevalue(f"{robot}_html")
+    html: Path = request.getfixturevalue(f"{robot}_browser_html")
     replay: viz.Replay = request.getfixturevalue(f"{robot}_replay")
     png = html.with_suffix(".png")
     _screenshot(html, png)
@@ -497,6 +513,72 @@ def _pixels(replay: viz.Replay, k: int) -> np.ndarray:
     keep = np.all((uv >= 2) & (uv < [WIDTH - 2, HEIGHT - 2]), axis=1)
     assert keep.mean() > 0.9, "the robot is out of the camera's view"
     return np.unique(uv[keep].astype(int), axis=0)
+
+
+# ----------------------------------------------------------------------------- every controller
+def test_html_replay_shows_every_controller_with_legend_and_clock(two_link_html: Path):
+    """The page has a robot, a legend entry (with a toggle) per controller and the clock."""
+    html = two_link_html.read_text()
+    assert f'id="{viz.html.CLOCK_ID}"' in html and "viewer.animator" in html
+    drawn = {c["path"] for c in _commands(html) if c["type"] == "set_object"}
+    for name, label in (("proposed", "proposed (TDE + STA)"), ("tdic", "TDIC"),
+                        ("impedance", "model-based impedance")):
+        assert f'data-path="/meshcat/rtdic/robots/{name}"' in html
+        assert f"{label}</label>" in html
+        assert f"/meshcat/rtdic/robots/{name}/visuals/link1_0" in drawn
+
+
+def test_replay_colours_are_the_figures_colours(two_link_html: Path, two_link_run: Path):
+    """Each controller's end-effector path has its type's colour, as in the figures."""
+    from rtdic.experiments.plots.common import prepare
+    from rtdic.sim.loop import RunLog
+
+    replays = viz.load_replays(two_link_run)
+    types = {r.controller: r.controller_type for r in replays}
+    assert types == {"proposed": "rtdic", "tdic": "tdic", "impedance": "impedance"}
+    runs = prepare({n: RunLog(n, {}) for n in types}, types)
+    commands = {c["path"]: c for c in _commands(two_link_html.read_text())
+                if c["type"] == "set_object"}
+    for run, name in zip(runs, types, strict=True):
+        material = commands[f"/meshcat/rtdic/robots/{name}/ee/path"]["object"]["materials"][0]
+        assert material["color"] == int(run.style.color.lstrip("#"), 16)
+
+
+def test_live_viewer_plays_until_ctrl_c(two_link_run: Path, monkeypatch: pytest.MonkeyPatch,
+                                        capsys: pytest.CaptureFixture[str]):
+    """By default the live replay loops until Ctrl-C, then returns and stops its server."""
+    sleeps: list[float] = []
+
+    def sleep(seconds: float) -> None:
+        sleeps.append(seconds)
+        if len(sleeps) > 3 * len(viz.load_replay(two_link_run).times):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(viz.server, "time", SimpleNamespace(sleep=sleep,
+                                                            perf_counter=time.perf_counter))
+    viz.serve_replay(two_link_run, wait_for_browser=False)
+    assert viz.server.LOOP_PAUSE_S in sleeps  # it played more than once
+    assert capsys.readouterr().out.endswith("replay stopped\n")
+    assert not _alive("meshcat.servers.zmqserver")
+
+
+def test_live_viewer_holds_after_its_loops(two_link_run: Path, monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]):
+    """With loops=1 it plays once, then holds the viewer up until Ctrl-C."""
+    holds = []
+
+    def sleep(seconds: float) -> None:
+        if seconds == viz.server.HOLD_POLL_S:
+            holds.append(seconds)
+            if len(holds) == 3:
+                raise KeyboardInterrupt
+
+    monkeypatch.setattr(viz.server, "time", SimpleNamespace(sleep=sleep,
+                                                            perf_counter=time.perf_counter))
+    viz.serve_replay(two_link_run, loops=1, wait_for_browser=False)
+    out = capsys.readouterr().out
+    assert "the viewer stays up until Ctrl-C" in out and out.endswith("replay stopped\n")
+    assert len(holds) == 3
 
 
 def test_no_server_or_browser_left_running():

@@ -21,6 +21,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from rtdic.experiments.plots import time_series
 from rtdic.experiments.plots.common import Run, figure_legend, longest_run, prepare, shade
@@ -29,7 +30,7 @@ from rtdic.experiments.plots.path import trajectory
 from rtdic.sim.contact import NO_CONTACT, ContactParams
 from rtdic.sim.loop import RunLog
 
-__all__ = ["DPI", "FIGURES", "predicted_force", "save_figures"]
+__all__ = ["DPI", "FIGURES", "make_figures", "predicted_force", "save_figures"]
 
 #: Resolution of the PNG files [dots per inch].
 DPI = 120
@@ -81,6 +82,29 @@ def save_figures(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for stem, fig in make_figures(
+            logs, axis_names=axis_names, n_position=n_position, steady_from=steady_from,
+            has_wall=has_wall, title=title, controller_types=controller_types,
+            contact=contact).items():
+        path = out_dir / f"{stem}.png"
+        fig.savefig(path, dpi=DPI)
+        paths.append(path)
+    return paths
+
+
+def make_figures(
+    logs: Mapping[str, RunLog],
+    *,
+    axis_names: Sequence[str],
+    n_position: int,
+    steady_from: float | None = None,
+    has_wall: bool = True,
+    title: str = "",
+    controller_types: Mapping[str, str] | None = None,
+    contact: ContactParams | None = None,
+) -> dict[str, Figure]:
+    """The figures that :func:`save_figures` writes, by file stem (same arguments)."""
     names = [str(n) for n in axis_names]
     runs = prepare(logs, controller_types)
     if contact is not None and (contact.kind == NO_CONTACT or not has_wall):
@@ -96,16 +120,12 @@ def save_figures(
     if any(run.matrix("nullspace_drift").size for run in runs):
         figures["nullspace_drift"] = time_series.nullspace_drift(runs)
     t_end = max((float(r.t[-1]) for r in runs if r.t.size and np.isfinite(r.t[-1])), default=None)
-    paths = []
     for stem, fig in figures.items():
         shade(fig, steady_from, t_end)
         figure_legend(fig)
         heading = stem.replace("_", " ")
         fig.suptitle(f"{title} — {heading}" if title else heading)
-        path = out_dir / f"{stem}.png"
-        fig.savefig(path, dpi=DPI)
-        paths.append(path)
-    return paths
+    return figures
 
 
 def _predicted(runs: Sequence[Run],
