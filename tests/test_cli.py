@@ -250,3 +250,12 @@ def test_keys_prints_the_reference_and_one_section(capsys):
     assert capsys.readouterr().out == render_section("controllers[].sta")
     assert main(["keys", "plnt"]) == 2
     assert "did you mean 'plant'?" in capsys.readouterr().err
+
+
+def test_summary_prints_rad_for_rotational_axes():
+    """The run summary's per-axis values carry m for positions and rad for orientations."""
+    from rtdic.cli import _fmt_units
+
+    assert _fmt_units([0.001, 0.002, 0.003, 1e-4, 2e-4, 3e-4], 3, "m", "rad") == \
+        "[0.001, 0.002, 0.003] m, [0.0001, 0.0002, 0.0003] rad"
+    assert _fmt_units([1.0, 2.0], 2, "m/s²", "rad/s²") == "[1, 2] m/s²"
