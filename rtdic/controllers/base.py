@@ -207,6 +207,17 @@ class Controller:
         """Run the law on checked inputs into ``tau``; a :mod:`rtdic.law.guard` status."""
         raise NotImplementedError
 
+    def _samples_done(self, k: int, t0: float) -> None:
+        """Record that samples ``0 … k`` (the first at ``t0``) were run outside :meth:`step`.
+
+        For a closed loop that ran this controller's law itself (:mod:`rtdic.sim.fused`):
+        the next :meth:`step` is then sample ``k + 1``, on the same grid.
+        """
+        if k < 0:
+            return
+        self._t0, self._k = t0, k
+        self._t_next = t0 + (k + 1) * self.period
+
     def _checked_inputs(
         self, t: object, q: object, v: object, f_e: object, ref: object
     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, Reference]:

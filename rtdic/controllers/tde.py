@@ -9,6 +9,8 @@ uncompiled). Per sample: one Pinocchio call (``computeFrameJacobian``) and one c
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -174,6 +176,11 @@ class TdeImpedanceController(Controller):
         self._cfg[law.LAMBDA1] = self._cfg[law.LAMBDA2] = 0.0
         self._ist[:] = 0
 
+    def law_buffers(self) -> LawBuffers:
+        """The law's buffers (views: a loop that runs the law advances this controller)."""
+        return LawBuffers(self._W, self._iw, self._meta, np.asarray(self._posture, float),
+                          self._redundant, None if self._pose_task else self._eye3)
+
     def _compute(
         self, q: np.ndarray, v: np.ndarray, f_e: np.ndarray, x: np.ndarray, xdot: np.ndarray,
         xddot: np.ndarray, R_d: np.ndarray, tau: np.ndarray,
@@ -190,6 +197,25 @@ class TdeImpedanceController(Controller):
             self._posture_error(q, self._perr)
         return self._step_fn(J6, self._p_view, self._R_view, q, v, self._perr, f_e, x, xdot,
                              xddot, R_d, self._W, self._iw, self._meta, tau)
+
+
+class LawBuffers(NamedTuple):
+    """The law's state and what a loop that runs the law itself needs (:mod:`rtdic.sim.fused`).
+
+    Attributes:
+        W, iw, meta: the buffers :func:`rtdic.law.proposed.tde_step` advances.
+        posture: the null-space posture ``q_n`` of the last :meth:`reset`.
+        redundant: whether the null-space term runs.
+        R_d_fixed: the identity for position tasks (their reference orientation is unused),
+            ``None`` for pose tasks (the reference's own).
+    """
+
+    W: np.ndarray
+    iw: np.ndarray
+    meta: np.ndarray
+    posture: np.ndarray
+    redundant: bool
+    R_d_fixed: np.ndarray | None
 
 
 def _frame_views(robot: Robot) -> tuple[pin.Data, np.ndarray, np.ndarray]:

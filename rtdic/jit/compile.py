@@ -48,6 +48,7 @@ SOURCE_MODULES = (
     "rtdic.sim.engine",
     "rtdic.sim.interval",
     "rtdic.sim.ideal",
+    "rtdic.sim.fused",
 )
 
 #: Set (to anything) to keep the compile messages off stderr (background compilation).

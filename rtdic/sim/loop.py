@@ -28,17 +28,24 @@ import numpy as np
 from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
 from rtdic.controllers.signals import SignalRecord
-from rtdic.errors import DimensionError, ParameterError, RunInterrupted, SingularityError
+from rtdic.controllers.tde import TdeImpedanceController
+from rtdic.errors import (
+    ParameterError,
+    RtdicError,
+    RunInterrupted,
+    SingularityError,
+)
 from rtdic.jit import kernel
 from rtdic.model.task_space import Reference
+from rtdic.sim.chain import ChainModel, pack_chain
+from rtdic.sim.chunks import ChunkInputs
+from rtdic.sim.fused import DONE, STOPPED, tde_chunk
 from rtdic.sim.ideal import ideal_chunk
 from rtdic.sim.interval import (
     BAD_TORQUE,
-    FAST_JOINT,
     FIELDS,
     INT_FIELDS,
     INTEGRATOR_CODES,
-    NAN_STATE,
     OK,
     interval,
     loop_sizes,
@@ -46,12 +53,14 @@ from rtdic.sim.interval import (
     plant_steps,
 )
 from rtdic.sim.plant import Plant
+from rtdic.sim.stops import stop_reason, torque_array
 from rtdic.sim.trajectory import TaskTrajectory
 
 _INTERVAL = kernel(interval)
 #: The ideal response kernel (public: the background warm-up compiles it too).
 IDEAL_CHUNK = kernel(ideal_chunk)
 _PLANT_STEPS = kernel(plant_steps)
+_TDE_CHUNK = kernel(tde_chunk)
 
 #: Samples whose reference, wall, disturbance and ideal response are computed at once.
 CHUNK = 1024
@@ -106,12 +115,6 @@ REDUNDANT_LOG_FIELDS = {
     "from the initial configuration [rad], J⁺ = Jᵀ(JJᵀ)⁻¹ (N,)",
 }
 
-#: Why a run stops, by return code of the interval (the time is that of the state).
-STOP_REASONS = {
-    BAD_TORQUE: "torque is NaN or exceeds the limit",
-    NAN_STATE: "state became NaN",
-    FAST_JOINT: "joint speed exceeds the limit",
-}
 
 
 def simulate(
@@ -124,6 +127,7 @@ def simulate(
     v0: np.ndarray,
     *,
     progress: Callable[[float], None] | None = None,
+    fuse: bool = True,
 ) -> RunLog:
     """Run ``controller`` on ``plant`` for ``duration`` seconds and log every control sample.
 
@@ -140,6 +144,10 @@ def simulate(
         q0: initial configuration.
         v0: initial velocity.
         progress: called with the fraction done, about 100 times.
+        fuse: run rtdic's compiled TDE controllers on a compiled plant a chunk of samples per
+            compiled call (:mod:`rtdic.sim.fused`: the same law and interval, the frame's
+            kinematics from the controller's chain model); ``False``: one ``controller.step``
+            per sample from Python. Recorded in ``info["loop"]``.
 
     Raises:
         ParameterError: when the control period is not a whole multiple of ``plant.dt``.
@@ -171,13 +179,14 @@ def simulate(
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
-        arrays, diverged, reason, interrupted = _run(
-            plant, controller, trajectory, impedance, n_samples, n_sub, q, v, shapes, progress)
+        arrays, diverged, reason, interrupted, loop_kind = _run(
+            plant, controller, trajectory, impedance, n_samples, n_sub, q, v, shapes, progress,
+            fuse)
     finally:
         if gc_was_enabled:
             gc.enable()
     info: dict[str, Any] = {"backend": {"controller": controller.backend.as_dict(),
-                                        "plant": plant.backend.as_dict()}}
+                                        "plant": plant.backend.as_dict()}, "loop": loop_kind}
     if interrupted:
         info["interrupted"] = True
     log = RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)
@@ -214,65 +223,12 @@ def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
     return W, iw
 
 
-class _Chunks:
-    """The vectorised inputs of one chunk of samples (wall, disturbance, reference, noise)."""
-
-    def __init__(self, plant: Plant, trajectory: TaskTrajectory, T: float, n_sub: int,
-                 n_samples: int, xd_log: np.ndarray, fm_log: np.ndarray):
-        self.plant, self.trajectory = plant, trajectory
-        self.T, self.n_sub, self.n_samples = T, n_sub, n_samples
-        self.xd_log, self.fm_log = xd_log, fm_log
-        self.offsets = 0.5 * plant.settings.dt * np.arange(2 * n_sub + 1)
-        self.rng = np.random.default_rng(plant.settings.seed)
-        self.G: np.ndarray | None = None
-        self.RF: np.ndarray | None = None
-        self.filled = 0  # log rows of x_d and the noise written so far
-
-    def make(self, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
-        """``G`` ``(6, rows, 2n+1, m)`` (see :func:`~rtdic.sim.interval.measure`), ``RF``.
-
-        ``RF`` ``(rows, 2, m)`` holds ``ẋ_d, ẍ_d``; the rows are samples ``k0 … k1`` (``k1``
-        included when it exists: the last interval measures it).
-        """
-        plant, traj, task = self.plant, self.trajectory, self.plant.robot.task
-        p, m = task.n_position, task.dim
-        k_end = min(k1 + 1, self.n_samples)
-        t = np.arange(k0, k_end) * self.T
-        ts = (t[:, None] + self.offsets[None, :]).ravel()
-        rows, stride = k_end - k0, 2 * self.n_sub + 1
-        G = np.zeros((6, rows, stride, m))
-        loc = plant.environment.location
-        if loc is not None:
-            xe, xe_dot, _ = loc.sample_many(ts)
-            G[0, :, :, :p] = xe.reshape(rows, stride, p)
-            G[1, :, :, :p] = xe_dot.reshape(rows, stride, p)
-        G[2] = plant.disturbance.many(ts).reshape(rows, stride, m)
-        xd, xd_dot, _ = traj.path.sample_many(ts)
-        G[3, :, :, :p] = xd.reshape(rows, stride, p)
-        G[4, :, :, :p] = xd_dot.reshape(rows, stride, p)
-        x, xdot, xddot = traj.sample_many(t)
-        RF = np.empty((rows, 2, m))
-        RF[:, 0], RF[:, 1] = xdot, xddot
-        if self.G is not None and self.RF is not None and k0 > 0:
-            # sample k0 was measured with the previous chunk's last row: keep it bit for bit
-            G[:, 0], RF[0] = self.G[:, -1], self.RF[-1]
-        # rows measured in this chunk, in order: the noise is one sequence of draws
-        new = slice(self.filled, k_end)
-        self.xd_log[new] = x[self.filled - k0 :]
-        noise = self.plant.settings.force_noise_std
-        count = k_end - self.filled
-        self.fm_log[new] = self.rng.normal(0.0, noise, (count, m)) if noise > 0 else 0.0
-        self.filled = k_end
-        self.G, self.RF = G, RF
-        return G, RF
-
-
 def _run(
     plant: Plant, controller: Controller, trajectory: TaskTrajectory,
     impedance: TargetImpedance, n_samples: int, n_sub: int, q0: np.ndarray, v0: np.ndarray,
-    shapes: dict[str, tuple[int, ...]], progress: Callable[[float], None] | None,
-) -> tuple[dict[str, np.ndarray], bool, str, bool]:
-    """The loop of :func:`simulate`: ``(arrays, diverged, reason, interrupted)``.
+    shapes: dict[str, tuple[int, ...]], progress: Callable[[float], None] | None, fuse: bool,
+) -> tuple[dict[str, np.ndarray], bool, str, bool, str]:
+    """The loop of :func:`simulate`: ``(arrays, diverged, reason, interrupted, loop)``.
 
     The arrays are truncated at the last complete sample on divergence or Ctrl-C.
     """
@@ -298,7 +254,7 @@ def _run(
     Q, V, FM, XD = arrays["q"], arrays["v"], arrays["F_e_measured"], arrays["x_d"]
     Q[0], V[0] = q0, v0
     dummy = np.zeros(max(m, nv))
-    chunks = _Chunks(plant, trajectory, T, n_sub, n_samples, XD, FM)
+    chunks = ChunkInputs(plant, trajectory, T, n_sub, n_samples, XD, FM)
     k0, k1 = 0, min(CHUNK, n_samples)
     G, RF = chunks.make(k0, k1)
     run_interval(-1, 0, dummy, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)  # sample 0
@@ -312,17 +268,37 @@ def _run(
     # run: their surface is looked up once; any other controller's signals at every step
     fixed_s = controller.signals.get("s") if isinstance(controller.signals, SignalRecord) else None
     inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, Reference]] = []
+    inputs_k0 = -1
+    fused = _fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI) if fuse else None
+    was_fused = fused is not None
+    k = 0
     try:
-        for k in range(n_samples):
+        while k < n_samples:
             if k == k1:
                 k0, k1 = k1, min(k1 + CHUNK, n_samples)
                 G, RF = chunks.make(k0, k1)
                 run_ideal(k0, k1, W, iw, LOG, G)
-            if k == k0:  # the chunk's inputs as row views, made in one pass
+            if fused is not None:  # compiled, up to the next progress report or chunk end
+                ke = min(k1, k + (-k) % every + 1)
+                end, how, code, tau = fused(k0, k, ke, G, RF)
+                torque_stop = how == STOPPED and code == BAD_TORQUE  # the law ran sample end + 1
+                controller._samples_done(end + 1 if torque_stop else end, 0.0)
+                k_done = end
+                if how == STOPPED:
+                    diverged, reason = True, stop_reason(plant, code, end, tau, V, T)
+                    break
+                if progress is not None and end >= 0 and end % every == 0 and how == DONE:
+                    progress(end / n_samples)
+                if how == DONE:
+                    k = ke
+                    continue
+                k, fused = end + 1, None  # the law refused sample k: step() says why
+            if inputs_k0 != k0:  # the chunk's inputs as row views, made in one pass
                 rows = zip(Q[k0:k1], V[k0:k1], FM[k0:k1], XD[k0:k1], RF[:, 0], RF[:, 1],
                            strict=False)
                 inputs = [(q, v, f, Reference(x, xd, xdd, rotation))
                           for q, v, f, x, xd, xdd in rows]
+                inputs_k0 = k0
             i, t = k - k0, k * T
             q, v, f, ref = inputs[i]
             try:
@@ -331,7 +307,7 @@ def _run(
                 diverged, reason = True, f"t = {t:.4f} s: controller failed: {err}"
                 break
             if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != vshape:
-                tau = _torque(tau, nv)
+                tau = torque_array(tau, nv)
             s = fixed_s if fixed_s is not None else controller.signals.get("s")
             if s is None:
                 code = run_interval(k, i, tau, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)
@@ -340,25 +316,63 @@ def _run(
                     s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=float), sshape))
                 code = run_interval(k, i, tau, s, True, W, iw, LOG, G, RF, engine, EW, EI)
             if code == BAD_TORQUE:
-                diverged, reason = True, f"t = {t:.4f} s: {STOP_REASONS[BAD_TORQUE]}" + \
-                    _culprit(plant, tau, plant.settings.max_torque, "tau", ("N·m", "N"))
+                diverged, reason = True, stop_reason(plant, code, k - 1, tau, V, T)
                 break
             k_done = k
             if progress is not None and k % every == 0:
                 progress(k / n_samples)
-            if code == OK:
-                continue
-            diverged, reason = True, f"t = {t + T:.4f} s: {STOP_REASONS[code]}"
-            if code == FAST_JOINT and k + 1 < n_samples:
-                reason += _culprit(plant, V[k + 1], plant.settings.max_velocity, "v",
-                                   ("rad/s", "m/s"))
-            break
+            if code != OK:
+                diverged, reason = True, stop_reason(plant, code, k, tau, V, T)
+                break
+            k += 1
     except KeyboardInterrupt:  # Ctrl-C: keep every complete sample
         interrupted = True
         reason = f"interrupted at t = {(k_done + 1) * T:.4f} s (Ctrl-C or SIGTERM)"
     if diverged or interrupted:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
-    return arrays, diverged, reason, interrupted
+    kind = "per sample (controller.step)" if not was_fused else (
+        "fused chunks (rtdic.sim.fused.tde_chunk)" if fused is not None else
+        "fused chunks, then per sample from the sample the law refused")
+    return arrays, diverged, reason, interrupted, kind
+
+
+def _fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
+            iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
+            ) -> Callable[..., tuple[int, int, int, np.ndarray]] | None:
+    """The runner of :func:`rtdic.sim.fused.tde_chunk` for this loop, or ``None``.
+
+    Only for rtdic's own :class:`TdeImpedanceController` (not a subclass that overrides how
+    a step runs) with a compiled law, on a compiled plant, for a robot of 1-DoF joints.
+    """
+    cls = type(controller)
+    if (plant.backend.used != "compiled" or not isinstance(controller, TdeImpedanceController)
+            or controller.backend.used != "compiled" or cls.step is not Controller.step
+            or cls._advance is not Controller._advance
+            or cls._compute is not TdeImpedanceController._compute):
+        return None
+    robot = controller.robot
+    try:
+        chain = ChainModel.from_robot(robot)
+    except RtdicError:
+        return None
+    buf = controller.law_buffers()
+    R_d = buf.R_d_fixed if buf.R_d_fixed is not None else trajectory.rotation
+    if R_d is None:
+        return None  # a pose task without a reference rotation: step() says so
+    CW, CI = pack_chain(chain, np.asarray(robot.model.frames[robot.frame_id].placement.rotation))
+    nv = robot.nv
+    scratch, out = np.zeros(18 + 8 * nv), np.zeros(3, dtype=np.int64)
+    tau = scratch[18 + 6 * nv : 18 + 7 * nv]
+    R_d = np.ascontiguousarray(R_d, dtype=float)
+    chunk = _TDE_CHUNK.dispatcher
+
+    def run(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,
+            ) -> tuple[int, int, int, np.ndarray]:
+        chunk(k0, ks, k1, W, iw, LOG, G, RF, engine, EW, EI, CW, CI, buf.W, buf.iw, buf.meta, R_d,
+              buf.posture, buf.redundant, scratch, out)
+        return int(out[0]), int(out[1]), int(out[2]), tau
+
+    return run
 
 
 def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,
@@ -392,29 +406,3 @@ def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,
     return q, v
 
 
-def _torque(tau: object, nv: int) -> np.ndarray:
-    """A controller's torque as a float ``(nv,)`` array, or :class:`DimensionError`."""
-    arr = np.ascontiguousarray(tau, dtype=float)
-    if arr.shape != (nv,):
-        raise DimensionError("tau", (nv,), arr.shape)
-    return arr
-
-
-def _culprit(plant: Plant, values: np.ndarray, limit: float, what: str,
-             units: tuple[str, str]) -> str:
-    """``" (joint NAME: what = X unit, limit L unit)"`` for the first entry beyond ``limit``.
-
-    ``units`` are those of revolute and of prismatic joints.
-    """
-    bad = np.flatnonzero(~(np.abs(values) <= limit))
-    if bad.size == 0:
-        return ""
-    j = int(bad[0])
-    model = plant.robot.model
-    joint = next((i for i in range(1, model.njoints)
-                  if model.idx_vs[i] <= j < model.idx_vs[i] + model.nvs[i]), None)
-    if joint is None:
-        return f" (velocity index {j}: {what} = {values[j]:.4g}, limit {limit:g})"
-    unit = units[1] if model.joints[joint].shortname().startswith("JointModelP") else units[0]
-    return (f" (joint {model.names[joint]!r}: {what} = {values[j]:.4g} {unit}, "
-            f"limit {limit:g} {unit})")

@@ -1,0 +1,106 @@
+"""A chunk of closed-loop samples of rtdic's own TDE controller in one compiled call.
+
+The closed loop of :mod:`rtdic.sim.loop` calls ``controller.step`` from Python once per sample
+and then :func:`rtdic.sim.interval.interval`: two compiled calls, the Python driver and
+Pinocchio's ``computeFrameJacobian`` per sample cost about as much as the plant and the law
+themselves. For a :class:`~rtdic.controllers.tde.TdeImpedanceController` whose law runs
+compiled, on a compiled plant, :func:`tde_chunk` runs the same two functions for many samples
+in one call: per sample ``k`` it computes the frame's position, rotation and Jacobian at
+``q_k`` on the *controller's* nominal model (the chain kinematics of
+:mod:`rtdic.sim.dynamics`, the registered twin of Pinocchio's; the plant's model is not used),
+the posture error of the null-space term, then the law :func:`rtdic.law.proposed.tde_step` on
+the logged measurement and reference of row ``k``, then :func:`~rtdic.sim.interval.interval`.
+Nothing else differs from the per-sample loop: the same law state, the same log, the same
+stopping rules. It stops at the first sample that the law refuses or at which the interval
+stops, and says which (the Python driver then handles that sample as the per-sample loop does).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rtdic.jit.borrow import block, borrowed
+from rtdic.law.guard import OK as LAW_OK
+from rtdic.law.proposed import S, tde_step, tde_views
+from rtdic.sim.dynamics import chain_frame_jacobian, chain_kinematics, open_chain
+from rtdic.sim.interval import (
+    BAD_TORQUE,
+    F_FM,
+    F_Q,
+    F_V,
+    F_XD,
+    I_NSAMPLES,
+    OK,
+    interval,
+    log_row,
+    loop_views,
+)
+
+#: How :func:`tde_chunk` ended (``out[1]``): every sample done, the law refused sample
+#: ``out[0]``, or the interval of sample ``out[0]`` returned the stop code ``out[2]``.
+DONE, LAW_REFUSED, STOPPED = 0, 1, 2
+
+
+def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray,
+              G: np.ndarray, RF: np.ndarray, engine: Any, EW: np.ndarray, EI: np.ndarray, CW: np.ndarray,
+              CI: np.ndarray, LW: np.ndarray, Liw: np.ndarray, meta: np.ndarray,
+              R_d: np.ndarray, posture: np.ndarray, redundant: bool, scratch: np.ndarray,
+              out: np.ndarray) -> None:
+    """Samples ``ks … k1 − 1`` of the chunk starting at ``k0`` (its row 0).
+
+    Args:
+        k0: the chunk's first sample (row 0 of ``G`` and ``RF``).
+        ks: the first sample to run (``k0 ≤ ks``).
+        k1: one past the last sample to run.
+        W: the loop's float buffer (:func:`~rtdic.sim.interval.loop_views`).
+        iw: the loop's integer buffer.
+        LOG: the log (its rows of sample ``k`` are the measurement the law reads).
+        G: the chunk's exogenous inputs on the half-step grid.
+        RF: the chunk's reference velocity and acceleration per sample.
+        engine: the plant's engine; ``EW``, ``EI`` its packed buffers.
+        EW: the plant engine's float buffer.
+        EI: the plant engine's integer buffer.
+        CW: the float buffer of the controller's nominal chain (:func:`pack_chain`).
+        CI: its integer buffer.
+        LW: the law's float state (:func:`tde_views`).
+        Liw: the law's integer state.
+        meta: the law's sizes.
+        R_d: the reference orientation ``(3, 3)`` (identity for position tasks).
+        posture: the null-space posture ``q_n`` (read when ``redundant``).
+        redundant: whether the law's null-space term runs.
+        scratch: ``18 + 8 nv`` floats: frame position, rotation, velocity, Jacobian, torque,
+            posture error.
+        out: ``[last sample done, how it ended (DONE, LAW_REFUSED, STOPPED), code]``.
+    """
+    W, iw, LOG, G, RF = borrowed(W), borrowed(iw), borrowed(LOG), borrowed(G), borrowed(RF)
+    LW, Liw, meta, R_d = borrowed(LW), borrowed(Liw), borrowed(meta), borrowed(R_d)
+    posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
+    ctrl = open_chain(0, CW, CI)
+    lv = loop_views(W, iw)
+    nv = posture.shape[0]
+    p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
+    J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
+    perr = block(scratch, 18 + 7 * nv, (nv,))
+    s = tde_views(LW, Liw, meta)[0][S]
+    out[0], out[1], out[2] = ks - 1, DONE, 0
+    for k in range(ks, min(k1, iw[I_NSAMPLES])):
+        i = k - k0
+        q, v = log_row(LOG, lv.log, F_Q, k), log_row(LOG, lv.log, F_V, k)
+        chain_kinematics(ctrl, q, v, p, R, vel)
+        chain_frame_jacobian(ctrl, J6)
+        if redundant:
+            for j in range(nv):
+                perr[j] = posture[j] - q[j]
+        status = tde_step(J6, p, R, q, v, perr, log_row(LOG, lv.log, F_FM, k),
+                          log_row(LOG, lv.log, F_XD, k), RF[i, 0], RF[i, 1], R_d, LW, Liw, meta,
+                          tau)
+        if status != LAW_OK:
+            out[1], out[2] = LAW_REFUSED, status
+            return
+        code = interval(k, i, tau, s, True, W, iw, LOG, G, RF, engine, EW, EI)
+        if code != OK:
+            out[0], out[1], out[2] = k if code != BAD_TORQUE else k - 1, STOPPED, code
+            return
+        out[0] = k
