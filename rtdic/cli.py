@@ -1,4 +1,4 @@
-"""The ``rtdic`` command: ``run``, ``check`` and ``view`` experiments."""
+"""The ``rtdic`` command: run, check, view; sweep, montecarlo and report studies."""
 
 from __future__ import annotations
 
@@ -80,8 +80,13 @@ def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
                 print(f"      {tde[name]['describe']}")
         else:
             print()
+    if exp.uncertainty:
+        print("  uncertainty (drawn by rtdic montecarlo; a run uses the nominal values):")
+        for line in exp.uncertainty.describe():
+            print(f"      {line}")
     for note in exp.notes:
-        print(f"  NOTE {note}")
+        if not note.startswith("uncertainty ("):
+            print(f"  NOTE {note}")
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -168,16 +173,97 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    from rtdic.experiments.sweep import format_table, parse_vary, sweep, write_table
+def _study_progress(args: argparse.Namespace, what: str) -> tuple[Callable, Callable]:
+    """A tqdm bar (points, ETA, done and failed counts) on stderr, silent with ``--quiet``."""
+    bar = None
 
-    axes = [parse_vary(v) for v in args.vary]
-    rows = sweep(args.config, axes, args.set or (), jobs=args.jobs)
-    out = Path(args.out) if args.out else Path("runs") / (Path(args.config).stem + "_sweep")
-    write_table(rows, out)
-    print(format_table(rows, axes))
-    print(f"table: {out / 'sweep.csv'}")
+    def update(done: int, failed: int, total: int) -> None:
+        nonlocal bar
+        if args.quiet:
+            return
+        if bar is None:
+            from tqdm import tqdm
+
+            tqdm.monitor_interval = 0  # no monitor thread beside the worker pool
+            bar = tqdm(total=total, initial=done, desc=what, unit="pt", file=sys.stderr,
+                       dynamic_ncols=True, smoothing=0.1)
+        bar.total = total
+        bar.n = done
+        bar.set_postfix_str(f"done {done}, failed {failed}", refresh=True)
+
+    def close() -> None:
+        if bar is not None:
+            bar.close()
+
+    return update, close
+
+
+def _run_study(args: argparse.Namespace, study, default_out: Path) -> int:  # noqa: ANN001
+    from rtdic.experiments.executors import make_executor
+    from rtdic.experiments.study import run_study
+    from rtdic.experiments.studyreport import format_report, report_study
+
+    out = Path(args.out) if args.out else default_out
+    executor = make_executor(args.scheduler, args.jobs, args.address)
+    address = getattr(executor, "address", None)
+    where = executor.name + (f" at {address}" if address else "")
+    if not args.quiet:
+        print(f"{study.kind} of {len(study.points)} points -> {out} ({where}, "
+              f"{executor.workers} worker(s))", file=sys.stderr)
+    update, close = _study_progress(args, study.kind)
+    try:
+        outcome = run_study(study, out, executor, keep_runs=args.keep_runs, progress=update)
+    finally:
+        close()
+    rep = report_study(out, figures=not args.no_plots)
+    print(format_report(rep))
+    print(f"{outcome.computed} point(s) computed, {outcome.skipped} found done, "
+          f"{outcome.failed} errored, {outcome.diverged} with a diverged controller, in "
+          f"{outcome.wall_s:.1f} s")
+    for f in rep.files:
+        print(f"  {f}")
     return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from rtdic.experiments.sweep import grid_study, parse_vary
+
+    study = grid_study(args.config, [parse_vary(v) for v in args.vary], args.set or ())
+    return _run_study(args, study, Path("runs") / (Path(args.config).stem + "_sweep"))
+
+
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    from rtdic.experiments.montecarlo import montecarlo_study
+
+    study = montecarlo_study(args.config, args.samples, args.seed, args.set or ())
+    return _run_study(args, study, Path("runs") / (Path(args.config).stem + "_montecarlo"))
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from rtdic.experiments.studyreport import format_report, report_study
+
+    for folder in args.study_dir:
+        rep = report_study(folder, figures=not args.no_plots)
+        print(f"{folder}:")
+        print(format_report(rep))
+        for f in rep.files:
+            print(f"  {f}")
+    return 0
+
+
+def _study_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
+    p.add_argument("--out", help="the study folder (rerun the command to resume it)")
+    p.add_argument("--jobs", type=int,
+                   help="worker processes (default: CPU count; 1: in this process)")
+    p.add_argument("--scheduler", choices=("local", "dask"), default="local",
+                   help="local process pool (default) or a dask.distributed cluster")
+    p.add_argument("--address", help="dask scheduler tcp://HOST:PORT (default: a "
+                                     "LocalCluster of --jobs workers)")
+    p.add_argument("--keep-runs", action="store_true",
+                   help="also keep each point's run folder (OUT/runs/KEY, no figures)")
+    p.add_argument("--no-plots", action="store_true", help="skip the study's figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _cmd_keys(args: argparse.Namespace) -> int:
@@ -237,10 +323,18 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("config")
     swp.add_argument("--vary", action="append", required=True, metavar="KEYS=V1,V2,...",
                      help="keys (comma-separated, '*' for every controller) and their values")
-    swp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
-    swp.add_argument("--out", help="folder of sweep.json / sweep.csv")
-    swp.add_argument("--jobs", type=int, help="parallel processes (default: CPU count)")
+    _study_options(swp)
     swp.set_defaults(func=_cmd_sweep)
+    mc = sub.add_parser("montecarlo", help="run samples of the file's uncertainty section")
+    mc.add_argument("config")
+    mc.add_argument("--samples", type=int, required=True, help="number of samples N")
+    mc.add_argument("--seed", type=int, default=0, help="study seed S (default 0)")
+    _study_options(mc)
+    mc.set_defaults(func=_cmd_montecarlo)
+    rep = sub.add_parser("report", help="rewrite a study folder's table and figures")
+    rep.add_argument("study_dir", nargs="+")
+    rep.add_argument("--no-plots", action="store_true", help="tables only")
+    rep.set_defaults(func=_cmd_report)
     keys = sub.add_parser("keys", help="print the key reference of experiment files")
     keys.add_argument("section", nargs="?",
                       help="one section, e.g. plant or controllers[].sta (default: all)")
@@ -257,7 +351,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     words = list(sys.argv[1:] if argv is None else argv)
-    commands = ("run", "check", "view", "sweep", "keys")
+    commands = ("run", "check", "view", "sweep", "montecarlo", "report", "keys")
     if words and not words[0].startswith("-") and words[0] not in commands:
         near = difflib.get_close_matches(words[0], commands, n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else ""

@@ -32,9 +32,10 @@ from rtdic.experiments.results import Results
 from rtdic.experiments.runfolder import check_name
 from rtdic.experiments.section import Section
 from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
+from rtdic.experiments.uncertainty import Uncertainty, read_uncertainty
 from rtdic.model.ik import solve_ik, task_velocity_to_joint
 from rtdic.model.robot import Robot
-from rtdic.sim.environment import Disturbance
+from rtdic.sim.environment import Disturbance, NoContact, PlaneWall
 from rtdic.sim.loop import RunLog, simulate
 from rtdic.sim.plant import Plant
 from rtdic.sim.trajectory import TaskTrajectory
@@ -59,6 +60,8 @@ class Experiment:
         steady_from: start of the metrics window [s].
         notes: facts a user must know (gain mismatches, Ω violations), also in the summary.
         controller_info: per controller, its resolved gains and discrete-time choices.
+        uncertainty: the distributions of the file's ``uncertainty`` section, which a run
+            ignores and ``rtdic montecarlo`` samples.
     """
 
     name: str
@@ -75,6 +78,7 @@ class Experiment:
     steady_from: float
     notes: list[str] = field(default_factory=list)
     controller_info: dict[str, dict[str, Any]] = field(default_factory=dict)
+    uncertainty: Uncertainty = field(default_factory=lambda: Uncertainty({}))
 
     def run(
         self,
@@ -256,12 +260,20 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
             notes.append(f"{ctrl.name}: {cinfo['gain_mismatch']}")
         resolved_ctrls.append(csec.resolved)
     top.resolved["controllers"] = resolved_ctrls
+    uncertainty = read_uncertainty(
+        top.section("uncertainty"),
+        {"joint": robot.nv,
+         "task position axis": 3 if isinstance(environment, PlaneWall) else task.n_position},
+        "none" if isinstance(environment, NoContact) else "wall")
+    if uncertainty:
+        notes.append(f"uncertainty ({', '.join(uncertainty.distributions)}) is not drawn by a "
+                     "single run, which simulates the nominal values; rtdic montecarlo draws it")
     top.resolved["name"] = name
     return Experiment(
         name=name, source=ef.path, resolved=top.resolved, duration=duration, robot=robot,
         plant=plant, trajectory=trajectory, impedance=impedance, controllers=controllers,
         q0=np.asarray(q0, float), v0=np.asarray(v0, float), steady_from=steady_from,
-        notes=notes, controller_info=info,
+        notes=notes, controller_info=info, uncertainty=uncertainty,
     )
 
 

@@ -197,6 +197,9 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             section="metrics"),
         Key("controllers", ("raw",), "the controllers run on the same plant, each a mapping "
             "(see `controllers[]`)", REQUIRED, type_text="list of mappings"),
+        Key("uncertainty", ("section",), "distributions that `rtdic montecarlo` samples (see "
+            "`uncertainty`); `rtdic run` ignores them and says so", {},
+            section="uncertainty"),
     )),
     SectionSpec("robot", "The robot: a URDF file or an example-robot-data model, its "
                 "end-effector frame and task space. The controllers' nominal model.", (
@@ -382,6 +385,12 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             1e-9, "m/s", positive=True),
     )),
 )}
+
+
+# the Monte Carlo distributions live in their own module, which builds on the classes above
+from rtdic.experiments.schema_uncertainty import UNCERTAINTY_SECTIONS  # noqa: E402
+
+SECTIONS.update(UNCERTAINTY_SECTIONS)
 
 
 def spec(name: str) -> SectionSpec:
