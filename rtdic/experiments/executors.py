@@ -20,6 +20,7 @@ import logging
 import multiprocessing
 import multiprocessing.pool
 import os
+import signal
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -72,7 +73,7 @@ class PoolExecutor(SerialExecutor):
         tasks = list(tasks)
         if not tasks:
             return
-        self._pool = multiprocessing.Pool(min(self.workers, len(tasks)))
+        self._pool = multiprocessing.Pool(min(self.workers, len(tasks)), _quiet_worker)
         yield from self._pool.imap_unordered(fn, tasks, chunksize=1)
 
     def close(self) -> None:
@@ -81,6 +82,12 @@ class PoolExecutor(SerialExecutor):
             self._pool.terminate()
             self._pool.join()
             self._pool = None
+
+
+def _quiet_worker() -> None:
+    """A pool worker leaves Ctrl-C to the study and dies quietly when it is terminated."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 class DaskExecutor(SerialExecutor):

@@ -1,12 +1,13 @@
 """The ``uncertainty`` section of the schema: what a Monte Carlo study draws, and how.
 
 Declared here, beside :mod:`rtdic.experiments.schema` (which adds these specs to its
-``SECTIONS``), and read by :mod:`rtdic.experiments.uncertainty`.
+``SECTIONS``; the classes are in :mod:`rtdic.experiments.schema_types`), and read by
+:mod:`rtdic.experiments.uncertainty`.
 """
 
 from __future__ import annotations
 
-from rtdic.experiments.schema import Computed, Key, SectionSpec
+from rtdic.experiments.schema_types import Computed, Key, SectionSpec
 
 
 def _uncertain(name: str, doc: str, unit: str, shape: str) -> Key:

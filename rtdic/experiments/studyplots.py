@@ -134,7 +134,7 @@ def montecarlo_figure(rows: Sequence[dict[str, Any]], meta: dict[str, Any], fold
         ax.text(k, 100 * s.high + 2, f"{s.failures}/{s.n}\n[{100 * s.low:.0f}, "
                 f"{100 * s.high:.0f}] %", ha="center", va="bottom", fontsize=8)
     ax.set_xticks(x, controllers)
-    ax.set_ylim(0, 118)
+    ax.set_ylim(0, min(118.0, max(12.0, 100 * max(stats[c].high for c in controllers) + 18)))
     ax.set_ylabel("failure rate (diverged or error) [%]")
     ax.set_title("failure rate, 95 % Wilson interval", fontsize=9)
     n = len(meta["points"])
