@@ -48,6 +48,9 @@ import pinocchio as pin
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from study_throughput import print_throughput, study_throughput  # noqa: E402
 
 import rtdic  # noqa: E402
 from rtdic.controllers import (  # noqa: E402
@@ -536,6 +539,10 @@ def targets(res: dict) -> list[dict]:
                      TARGETS["input_checks_us"]))
     rows.append(("marginal peak memory per sample / log bytes per sample (longest two runs)",
                  res["duration_scaling"]["marginal_over_log"], "<=", 1.05))
+    for key in ("local_pool", "dask_local_cluster"):
+        if res.get("study_throughput"):
+            rows.append((f"study overhead per point / its run time, {key}",
+                         res["study_throughput"][key]["overhead_fraction"], "<=", 0.10))
     rows.append(("controller memory growth over the steps [bytes]",
                  res["duration_scaling"]["controller_bytes_growth"], "<=", 0))
     out = []
@@ -600,6 +607,8 @@ def print_tables(res: dict) -> None:
           f"{growth['log_bytes_per_sample']:.0f} bytes per sample); controller memory growth "
           f"from step {growth['controller_steps'][0]} to {growth['controller_steps'][1]}: "
           f"{growth['controller_bytes_growth']} bytes")
+    if res.get("study_throughput"):
+        print_throughput(res["study_throughput"])
     print("\n| target | measured | limit | met |")
     print("|---|---|---|---|")
     for t in res["targets"]:
@@ -638,6 +647,8 @@ def main(argv: list[str] | None = None) -> int:
     print("duration scaling ...", flush=True)
     durations = [2.0, 6.0, 60.0] if quick else [10.0, 60.0, 600.0]
     res["duration_scaling"] = duration_scaling(durations, 20000 if quick else 100000)
+    print("study throughput (12-point grid, pool vs dask) ...", flush=True)
+    res["study_throughput"] = study_throughput(quick)
     res["load_average_end"] = list(os.getloadavg())
     res["benchmark_wall_s"] = time.perf_counter() - started
     res["targets"] = targets(res)
