@@ -44,8 +44,8 @@ DONE, LAW_REFUSED, STOPPED = 0, 1, 2
 
 
 def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray,
-              G: np.ndarray, RF: np.ndarray, engine: Any, EW: np.ndarray, EI: np.ndarray, CW: np.ndarray,
-              CI: np.ndarray, LW: np.ndarray, Liw: np.ndarray, meta: np.ndarray,
+              G: np.ndarray, RF: np.ndarray, engine: Any, EW: np.ndarray, EI: np.ndarray,
+              CW: np.ndarray, CI: np.ndarray, LW: np.ndarray, Liw: np.ndarray, meta: np.ndarray,
               R_d: np.ndarray, posture: np.ndarray, redundant: bool, scratch: np.ndarray,
               out: np.ndarray) -> None:
     """Samples ``ks … k1 − 1`` of the chunk starting at ``k0`` (its row 0).
