@@ -75,7 +75,7 @@ STEP_ROBOTS = {  # name: (config, what the controller sees)
 }
 DT = 0.0005
 TARGETS = {
-    "step_two_link_us": 10.0, "step_panda_us": 25.0, "rtf_paper": 50.0, "rtf_panda": 20.0,
+    "step_two_link_us": 10.0, "step_panda_us": 25.0, "rtf_paper": 100.0, "rtf_panda": 40.0,
     "plant_over_mujoco": 3.0, "input_checks_us": 1.0,
 }
 
