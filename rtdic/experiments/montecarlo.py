@@ -46,7 +46,8 @@ def montecarlo_study(config: str | os.PathLike[str], samples: int, seed: int,
         parameters={"samples": samples, "seed": seed, "overrides": list(base_overrides),
                     "uncertainty": exp.uncertainty.describe()},
         controllers=facts["controllers"], task_axes=facts["task_axes"],
-        n_position=facts["n_position"], n_joints=facts["n_joints"])
+        n_position=facts["n_position"], n_joints=facts["n_joints"],
+        controller_types=facts["controller_types"])
 
 
 def wilson_interval(failures: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -57,7 +58,8 @@ def wilson_interval(failures: int, n: int, z: float = 1.959963984540054) -> tupl
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # at p = 0 or 1 one bound equals p analytically; rounding must not put p outside
+    return (min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half)))
 
 
 @dataclass(frozen=True)

@@ -74,6 +74,8 @@ class Study:
         parameters: the command's parameters (axes, samples, seed, ...), for ``study.json``.
         controllers: the controllers' names; task_axes: the task coordinates' names;
         n_joints: velocity coordinates (all from the nominal experiment).
+        controller_types: each controller's ``type``, in the order of ``controllers`` (for
+            the figures' colours and names, :mod:`rtdic.experiments.style`).
     """
 
     kind: str
@@ -84,6 +86,7 @@ class Study:
     task_axes: tuple[str, ...]
     n_position: int
     n_joints: int
+    controller_types: tuple[str, ...] = ()
     digest: str = field(init=False)
 
     def __post_init__(self) -> None:
@@ -199,6 +202,7 @@ def run_study(
         "parameters": study.parameters, "controllers": list(study.controllers),
         "task_axes": list(study.task_axes), "n_position": study.n_position,
         "n_joints": study.n_joints,
+        "controller_types": dict(zip(study.controllers, study.controller_types, strict=False)),
         "points": [{"index": p.index, "key": k, "labels": p.labels,
                     "overrides": list(p.overrides), "q0_offset": p.q0_offset}
                    for p, k in zip(study.points, keys, strict=True)]})
@@ -268,4 +272,5 @@ def nominal_facts(config: Path, overrides: Sequence[str]) -> dict[str, Any]:
     exp = load_experiment(config, overrides)
     return {"controllers": tuple(exp.controllers), "task_axes": tuple(exp.robot.task.names),
             "n_position": exp.robot.task.n_position, "n_joints": exp.robot.nv,
+            "controller_types": tuple(exp.controller_info[n]["type"] for n in exp.controllers),
             "experiment": exp}

@@ -15,7 +15,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
@@ -23,6 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from rtdic.experiments.montecarlo import controller_stats, norm_of
+from rtdic.experiments.style import controller_styles
 
 #: The metrics drawn, with their colour-bar / axis labels.
 STUDY_METRICS = {
@@ -102,7 +102,9 @@ def montecarlo_figure(rows: Sequence[dict[str, Any]], meta: dict[str, Any], fold
     fig = Figure(figsize=(14, 4.2), layout="constrained")
     FigureCanvasAgg(fig)
     axs = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.2, 1.2, 0.8]})
-    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    types = meta.get("controller_types") or {}
+    styles = controller_styles({c: types.get(c) for c in controllers})
+    colours = [styles[c].color for c in controllers]
     stats = {c: controller_stats(rows, c) for c in controllers}
     for ax, (metric, what) in zip(axs[:2], STUDY_METRICS.items(), strict=True):
         for k, c in enumerate(controllers):
@@ -113,8 +115,8 @@ def montecarlo_figure(rows: Sequence[dict[str, Any]], meta: dict[str, Any], fold
                 continue
             frac = np.arange(1, len(vals) + 1) / len(mine)
             ax.step(np.r_[vals[0], vals], np.r_[0.0, frac], where="post",
-                    color=colours[k % len(colours)],
-                    label=f"{c} (median {np.median(vals):.2g})")
+                    color=colours[k], linestyle=styles[c].linestyle,
+                    label=f"{styles[c].label} (median {np.median(vals):.2g})")
         ax.set_xscale("log")
         ax.set_ylim(0, 1.02)
         ax.set_xlabel(what)
@@ -127,7 +129,7 @@ def montecarlo_figure(rows: Sequence[dict[str, Any]], meta: dict[str, Any], fold
     rates = [100 * stats[c].rate for c in controllers]
     err = [[100 * (stats[c].rate - stats[c].low) for c in controllers],
            [100 * (stats[c].high - stats[c].rate) for c in controllers]]
-    ax.bar(x, rates, color=[colours[k % len(colours)] for k in x], alpha=0.8)
+    ax.bar(x, rates, color=colours, alpha=0.8)
     ax.errorbar(x, rates, yerr=err, fmt="none", ecolor="black", capsize=5)
     for k, c in enumerate(controllers):
         s = stats[c]

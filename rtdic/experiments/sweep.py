@@ -81,4 +81,5 @@ def grid_study(config: str | os.PathLike[str], axes: Sequence[Axis],
         parameters={"axes": [{"keys": list(a.keys), "values": list(a.values), "label": a.label}
                              for a in axes], "overrides": list(base_overrides)},
         controllers=facts["controllers"], task_axes=facts["task_axes"],
-        n_position=facts["n_position"], n_joints=facts["n_joints"])
+        n_position=facts["n_position"], n_joints=facts["n_joints"],
+        controller_types=facts["controller_types"])

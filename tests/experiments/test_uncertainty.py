@@ -74,3 +74,11 @@ def test_wilson_interval_matches_the_closed_form():
     """Wilson's interval: 0/20 gives [0, 0.161], 5/20 gives [0.112, 0.469] (z = 1.96)."""
     assert wilson_interval(0, 20) == pytest.approx((0.0, 0.16113), abs=1e-4)
     assert wilson_interval(5, 20) == pytest.approx((0.11186, 0.46870), abs=1e-4)
+
+
+@pytest.mark.parametrize("n", [1, 3, 12, 20, 37, 1000])
+def test_wilson_interval_contains_the_rate_at_the_extremes(n):
+    """No failure, or all: the interval still holds the observed rate (rounding included)."""
+    for failures in (0, n):
+        low, high = wilson_interval(failures, n)
+        assert 0.0 <= low <= failures / n <= high <= 1.0
