@@ -188,6 +188,13 @@ def _make_dispatcher(fn: Callable[..., Any]) -> Any:
     config.CACHE_DIR = str(folder)  # read once, when the dispatcher's cache is created
     namespace = _NAMESPACES.get(fn.__module__)
     try:
+        # a kernel is its function's callee dispatcher with caching on: a kernel that calls
+        # another (the fused loop calls the interval and the law) compiles it once per
+        # process, and a kernel's callees are cached with it
+        shared = _DISPATCHERS.get((fn.__module__, fn.__name__))
+        if shared is not None and shared.py_func.__code__ is fn.__code__:
+            shared.enable_caching()
+            return shared
         return numba.njit(cache=True, **JIT_OPTIONS)(
             fn if namespace is None else _clone(fn, namespace)
         )

@@ -34,8 +34,8 @@ from rtdic.sim.interval import (
     I_NSAMPLES,
     OK,
     interval,
+    log_layout,
     log_row,
-    loop_views,
 )
 
 #: How :func:`tde_chunk` ended (``out[1]``): every sample done, the law refused sample
@@ -78,28 +78,29 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
     LW, Liw, meta, R_d = borrowed(LW), borrowed(Liw), borrowed(meta), borrowed(R_d)
     posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
     ctrl = open_chain(0, CW, CI)
-    lv = loop_views(W, iw)
+    log = log_layout(iw)
     nv = posture.shape[0]
     p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
     J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
     perr = block(scratch, 18 + 7 * nv, (nv,))
     s = tde_views(LW, Liw, meta)[0][S]
+    has_s = k0 >= 0  # True, typed bool (not a literal): the interval kernel's own signature
     out[0], out[1], out[2] = ks - 1, DONE, 0
     for k in range(ks, min(k1, iw[I_NSAMPLES])):
         i = k - k0
-        q, v = log_row(LOG, lv.log, F_Q, k), log_row(LOG, lv.log, F_V, k)
+        q, v = log_row(LOG, log, F_Q, k), log_row(LOG, log, F_V, k)
         chain_kinematics(ctrl, q, v, p, R, vel)
         chain_frame_jacobian(ctrl, J6)
         if redundant:
             for j in range(nv):
                 perr[j] = posture[j] - q[j]
-        status = tde_step(J6, p, R, q, v, perr, log_row(LOG, lv.log, F_FM, k),
-                          log_row(LOG, lv.log, F_XD, k), RF[i, 0], RF[i, 1], R_d, LW, Liw, meta,
+        status = tde_step(J6, p, R, q, v, perr, log_row(LOG, log, F_FM, k),
+                          log_row(LOG, log, F_XD, k), RF[i, 0], RF[i, 1], R_d, LW, Liw, meta,
                           tau)
         if status != LAW_OK:
             out[1], out[2] = LAW_REFUSED, status
             return
-        code = interval(k, i, tau, s, True, W, iw, LOG, G, RF, engine, EW, EI)
+        code = interval(k, i, tau, s, has_s, W, iw, LOG, G, RF, engine, EW, EI)
         if code != OK:
             out[0], out[1], out[2] = k if code != BAD_TORQUE else k - 1, STOPPED, code
             return

@@ -55,7 +55,7 @@ FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", 
 OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
 
 #: Inlined by the compiled backend into :func:`interval` (see rtdic.jit.compile).
-INLINE = ("loop_views", "log_row", "log_sample", "stage_state", "integrate_step")
+INLINE = ("loop_views", "log_layout", "log_row", "log_sample", "stage_state", "integrate_step")
 
 #: Integrator codes.
 INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
@@ -109,7 +109,7 @@ def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
     nv, nq, m, p = iw[I_NV], iw[I_NQ], iw[I_M], iw[I_NPOS]
     o = len(INT_FIELDS)
     axes, rows = block(iw, o, (p,)), block(iw, o + p, (m,))
-    log = block(iw, o + p + m, (2, len(FIELDS)))
+    log = log_layout(iw)
     contact = ContactParams(iw[I_KIND], axes, iw[I_ORIENT] == 1, block(W, 0, (p,)),
                             block(W, p, (p,)), block(W, 2 * p, (p,)), iw[I_DAMPED] == 1,
                             iw[I_UNILATERAL] == 1, block(W, 3 * p, (3,)), W[3 * p + 3],
@@ -135,6 +135,11 @@ def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
     return LoopViews(contact, rows, log, scal, kp, kd, inv_mm, R_d, q0, s_int, eta_prev, e_id,
                      ed_id, q_stage, v_stage, a_stage, dq, tmp, p3, R, vel, acc6, wrench,
                      scratch, J6, friction)
+
+
+def log_layout(iw: np.ndarray) -> np.ndarray:
+    """``(2, len(FIELDS))``: each log field's offset in ``LOG`` (−1 if absent) and width."""
+    return block(iw, len(INT_FIELDS) + iw[I_NPOS] + iw[I_M], (2, len(FIELDS)))
 
 
 def log_row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:
