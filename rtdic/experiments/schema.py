@@ -24,7 +24,13 @@ from rtdic.experiments.schema_uncertainty import UNCERTAINTY_SECTIONS
 from rtdic.jit import BACKENDS
 from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.law.tde import ESTIMATORS
-from rtdic.sim.plant import FRICTION_VELOCITY_MIN, INTEGRATORS, JOINT_FRICTION, MAX_SEED
+from rtdic.sim.plant import (
+    ENGINES,
+    FRICTION_VELOCITY_MIN,
+    INTEGRATORS,
+    JOINT_FRICTION,
+    MAX_SEED,
+)
 
 __all__ = ["KIND_TEXT", "REQUIRED", "SECTIONS", "Computed", "Key", "Required", "SectionSpec",
            "spec"]
@@ -156,6 +162,9 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "diverged", 1e6, "N·m | N", positive=True),
         Key("backend", ("string",), "`auto` (compiled chain ABA where it applies, else "
             "Pinocchio), `compiled` or `python`", "auto", choices=BACKENDS),
+        Key("engine", ("string",), "`pinocchio` (rtdic's plant) or `mujoco` (the optional "
+            "extra `rtdic[mujoco]`: MuJoCo's dynamics and geometric contact, in the python "
+            "loop, so `backend: auto` runs `python`)", "pinocchio", choices=ENGINES),
         Key("joint_friction", ("string",), "`urdf`: the plant applies the URDF's joint "
             "`<dynamics damping friction>` (`τ_f = −d q̇ − F tanh(q̇/v_s)`); `none`: ignored "
             "(the controllers' nominal model never includes it)", "urdf",

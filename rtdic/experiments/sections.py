@@ -169,6 +169,7 @@ def _plant(
         max_velocity=sec.number("max_velocity"),
         max_torque=sec.number("max_torque"),
         backend=sec.string("backend"),  # type: ignore[arg-type]
+        engine=sec.string("engine"),
         joint_friction=sec.string("joint_friction"),
         friction_velocity=None if sec.raw("friction_velocity") == "auto"
         else sec.number("friction_velocity"),

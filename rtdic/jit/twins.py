@@ -47,6 +47,8 @@ TWINS: tuple[Twin, ...] = (
          "rtdic.sim.dynamics.chain_frame_acceleration", _PLANT),
     Twin("frame Jacobian", "rtdic.sim.engine.PinocchioEngine.frame_jacobian",
          "rtdic.sim.dynamics.chain_frame_jacobian", _PLANT),
+    Twin("engine contact wrench", "rtdic.sim.engine.PinocchioEngine.contact_wrench",
+         "rtdic.sim.dynamics.chain_contact_wrench", _PLANT),
     Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
          "rtdic.sim.dynamics.chain_integrate", _PLANT),
     Twin("a held argument", "rtdic.law.proposed.held", "rtdic.jit.borrow.borrowed",

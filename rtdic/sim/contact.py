@@ -20,7 +20,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-NO_CONTACT, SPRING_WALL, PLANE_WALL = 0, 1, 2
+NO_CONTACT, SPRING_WALL, PLANE_WALL, SCENE = 0, 1, 2, 3
+"""Contact kinds. :data:`SCENE`: geometric contact computed by the engine (no force law here:
+:func:`wall_force` gives zero, the engine's constraint forces act inside its dynamics)."""
 
 
 #: Inlined by the compiled backend into their callers (see rtdic.jit.compile).
@@ -31,7 +33,7 @@ class ContactParams(NamedTuple):
     """A contact model in arrays, on the task's position axes (``p`` of them).
 
     Attributes:
-        kind: :data:`NO_CONTACT`, :data:`SPRING_WALL` or :data:`PLANE_WALL`.
+        kind: :data:`NO_CONTACT`, :data:`SPRING_WALL`, :data:`PLANE_WALL` or :data:`SCENE`.
         axes: world axis (0, 1, 2) of each task position coordinate, ``(p,)``.
         orientation: whether the task has three orientation rows after the position rows.
         stiffness: spring wall ``K_e`` per axis [N/m], ``(p,)``.

@@ -107,6 +107,12 @@ def chain_integrate(h: ChainHandle, q: np.ndarray, dq: np.ndarray, out: np.ndarr
         out[k] = q[k] + dq[k]
 
 
+def chain_contact_wrench(h: ChainHandle, out: np.ndarray) -> None:
+    """Zero: the chain ABA has no geometric contact (walls are external force laws)."""
+    for k in range(out.shape[0]):
+        out[k] = 0.0
+
+
 def open_chain(engine: int, EW: np.ndarray, EI: np.ndarray) -> ChainHandle:
     """The compiled ``open_engine``: the handle of the packed buffers (``engine`` is unused)."""
     return ChainHandle(borrowed(EW), borrowed(EI))

@@ -3,8 +3,10 @@
 The closed loop (:mod:`rtdic.sim.interval`) is one source for every backend; it reaches the
 robot's dynamics only through the functions below, whose first argument is an *engine*:
 
-* ``"python"`` backend: a :class:`PinocchioEngine` (the functions call its methods:
-  Pinocchio's kinematics and ``aba``);
+* ``"python"`` backend: an engine object whose methods the functions call: a
+  :class:`PinocchioEngine` (Pinocchio's kinematics and ``aba``) or, with ``plant.engine:
+  mujoco``, a :class:`~rtdic.sim.mujoco_engine.MujocoEngine` (a third engine is one more class
+  with these methods, chosen in :mod:`rtdic.sim.plant`);
 * ``"compiled"`` backend: the kernels compile these functions as the chain ABA of
   :mod:`rtdic.sim.dynamics` (:data:`COMPILED` names the implementation of each; the engine is
   a :class:`~rtdic.sim.dynamics.ChainEngine` opened from packed buffers).
@@ -30,6 +32,7 @@ COMPILED = {
     "frame_acceleration": "rtdic.sim.dynamics.chain_frame_acceleration",
     "frame_jacobian": "rtdic.sim.dynamics.chain_frame_jacobian",
     "integrate": "rtdic.sim.dynamics.chain_integrate",
+    "contact_wrench": "rtdic.sim.dynamics.chain_contact_wrench",
 }
 
 
@@ -62,6 +65,15 @@ def frame_jacobian(eng: Any, J6: np.ndarray) -> None:
 def integrate(eng: Any, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
     """``out = q ⊕ dq`` on the configuration manifold."""
     eng.integrate(q, dq, out)
+
+
+def contact_wrench(eng: Any, out: np.ndarray) -> None:
+    """The engine's own (geometric) contact wrench on the tool, world axes [N, N·m].
+
+    ``[force; moment about the frame point]`` at the last :func:`forward_dynamics` call; zero
+    for an engine without geometric contact (Pinocchio's, the chain ABA's).
+    """
+    eng.contact_wrench(out)
 
 
 class PinocchioEngine:
@@ -108,3 +120,7 @@ class PinocchioEngine:
     def integrate(self, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
         """See :func:`integrate`."""
         out[:] = pin.integrate(self.model, q, dq)
+
+    def contact_wrench(self, out: np.ndarray) -> None:
+        """See :func:`contact_wrench`: zero (contact is an external force law here)."""
+        out[:] = 0.0

@@ -12,6 +12,8 @@ force, which has zero moment components).
 * :class:`PlaneWall` — a plane through ``p_e(t)`` with outward unit normal ``n`` (needs the three
   world axes): ``F = n · K_e max(0, δ) (+ damping)``, ``δ = n·(p_e − p)``.
 * :class:`NoContact` — free motion.
+* :class:`~rtdic.sim.scene.Scene` — real bodies and a tool shape, simulated by the engine's
+  geometric contact (``plant.engine: mujoco``).
 
 The force laws themselves are :mod:`rtdic.sim.contact` (one source with the compiled plant):
 each class holds its parameters as a :class:`~rtdic.sim.contact.ContactParams` and evaluates
@@ -27,6 +29,7 @@ import numpy as np
 from rtdic.errors import ParameterError, RtdicError
 from rtdic.model.task_space import TaskSpace
 from rtdic.sim.contact import NO_CONTACT, PLANE_WALL, SPRING_WALL, ContactParams, wall_force
+from rtdic.sim.scene import Scene
 from rtdic.sim.trajectory import PathFunction
 from rtdic.validation import as_vector
 
@@ -155,7 +158,7 @@ class PlaneWall(_Wall):
                                     float(self.damping))
 
 
-Environment = NoContact | SpringWall | PlaneWall
+Environment = NoContact | SpringWall | PlaneWall | Scene
 
 
 def environment_params(env: Environment, task: TaskSpace) -> ContactParams:
@@ -166,11 +169,12 @@ def environment_params(env: Environment, task: TaskSpace) -> ContactParams:
             subclass too: the loop evaluates the built-in force law, not an override).
         RtdicError: for an environment whose size differs from the task's position axes.
     """
-    if type(env) not in (NoContact, SpringWall, PlaneWall):
+    if type(env) not in (NoContact, SpringWall, PlaneWall, Scene):
         # a subclass may override force_from, which the loop's one-source contact law ignores
         raise ParameterError(
             f"environment {type(env).__name__} is not one the plant simulates: use NoContact, "
-            "SpringWall or PlaneWall (their force laws are rtdic.sim.contact)"
+            "SpringWall, PlaneWall (their force laws are rtdic.sim.contact) or Scene (the "
+            "engine's geometric contact)"
         )
     p = task.n_position
     if env.dim != p and not isinstance(env, NoContact):

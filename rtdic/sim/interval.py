@@ -34,8 +34,9 @@ from rtdic.jit.borrow import block, borrowed
 from rtdic.law.impedance import impedance_error
 from rtdic.law.linalg import gram_solve
 from rtdic.law.rotation import task_coordinates, task_error
-from rtdic.sim.contact import ContactParams, external_wrench, wall_force
+from rtdic.sim.contact import SCENE, ContactParams, external_wrench, wall_force
 from rtdic.sim.engine import (
+    contact_wrench,
     forward_dynamics,
     frame_acceleration,
     frame_jacobian,
@@ -169,10 +170,16 @@ def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.nda
     sc = lv.scratch
     for r in range(p):
         sc[0, r], sc[1, r] = lv.p[axes[r]], lv.vel[axes[r]]
-    wall_force(lv.contact, sc[0, :p], sc[1, :p], xe[:p], xe_dot[:p], sc[2, :p])
-    for r in range(m):  # the measured force: noise (pre-filled) + F_e, no measured moment
-        fe[r] = sc[2, r] if r < p else 0.0
-        fm[r] = fm[r] + fe[r] if r < p else 0.0
+    if lv.contact.kind == SCENE:  # the engine's contact wrench on the tool, all task rows
+        scene_wrench(eng, W, iw, k, i, LOG, G, q, v, lv.acc6)
+        for r in range(m):  # measured: noise (pre-filled) on the force rows, + F_e
+            fe[r] = lv.acc6[lv.rows[r]]
+            fm[r] = fm[r] + fe[r] if r < p else fe[r]
+    else:
+        wall_force(lv.contact, sc[0, :p], sc[1, :p], xe[:p], xe_dot[:p], sc[2, :p])
+        for r in range(m):  # the measured force: noise (pre-filled) + F_e, no measured moment
+            fe[r] = sc[2, r] if r < p else 0.0
+            fm[r] = fm[r] + fe[r] if r < p else 0.0
     dx, xe_log = log_row(LOG, lv.log, F_DX, k), log_row(LOG, lv.log, F_XE, k)
     for r in range(m):
         dx[r] = d[r]
@@ -181,6 +188,26 @@ def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.nda
     if iw[I_REDUNDANT] == 1:
         frame_jacobian(eng, lv.J6)
         LOG[lv.log[0, F_DRIFT] + k] = nullspace_drift(lv.J6, lv.rows, q, lv.q0, lv.dq)
+
+
+def scene_wrench(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.ndarray,
+                 G: np.ndarray, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """The engine's contact wrench on the tool (world ``[f; moment]``) at sample ``k``.
+
+    What a wrist sensor reads at ``t_k``: the contact at ``(q_k, v_k)`` under the torque held
+    over the previous period, ``τ_{k−1}`` (zero at ``k = 0``), with the joint friction and the
+    disturbance as in every stage (:func:`stage_acceleration`).
+    """
+    lv = loop_views(W, iw)
+    tau = lv.a_stage[2]
+    if k > 0:
+        tau = log_row(LOG, lv.log, F_TAU, k - 1)
+    else:
+        for j in range(tau.shape[0]):
+            tau[j] = 0.0
+    stage_acceleration(eng, lv.contact, lv.p, lv.R, lv.vel, lv.scratch, lv.wrench, q, v, tau,
+                       G, i, 0, lv.a_stage[3], iw[I_FRICTION] == 1, lv.friction)
+    contact_wrench(eng, out)
 
 
 def nullspace_drift(J6: np.ndarray, rows: np.ndarray, q: np.ndarray, q0: np.ndarray,

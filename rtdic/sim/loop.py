@@ -186,7 +186,8 @@ def simulate(
         if gc_was_enabled:
             gc.enable()
     info: dict[str, Any] = {"backend": {"controller": controller.backend.as_dict(),
-                                        "plant": plant.backend.as_dict()}, "loop": loop_kind}
+                                        "plant": plant.backend.as_dict(),
+                                        "engine": dict(plant.engine_info)}, "loop": loop_kind}
     if interrupted:
         info["interrupted"] = True
     log = RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)

@@ -1,8 +1,11 @@
 """The simulated robot: its own model (may differ from the controller's), contact, integrator.
 
-A :class:`Plant` chooses its engine once (:class:`~rtdic.jit.backend.BackendChoice`): the
-compiled chain ABA where every joint is a 1-DoF revolute or prismatic one, Pinocchio
-otherwise (or when asked). The closed loop (:mod:`rtdic.sim.loop`) runs the same source with
+A :class:`Plant` chooses its engine once (``PlantSettings.engine``: ``pinocchio``, or
+``mujoco`` in :mod:`rtdic.sim.mujoco_engine`; a third engine is one more module with the
+methods of :mod:`rtdic.sim.engine`'s interface and one more branch here) and its backend
+(:class:`~rtdic.jit.backend.BackendChoice`): the compiled chain ABA where every joint is a
+1-DoF revolute or prismatic one, Pinocchio otherwise (or when asked). The closed loop
+(:mod:`rtdic.sim.loop`) runs the same source with
 either.
 
 The plant models the joints' friction from the URDF (``<dynamics damping friction>``, see
@@ -28,8 +31,14 @@ from rtdic.sim.engine import PinocchioEngine
 from rtdic.sim.environment import Disturbance, Environment, environment_params
 from rtdic.sim.friction import STABILITY_LIMIT, friction_stiffness
 from rtdic.sim.interval import INTEGRATOR_CODES
+from rtdic.sim.mujoco_engine import MujocoEngine
+from rtdic.sim.scene import Scene
 
 INTEGRATORS = tuple(INTEGRATOR_CODES)
+
+ENGINES = ("pinocchio", "mujoco")
+"""Plant engines: ``pinocchio`` (the chain ABA compiled, or Pinocchio's ``aba`` in the python
+loop) or ``mujoco`` (:mod:`rtdic.sim.mujoco_engine`, the python loop; optional extra)."""
 
 JOINT_FRICTION = ("urdf", "none")
 """``urdf``: the plant applies the URDF's joint damping and Coulomb friction; ``none``: ignored."""
@@ -66,6 +75,9 @@ class PlantSettings:
         friction_velocity: the Coulomb regularisation velocity ``v_s`` [rad/s | m/s], or
             ``None`` (auto): the smallest ``v_s ≥`` :data:`FRICTION_VELOCITY_MIN` whose
             stiffness ``κ`` stays within :data:`STIFFNESS_SAFETY` of the integrator's limit.
+        engine: ``"pinocchio"`` (default) or ``"mujoco"`` (:data:`ENGINES`; MuJoCo runs in the
+            python loop, so ``backend`` ``auto`` resolves to ``python`` and ``compiled`` is
+            an error).
     """
 
     dt: float = 0.0005
@@ -77,8 +89,11 @@ class PlantSettings:
     backend: Backend = "auto"
     joint_friction: str = "urdf"
     friction_velocity: float | None = None
+    engine: str = "pinocchio"
 
     def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ParameterError(f"unknown plant.engine {self.engine!r}; use {ENGINES}")
         if not self.dt > 0:
             raise ParameterError(f"plant.dt must be > 0 s, got {self.dt}")
         if self.integrator not in INTEGRATORS:
@@ -249,15 +264,33 @@ class Plant:
         self.disturbance = disturbance
         self.contact: ContactParams = environment_params(environment, robot.task)
         chain, obstacle = None, None
-        try:
-            chain = ChainModel.from_robot(robot)
-        except RtdicError as e:
-            obstacle = str(e)
+        scene = environment if isinstance(environment, Scene) else None
+        if settings.engine == "mujoco":
+            obstacle = ("plant.engine: mujoco runs in the python loop (the compiled chain ABA "
+                        "is rtdic's own engine)")
+        else:
+            if scene is not None:
+                raise ParameterError("environment type scene (geometric contact) needs "
+                                     "plant.engine: mujoco; the pinocchio engine simulates "
+                                     "only force-law environments (spring_wall, plane_wall)")
+            try:
+                chain = ChainModel.from_robot(robot)
+            except RtdicError as e:
+                obstacle = str(e)
         self.backend: BackendChoice = choose_backend(settings.backend, "plant", obstacle)
         self.chain = chain if self.backend.used == "compiled" else None
         #: The joint friction the plant applies (or ignores), see :func:`joint_friction`.
         self.friction: JointFriction = joint_friction(robot, settings)
-        self.pinocchio = PinocchioEngine(robot.model, robot.frame_id)
+        #: The python loop's engine object (:mod:`rtdic.sim.engine`'s interface).
+        self.engine: Any = (MujocoEngine(robot, scene) if settings.engine == "mujoco"
+                            else PinocchioEngine(robot.model, robot.frame_id))
+        notes = getattr(self.engine, "notes", [])
+        why = ("requested" if settings.engine == "mujoco" else
+               "default" + ("" if self.chain is None else ": its compiled chain ABA"))
+        #: Which engine runs the plant, and why (``summary.json``'s ``backend.engine``).
+        self.engine_info: dict[str, str] = {
+            "requested": settings.engine, "used": settings.engine,
+            "reason": why + ("; " + "; ".join(notes) if notes else "")}
 
     def engine_buffers(self) -> tuple[object, np.ndarray, np.ndarray]:
         """``(engine, EW, EI)`` for the loop: ``0`` and the chain's buffers, or Pinocchio."""
@@ -265,4 +298,4 @@ class Plant:
             frame = self.robot.model.frames[self.robot.frame_id]
             EW, EI = pack_chain(self.chain, np.asarray(frame.placement.rotation))
             return 0, EW, EI
-        return self.pinocchio, np.zeros(1), np.zeros(1, dtype=np.int64)
+        return self.engine, np.zeros(1), np.zeros(1, dtype=np.int64)

@@ -24,6 +24,7 @@ VARIANTS = [
     ("paper_free.yaml", ["trajectory={type: constant, value: [0.3, 0.5]}",
                          "impedance={M_m: 1, bandwidth_hz: 2, damping_ratio: 0.9}"]),
     ("panda_wall.yaml", ["trajectory.orientation={rpy: [3.141592653589793, 0.0, 0.0]}"]),
+    ("paper_contact.yaml", ["plant.engine=mujoco"]),
     ("paper_contact.yaml", ["uncertainty={delay_periods: {dist: normal, mean: 2, std: 0.5}, "
                             "mass_scale: {low: 0.9, high: 1.1}, wall_offset: {dist: normal, "
                             "mean: 0, std: 0.01, low: -0.02, high: 0.02}}"]),

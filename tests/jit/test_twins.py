@@ -106,6 +106,15 @@ def test_integration_twin_agrees(robot):
         assert _close(b, a)
 
 
+def test_contact_wrench_twin_agrees(robot):
+    """Neither Pinocchio nor the chain ABA has geometric contact: both report a zero wrench."""
+    pe, ce = _engines(robot)
+    a, b = np.ones(6), np.ones(6)
+    pe.contact_wrench(a)
+    dynamics.chain_contact_wrench(ce, b)
+    assert not a.any() and not b.any()
+
+
 def test_log3_twin_agrees_with_pinocchio_everywhere():
     """``law.rotation.log3`` equals ``pin.log3`` at random, near-zero and near-pi angles."""
     rng = np.random.default_rng(11)
@@ -120,7 +129,8 @@ def test_log3_twin_agrees_with_pinocchio_everywhere():
 
 def test_every_twin_resolves_and_is_tested():
     """Every registry entry names two importable objects and has a test above."""
-    tested = set(CASES) | {"configuration integration", "log3", "a held argument"}
+    tested = set(CASES) | {"configuration integration", "log3", "a held argument",
+                           "engine contact wrench"}
     for twin in TWINS:
         _resolve(twin.reference), _resolve(twin.implementation)
         assert twin.name in tested, f"twin {twin.name!r} has no equality test"

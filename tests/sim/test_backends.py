@@ -66,6 +66,8 @@ def _orientation_as_rotation(x, task):
 
 def _assert_same(compiled, python, name, duration, rtol=1e-9):
     a, b = _run(compiled, name, duration), _run(python, name, duration)
+    engine_a, engine_b = a.info["backend"].pop("engine"), b.info["backend"].pop("engine")
+    assert engine_a["used"] == engine_b["used"] == "pinocchio"
     assert a.info["backend"] == {"controller": COMPILED, "plant": COMPILED}
     assert b.info["backend"] == {"controller": REQUESTED_PYTHON, "plant": REQUESTED_PYTHON}
     assert (a.diverged, a.reason) == (b.diverged, b.reason)

@@ -1,0 +1,146 @@
+"""Geometric contact: real bodies in the robot's world and a tool shape (``environment: scene``).
+
+A :class:`Scene` is an environment whose contact is not a force law of rtdic but the contact
+of a physics engine between a tool shape at the end-effector frame and rigid bodies (a box, a
+table top, a plane) placed in the world. Only an engine with geometric contact simulates it
+(``plant.engine: mujoco``, :mod:`rtdic.sim.mujoco_engine`); the closed loop reads the contact
+wrench on the tool from the engine (:func:`rtdic.sim.engine.contact_wrench`) as the true and
+the measured ``F_e``.
+
+Contact parameters are MuJoCo's: ``solref = (timeconst, dampratio)`` [s, -] and ``solimp``
+(the constraint's impedance), the friction coefficient ``μ`` (``0``: frictionless, MuJoCo's
+``condim 1``; else ``condim 3``, an elliptic cone). The surface's stiffness in N/m is not a
+parameter of MuJoCo's soft contact (it scales with the effective mass at the contact): runs
+report the one they measured (force over penetration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from rtdic.errors import ParameterError
+from rtdic.sim.contact import SCENE, ContactParams
+from rtdic.validation import as_vector
+
+SHAPES = ("box", "plane")
+"""Body shapes of a scene: ``box`` (half extents ``size``) and ``plane`` (infinite, normal +z of
+its pose; ``size`` only draws it)."""
+
+TOOL_SHAPES = ("sphere", "capsule")
+"""Tool shapes at the end-effector frame: ``sphere`` (``radius``) and ``capsule`` (``radius``,
+``length`` along the frame's z axis, centred on the frame)."""
+
+
+@dataclass(frozen=True)
+class SceneBody:
+    """One fixed body of a scene.
+
+    Attributes:
+        name: the body's name (unique in the scene).
+        shape: ``"box"`` or ``"plane"`` (:data:`SHAPES`).
+        size: half extents ``(3,)`` [m] (a plane: its drawn half extents, z ignored).
+        position: the body's centre in the world [m] ``(3,)``.
+        rotation: its orientation in the world ``(3, 3)``.
+    """
+
+    name: str
+    shape: str
+    size: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.shape not in SHAPES:
+            raise ParameterError(f"scene body {self.name!r}: unknown shape {self.shape!r}; use "
+                                 f"{SHAPES}")
+        size = as_vector(self.size, 3, f"scene body {self.name!r} size")
+        if np.any(size[:2] <= 0) or (self.shape == "box" and size[2] <= 0):
+            raise ParameterError(f"scene body {self.name!r}: size must be > 0 m, got {size}")
+        R = np.asarray(self.rotation, float)
+        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
+            raise ParameterError(f"scene body {self.name!r}: rotation must be a 3x3 rotation")
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "position", as_vector(self.position, 3, "position"))
+        object.__setattr__(self, "rotation", R.copy())
+
+
+@dataclass(frozen=True)
+class Tool:
+    """The tool's collision shape, centred on the end-effector frame.
+
+    Attributes:
+        shape: ``"sphere"`` or ``"capsule"`` (:data:`TOOL_SHAPES`).
+        radius: [m].
+        length: capsule: the length of its axis (the frame's z) [m].
+    """
+
+    shape: str = "sphere"
+    radius: float = 0.01
+    length: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.shape not in TOOL_SHAPES:
+            raise ParameterError(f"unknown tool shape {self.shape!r}; use {TOOL_SHAPES}")
+        if not self.radius > 0 or self.length < 0 or (self.shape == "capsule" and
+                                                      not self.length > 0):
+            raise ParameterError(f"tool radius must be > 0 m (capsule: length > 0 m), got "
+                                 f"radius {self.radius}, length {self.length}")
+
+
+@dataclass
+class Scene:
+    """An environment of rigid bodies, simulated by an engine's geometric contact.
+
+    Attributes:
+        dim: number of task position axes.
+        bodies: the fixed bodies.
+        tool: the tool's collision shape.
+        friction: Coulomb friction coefficient ``μ`` (≥ 0; 0: frictionless).
+        solref: MuJoCo's ``(timeconst [s], dampratio)`` of the contact.
+        solimp: MuJoCo's ``(d0, dwidth, width [m], midpoint, power)``.
+    """
+
+    dim: int
+    bodies: tuple[SceneBody, ...]
+    tool: Tool = field(default_factory=Tool)
+    friction: float = 0.0
+    solref: np.ndarray = field(default_factory=lambda: np.array([0.02, 1.0]))
+    solimp: np.ndarray = field(default_factory=lambda: np.array([0.9, 0.95, 0.001, 0.5, 2.0]))
+    #: A scene has no wall path (the loop's ``x_e`` log stays zero).
+    location: ClassVar[None] = None
+
+    def __post_init__(self) -> None:
+        if not self.bodies:
+            raise ParameterError("a scene needs at least one body")
+        names = [b.name for b in self.bodies]
+        if len(set(names)) != len(names):
+            raise ParameterError(f"scene body names must be unique, got {names}")
+        if not (np.isfinite(self.friction) and self.friction >= 0):
+            raise ParameterError(f"scene friction must be >= 0, got {self.friction}")
+        self.solref = as_vector(self.solref, 2, "solref")
+        self.solimp = as_vector(self.solimp, 5, "solimp")
+        if not (self.solref[0] > 0 and self.solref[1] > 0):
+            raise ParameterError(f"solref (timeconst, dampratio) must be > 0, got {self.solref}")
+        d0, d1, width = self.solimp[:3]
+        if not (0 < d0 < 1 and 0 < d1 < 1 and width > 0):
+            raise ParameterError(f"solimp needs 0 < d0, dwidth < 1 and width > 0, got "
+                                 f"{self.solimp}")
+        z = np.zeros(self.dim)
+        self.params = ContactParams(SCENE, np.arange(self.dim), False, z, z, z, False, True,
+                                    np.zeros(3), 0.0, 0.0)
+
+    def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """No force law here: the engine computes the contact (zeros)."""
+        return np.zeros(self.dim)
+
+    def force_from(self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray | None,
+                   xe_dot: np.ndarray | None) -> np.ndarray:
+        """No force law here: the engine computes the contact (zeros)."""
+        return np.zeros(self.dim)
+
+    def location_at(self, t: float) -> None:
+        """No wall path."""
+        return None
