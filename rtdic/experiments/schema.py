@@ -31,6 +31,8 @@ from rtdic.sim.plant import (
     JOINT_FRICTION,
     MAX_SEED,
 )
+from rtdic.sim.scene import SHAPES as SCENE_SHAPES
+from rtdic.sim.scene import TOOL_SHAPES
 
 __all__ = ["KIND_TEXT", "REQUIRED", "SECTIONS", "Computed", "Key", "Required", "SectionSpec",
            "spec"]
@@ -126,8 +128,9 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
     SectionSpec("environment", "Contact, computed from the tool point. `spring_wall`: a "
                 "spring per task position axis, `F = K_e (x_e − x)` beyond the wall; "
                 "`plane_wall`: a plane of any normal (tasks with x, y and z).", (
-        Key("type", ("string",), "the contact model", "none",
-            choices=("none", "spring_wall", "plane_wall")),
+        Key("type", ("string",), "the contact model (`scene`: real bodies and a tool shape, "
+            "MuJoCo's geometric contact; needs `plant.engine: mujoco`)", "none",
+            choices=("none", "spring_wall", "plane_wall", "scene")),
         Key("stiffness", ("vector", "number"), "wall stiffness `K_e` (per axis for "
             "`spring_wall`, one number for `plane_wall`)", REQUIRED, "N/m", nonneg=True,
             shape="task position axis"),
@@ -140,6 +143,33 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "`environment.location`)", REQUIRED, section="environment.location"),
         Key("normal", ("vector",), "`plane_wall`: the plane's normal, pointing out of the "
             "wall", REQUIRED, shape="3"),
+        Key("bodies", ("raw",), "`scene`: the fixed bodies, a list of mappings (see "
+            "`environment.bodies[]`)", REQUIRED, type_text="list of mappings",
+            section="environment.bodies[]"),
+        Key("tool", ("section",), "`scene`: the tool's collision shape at the end-effector "
+            "frame (see `environment.tool`)", {}, section="environment.tool"),
+        Key("friction", ("number",), "`scene`: Coulomb friction coefficient `μ` of the "
+            "contact (0: frictionless)", 0.0, nonneg=True),
+        Key("solref", ("vector",), "`scene`: MuJoCo's contact `solref` (time constant [s], "
+            "damping ratio)", [0.02, 1.0], positive=True, shape="2"),
+        Key("solimp", ("vector",), "`scene`: MuJoCo's contact `solimp` (d0, dwidth, width "
+            "[m], midpoint, power)", [0.9, 0.95, 0.001, 0.5, 2.0], positive=True, shape="5"),
+    )),
+    SectionSpec("environment.bodies[]", "One fixed body of a `scene`.", (
+        Key("name", ("string",), "the body's name", Computed("`body<i>`")),
+        Key("shape", ("string",), "`box` (half extents `size`) or `plane` (infinite, normal "
+            "+z of its pose; `size` only draws it)", "box", choices=SCENE_SHAPES),
+        Key("size", ("vector",), "half extents", REQUIRED, "m", nonneg=True, shape="3"),
+        Key("position", ("vector",), "the body's centre", REQUIRED, "m", shape="3"),
+        Key("rpy", ("vector",), "its orientation: roll, pitch, yaw", 0.0, "rad", shape="3"),
+        Key("relative", ("boolean",), "`position` is relative to the initial tool point", True),
+    )),
+    SectionSpec("environment.tool", "The tool's collision shape, centred on the end-effector "
+                "frame (`scene`).", (
+        Key("shape", ("string",), "`sphere` or `capsule` (axis along the frame's z)", "sphere",
+            choices=TOOL_SHAPES),
+        Key("radius", ("number",), "its radius", 0.01, "m", positive=True),
+        Key("length", ("number",), "`capsule`: the length of its axis", 0.0, "m", nonneg=True),
     )),
     SectionSpec("environment.location", "The wall's point `x_e(t)`: the same form as the "
                 "trajectory's path (3 axes for `plane_wall`).",

@@ -36,6 +36,7 @@ from rtdic.model.robot import Robot
 from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
 from rtdic.sim.plant import Plant, PlantSettings
+from rtdic.sim.scene import Scene, SceneBody, Tool
 from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
 from rtdic.validation import as_spd_matrix
 
@@ -129,6 +130,8 @@ def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
             raise ConfigError(f"{sec.path}.{extra[0]}",
                               "is not used by environment type 'none'; remove it")
         return NoContact(npos)
+    if kind == "scene":
+        return _scene(sec, npos, origin)
     unilateral = sec.boolean("unilateral")
     if kind == "spring_wall":
         loc = _path(sec.section("location"), npos, origin.translation[list(task.axes)])
@@ -154,6 +157,36 @@ def _environment(sec: Section, task: Any, origin: pin.SE3) -> Environment:
             stiffness=sec.number("stiffness"),
             damping=sec.number("damping"), unilateral=unilateral,
         )
+    except RtdicError as e:
+        raise ConfigError(sec.path, str(e)) from e
+
+
+def _scene(sec: Section, npos: int, origin: pin.SE3) -> Scene:
+    """``environment: scene``: bodies placed relative to the initial tool point, a tool."""
+    raw = sec.raw("bodies")
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(f"{sec.path}.bodies", "must be a non-empty list of mappings")
+    bodies = []
+    for i, item in enumerate(raw):
+        where = f"{sec.path}.bodies[{i}]"
+        if not isinstance(item, dict):
+            raise ConfigError(where, "must be a mapping (shape, size, position, rpy)")
+        b = Section(item, where, "environment.bodies[]")
+        position = np.asarray(b.vector("position", 3)) + (
+            origin.translation if b.boolean("relative") else 0.0)
+        try:
+            bodies.append(SceneBody(
+                b.string("name", f"body{i}"), b.string("shape"),
+                np.asarray(b.vector("size", 3)), position,
+                pin.rpy.rpyToMatrix(np.asarray(b.vector("rpy", 3), float))))
+        except RtdicError as e:
+            raise ConfigError(where, str(e)) from e
+    t = sec.section("tool")
+    try:
+        tool = Tool(t.string("shape"), t.number("radius"), t.number("length"))
+        return Scene(npos, tuple(bodies), tool, sec.number("friction"),
+                     np.asarray(sec.vector("solref", 2)),
+                     np.asarray(sec.vector("solimp", 5)))
     except RtdicError as e:
         raise ConfigError(sec.path, str(e)) from e
 
@@ -202,6 +235,10 @@ def _plant(
         cond_limit=robot.cond_limit,
     )
     sec.resolved["mass_scale"] = mass_scale
+    if isinstance(environment, Scene) and settings.engine != "mujoco":
+        raise ConfigError("environment.type", "a scene (geometric contact) needs "
+                          "plant.engine: mujoco; the pinocchio engine simulates force-law "
+                          "environments only (spring_wall, plane_wall)")
     try:
         return Plant(plant_robot, settings, environment, disturbance)
     except ParameterError as e:  # the joint friction's stiffness: in the YAML's words

@@ -147,6 +147,20 @@ def _walls(
         sizes[name] = np.array([size_m, size_m, th])
         # the material is behind the outward normal
         poses[name] = np.stack([_box_pose(p - 0.5 * th * n, rotation) for p in x_e])
+    elif kind == "scene":  # fixed bodies, placed relative to the initial tool point
+        for i, body in enumerate(env.get("bodies") or []):
+            name = f"{ROOT}/environment/{body.get('name', f'body{i}')}"
+            half = np.broadcast_to(np.asarray(body.get("size", 0.1), float), (3,))
+            pos = np.broadcast_to(np.asarray(body.get("position", 0.0), float), (3,))
+            pos = pos + (ee_path[0] if body.get("relative", True) else 0.0)
+            rotation = pin.rpy.rpyToMatrix(
+                np.broadcast_to(np.asarray(body.get("rpy", 0.0), float), (3,)).copy())
+            if body.get("shape", "box") == "plane":  # a thin slab below the plane's +z face
+                sizes[name] = np.array([2 * half[0], 2 * half[1], th])
+                pos = pos - 0.5 * th * rotation[:, 2]
+            else:
+                sizes[name] = 2.0 * half
+            poses[name] = np.tile(_box_pose(pos, rotation), (len(x_e), 1, 1))
     return sizes, poses
 
 
