@@ -25,6 +25,10 @@ VARIANTS = [
                          "impedance={M_m: 1, bandwidth_hz: 2, damping_ratio: 0.9}"]),
     ("panda_wall.yaml", ["trajectory.orientation={rpy: [3.141592653589793, 0.0, 0.0]}"]),
     ("paper_contact.yaml", ["plant.engine=mujoco"]),
+    ("panda_table.yaml", ["environment.tool={shape: capsule, radius: 0.01, length: 0.02}",
+                          "environment.bodies=[{name: floor, shape: plane, size: [0.5, 0.5, 0], "
+                          "position: [0, 0, -0.02], rpy: [0, 0, 0], relative: true}]",
+                          "environment.solimp=[0.9, 0.95, 0.001, 0.5, 2]"]),
     ("paper_contact.yaml", ["uncertainty={delay_periods: {dist: normal, mean: 2, std: 0.5}, "
                             "mass_scale: {low: 0.9, high: 1.1}, wall_offset: {dist: normal, "
                             "mean: 0, std: 0.01, low: -0.02, high: 0.02}}"]),
