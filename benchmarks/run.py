@@ -443,6 +443,37 @@ def closed_loop(config: Path, overrides: list[str], repeats: int,
     return out
 
 
+def engine_loops(repeats: int, duration: float) -> dict:
+    """The closed loop on the plant's python loop: Pinocchio's engine beside MuJoCo's (issue 15).
+
+    Both run the same interval source in plain Python (the MuJoCo engine cannot run in the
+    compiled loop); the controllers stay compiled. The table study has MuJoCo's geometric
+    contact (friction 0.5), which the Pinocchio engine cannot simulate.
+    """
+    short = [f"duration={duration}", f"metrics.steady_from={duration / 2}"]
+    out = {}
+    for key, config, extra in (("paper_1khz", "paper_contact.yaml", AT_1KHZ),
+                               ("panda_wall", "panda_wall.yaml", [])):
+        out[key] = {engine: closed_loop(CONFIGS / config, [*extra, *short, "plant.backend=python",
+                                                           f"plant.engine={engine}"], repeats)
+                    for engine in ("pinocchio", "mujoco")}
+    out["panda_table"] = {"mujoco": closed_loop(CONFIGS / "panda_table.yaml", short, repeats)}
+    return out
+
+
+def print_engine_loops(loops: dict) -> None:
+    """The table of :func:`engine_loops`."""
+    print("\n| closed loop, python plant loop | engine | proposed | tdic | impedance | whole "
+          "study |")
+    print("|---|---|---|---|---|---|")
+    for key, engines in loops.items():
+        for engine, loop in engines.items():
+            c = loop["controllers"]
+            print(f"| {key} ({loop['duration_s']:g} s) | {engine} | "
+                  + " | ".join(f"{c[n]['rtf']:.1f}×" for n in ("proposed", "tdic", "impedance"))
+                  + f" | **{loop['study_rtf']:.1f}×** |")
+
+
 def reference_path(config: Path, overrides: list[str], duration: float) -> dict:
     """The python backend (NumPy steps, Python plant on Pinocchio), a short run, for context."""
     exp = load_experiment(config, [*overrides, "plant.backend=python",
@@ -608,6 +639,8 @@ def print_tables(res: dict) -> None:
           f"{growth['log_bytes_per_sample']:.0f} bytes per sample); controller memory growth "
           f"from step {growth['controller_steps'][0]} to {growth['controller_steps'][1]}: "
           f"{growth['controller_bytes_growth']} bytes")
+    if res.get("engine_loops"):
+        print_engine_loops(res["engine_loops"])
     if res.get("study_throughput"):
         print_throughput(res["study_throughput"])
     print("\n| target | measured | limit | met |")
@@ -642,6 +675,8 @@ def main(argv: list[str] | None = None) -> int:
         "paper_1khz": closed_loop(CONFIGS / "paper_contact.yaml", AT_1KHZ, repeats),
         "panda": closed_loop(CONFIGS / "panda_wall.yaml", [], repeats),
     }
+    print("closed loop on the MuJoCo engine ...", flush=True)
+    res["engine_loops"] = engine_loops(1 if quick else 3, 1.0 if quick else 2.0)
     ref_T = 0.5 if quick else 1.0
     res["reference_path"] = {"duration_s": ref_T, "controllers": reference_path(
         CONFIGS / "paper_contact.yaml", AT_1KHZ, ref_T)}
