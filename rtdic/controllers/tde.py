@@ -26,7 +26,8 @@ from rtdic.model.cartesian import jacobian6
 from rtdic.model.robot import Robot
 from rtdic.validation import as_spd_matrix
 
-_TDE_STEP = kernel(law.tde_step)
+#: The law's kernel (public: :mod:`rtdic.experiments.warmup` compiles it in the background).
+TDE_STEP = kernel(law.tde_step)
 
 
 class TdeImpedanceController(Controller):
@@ -135,12 +136,12 @@ class TdeImpedanceController(Controller):
         )
         self._view_data, self._p_view, self._R_view = _frame_views(robot)
         self._law_checks_shapes = self._backend.used == "compiled"
-        self._step_fn = (_TDE_STEP.python if self._backend.used == "python"
+        self._step_fn = (TDE_STEP.python if self._backend.used == "python"
                          else self._first_compiled_step)
 
     def _first_compiled_step(self, *args: object) -> int:
         """Swap in the compiled kernel (compiled or loaded now, not at construction)."""
-        self._step_fn = _TDE_STEP.dispatcher
+        self._step_fn = TDE_STEP.dispatcher
         return self._step_fn(*args)
 
     @property

@@ -1,4 +1,4 @@
-"""Compiling the controllers' and the ideal response's kernels in a second process.
+"""Compiling the controllers' (and the fused loop's) kernels in a second process.
 
 The first run of an experiment after an install or an edit compiles the closed-loop kernel
 (the biggest) and each controller type's step. Compiled one after the other that takes longer
@@ -17,10 +17,11 @@ from multiprocessing.process import BaseProcess
 
 import numpy as np
 
+from rtdic.controllers.tde import TDE_STEP, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
 from rtdic.jit.compile import QUIET_ENV, is_warm
 from rtdic.model.task_space import Reference
-from rtdic.sim.loop import IDEAL_CHUNK
+from rtdic.sim.loop import IDEAL_CHUNK, fusable
 
 
 def start(config: str | os.PathLike[str], overrides: Sequence[str],
@@ -47,10 +48,26 @@ def _compile_steps(config: str, overrides: list[str], names: list[str]) -> None:
     r = exp.trajectory.sample(0.0)
     ref = Reference(np.array(r.x, dtype=float), np.array(r.xdot, dtype=float),
                     np.array(r.xddot, dtype=float), exp.trajectory.rotation)
+    # the ideal response's kernel first (the foreground needs it at its first run's first
+    # chunk): its arguments' types do not depend on the robot
+    IDEAL_CHUNK.precompile(0, 1, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(1),
+                           np.zeros((1, 1, 1, 1)))
+    # rtdic's TDE controllers run fused (rtdic.sim.fused): the foreground compiles that
+    # kernel with the interval it calls; its law, tde_step, with the fused loop's argument
+    # types (all C-contiguous writable arrays) is compiled here, and found in the cache there
+    fused = [n for n in names if fusable(exp.plant, exp.controllers[n])]
+    tde = exp.controllers[fused[0]] if fused else None
+    if isinstance(tde, TdeImpedanceController):
+        buf = tde.law_buffers()
+        nv = exp.robot.nv
+        TDE_STEP.precompile(np.zeros((6, nv)), np.zeros(3), np.eye(3), np.zeros(exp.robot.nq),
+                            np.zeros(nv), np.zeros(nv), np.zeros(m), np.zeros(m), np.zeros(m),
+                            np.zeros(m), np.eye(3), buf.W.copy(), buf.iw.copy(),
+                            buf.meta.copy(), np.zeros(nv))
+    # then the steps of the controllers that run per sample
     for name in names:
+        if name in fused:
+            continue
         ctrl = exp.controllers[name]
         ctrl.reset(exp.q0.copy(), exp.v0.copy())
         ctrl.step(0.0, exp.q0.copy(), exp.v0.copy(), np.zeros(m), ref)
-    # the ideal response's kernel: its arguments' types do not depend on the robot
-    IDEAL_CHUNK.precompile(0, 1, np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(1),
-                           np.zeros((1, 1, 1, 1)))

@@ -119,6 +119,18 @@ def _register_sources() -> None:
                     )
                 else:
                     namespace[key] = _DISPATCHERS[(value.__module__, value.__name__)]
+    # every function compiled on its own is cached: a kernel compiled in one process finds
+    # the callees another process compiled (the background warm-up) instead of redoing them
+    from numba.core import config
+
+    previous = config.CACHE_DIR
+    config.CACHE_DIR = str(cache_dir(SOURCE_MODULES))
+    try:
+        for (name, fname), disp in _DISPATCHERS.items():
+            if fname not in getattr(modules[name], "INLINE", ()):
+                disp.enable_caching()
+    finally:
+        config.CACHE_DIR = previous
     _install_announcer()
     _registered = True
 
@@ -188,13 +200,11 @@ def _make_dispatcher(fn: Callable[..., Any]) -> Any:
     config.CACHE_DIR = str(folder)  # read once, when the dispatcher's cache is created
     namespace = _NAMESPACES.get(fn.__module__)
     try:
-        # a kernel is its function's callee dispatcher with caching on: a kernel that calls
-        # another (the fused loop calls the interval and the law) compiles it once per
-        # process, and a kernel's callees are cached with it
+        # a kernel is its function's callee dispatcher: a kernel that calls another (the
+        # fused loop calls the interval and the law) compiles it once per process
         shared = _DISPATCHERS.get((fn.__module__, fn.__name__))
         if shared is not None and shared.py_func.__code__ is fn.__code__:
-            shared.enable_caching()
-            return shared
+            return shared  # caching enabled by _register_sources
         return numba.njit(cache=True, **JIT_OPTIONS)(
             fn if namespace is None else _clone(fn, namespace)
         )

@@ -337,25 +337,36 @@ def _run(
     return arrays, diverged, reason, interrupted, kind
 
 
-def _fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
-            iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
-            ) -> Callable[..., tuple[int, int, int, np.ndarray]] | None:
-    """The runner of :func:`rtdic.sim.fused.tde_chunk` for this loop, or ``None``.
+def fusable(plant: Plant, controller: Controller) -> bool:
+    """Whether :func:`simulate` runs ``controller`` fused (:mod:`rtdic.sim.fused`).
 
-    Only for rtdic's own :class:`TdeImpedanceController` (not a subclass that overrides how
-    a step runs) with a compiled law, on a compiled plant, for a robot of 1-DoF joints.
+    True for rtdic's own compiled :class:`TdeImpedanceController` on a compiled plant.
     """
+    return _fusable_chain(plant, controller) is not None
+
+
+def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
+    """The controller's nominal chain when the run can be fused, else ``None``."""
     cls = type(controller)
     if (plant.backend.used != "compiled" or not isinstance(controller, TdeImpedanceController)
             or controller.backend.used != "compiled" or cls.step is not Controller.step
             or cls._advance is not Controller._advance
             or cls._compute is not TdeImpedanceController._compute):
         return None
-    robot = controller.robot
     try:
-        chain = ChainModel.from_robot(robot)
+        return ChainModel.from_robot(controller.robot)
     except RtdicError:
         return None
+
+
+def _fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
+            iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
+            ) -> Callable[..., tuple[int, int, int, np.ndarray]] | None:
+    """The runner of :func:`rtdic.sim.fused.tde_chunk` for this loop, or ``None``."""
+    chain = _fusable_chain(plant, controller)
+    if chain is None or not isinstance(controller, TdeImpedanceController):
+        return None
+    robot = controller.robot
     buf = controller.law_buffers()
     R_d = buf.R_d_fixed if buf.R_d_fixed is not None else trajectory.rotation
     if R_d is None:
