@@ -40,7 +40,6 @@ import sys
 import tempfile
 import time
 import tracemalloc
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +62,7 @@ from rtdic.experiments.experiment import load_experiment  # noqa: E402
 from rtdic.model.cartesian import cartesian_model  # noqa: E402
 from rtdic.sim.environment import Disturbance, NoContact  # noqa: E402
 from rtdic.sim.loop import advance, simulate  # noqa: E402
+from rtdic.sim.mujoco_engine import mujoco_urdf  # noqa: E402 - the plant engine's own URDF
 from rtdic.sim.plant import Plant, PlantSettings  # noqa: E402
 
 CONFIGS = ROOT / "configs"
@@ -256,52 +256,6 @@ def chain_urdf(n: int) -> str:
               '<child link="tip"/><origin xyz="0.1 0 0" rpy="0 0 0"/></joint>',
               '<link name="tip"/>', "</robot>"]
     return "\n".join(parts)
-
-
-def mujoco_urdf(robot: rtdic.Robot) -> tuple[str, list[str]]:
-    """The robot's URDF for MuJoCo: meshes (visual, collision) stripped, locked joints fixed.
-
-    Returns the text and the notes of what was changed.
-    """
-    src = robot.source
-    root = ET.fromstring(src.urdf_xml)
-    notes = []
-    stripped = 0
-    for link in root.iter("link"):
-        for tag in ("visual", "collision"):
-            for el in link.findall(tag):
-                link.remove(el)
-                stripped += 1
-    if stripped:
-        notes.append(f"{stripped} visual/collision elements stripped")
-    zero = 0
-    for inertia in root.iter("inertia"):
-        vals = [float(inertia.get(k, "0")) for k in ("ixx", "iyy", "izz")]
-        if min(vals) <= 0.0:
-            for k in ("ixx", "iyy", "izz"):
-                inertia.set(k, str(max(float(inertia.get(k, "0")), 1e-9)))
-            zero += 1
-    if zero:
-        notes.append(f"{zero} zero inertia tensors (point masses) given 1e-9 kg·m² diagonals")
-    if src.locked_joints:
-        full = pin.buildModelFromXML(src.urdf_xml)
-        q_ref = src.q_reference if src.q_reference is not None else pin.neutral(full)
-        for joint in root.iter("joint"):
-            name = joint.get("name")
-            if name not in src.locked_joints:
-                continue
-            value = float(q_ref[full.idx_qs[full.getJointId(name)]])
-            origin = joint.find("origin")
-            xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
-            rpy = [float(s) for s in origin.get("rpy", "0 0 0").split()]
-            axis = np.array([float(s) for s in joint.find("axis").get("xyz").split()])
-            if joint.get("type") != "prismatic" and value != 0.0:
-                raise NotImplementedError(f"locked revolute joint {name} at {value}")
-            xyz = xyz + pin.rpy.rpyToMatrix(*rpy) @ (axis * value)
-            origin.set("xyz", " ".join(f"{c:.12g}" for c in xyz))
-            joint.set("type", "fixed")
-        notes.append(f"locked joints {list(src.locked_joints)} made fixed at their posture")
-    return ET.tostring(root, encoding="unicode"), notes
 
 
 def load_mujoco(robot: rtdic.Robot):

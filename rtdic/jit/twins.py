@@ -49,6 +49,12 @@ TWINS: tuple[Twin, ...] = (
          "rtdic.sim.dynamics.chain_frame_jacobian", _PLANT),
     Twin("engine contact wrench", "rtdic.sim.engine.PinocchioEngine.contact_wrench",
          "rtdic.sim.dynamics.chain_contact_wrench", _PLANT),
+    Twin("the plant engine on MuJoCo (kinematics, Jacobian, q̈ under a wrench, frame "
+         "acceleration)", "rtdic.sim.engine.PinocchioEngine",
+         "rtdic.sim.mujoco_engine.MujocoEngine",
+         "plant.engine: mujoco evaluates the same rigid-body model with MuJoCo, for geometric "
+         "contact; compared with Pinocchio on random states in "
+         "tests/sim/test_mujoco_engine.py"),
     Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
          "rtdic.sim.dynamics.chain_integrate", _PLANT),
     Twin("a held argument", "rtdic.law.proposed.held", "rtdic.jit.borrow.borrowed",

@@ -131,6 +131,11 @@ def test_every_twin_resolves_and_is_tested():
     """Every registry entry names two importable objects and has a test above."""
     tested = set(CASES) | {"configuration integration", "log3", "a held argument",
                            "engine contact wrench"}
+    from tests.sim import test_mujoco_engine  # its random-state comparison with Pinocchio
+
+    assert callable(test_mujoco_engine.test_engine_matches_pinocchio_on_random_states)
+    tested.add("the plant engine on MuJoCo (kinematics, Jacobian, q̈ under a wrench, frame "
+               "acceleration)")
     for twin in TWINS:
         _resolve(twin.reference), _resolve(twin.implementation)
         assert twin.name in tested, f"twin {twin.name!r} has no equality test"
