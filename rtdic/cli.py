@@ -31,6 +31,10 @@ class _Progress:
         self._tty = bool(getattr(stream, "isatty", lambda: False)())
 
     def __call__(self, name: str, fraction: float) -> None:
+        if 0.0 < fraction < 1.0:
+            from rtdic.experiments import phase  # loaded by then: run imported experiments
+
+            phase.enter("simulating")
         pct = int(100 * fraction)
         if fraction < 1.0 and (pct // 4 == self._last // 4 or not self._tty):
             return
@@ -113,7 +117,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rtdic.experiments import warmup
+    from rtdic.experiments import phase, warmup
     from rtdic.experiments.experiment import load_experiment
     from rtdic.experiments.runfolder import prepare_output
     from rtdic.jit.compile import mark_warm
@@ -143,6 +147,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"run folder (incomplete run): {out}; samples kept per controller: {done}; "
               f"not run: {partial.not_run or 'none'}", file=sys.stderr)
         raise
+    phase.enter("simulated")
     if warming is not None:
         warming.join(timeout=60)
     mark_warm()

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from rtdic.errors import ConfigError, RtdicError, shown
+from rtdic.experiments import phase
 
 #: What a name that becomes a path may be: one segment, not ``.`` or ``..``.
 SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
@@ -69,6 +70,7 @@ def write_atomically(out: Path, write: Callable[[Path], None]) -> Path:
     out = prepare_output(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name[:40]}.new-", dir=out.parent))
     try:
+        phase.enter("saving")
         write(tmp)
         old = None
         if out.exists():

@@ -39,8 +39,26 @@ def _command(out: Path, overrides: list[str], *extra: str) -> list[str]:
             *extra]
 
 
-def _env() -> dict[str, str]:
-    return {**os.environ, "PYTHONUNBUFFERED": "1"}
+def _env(hold: str | None = None) -> dict[str, str]:
+    """The environment of a run; ``hold`` holds it in that phase (:mod:`rtdic.experiments.phase`)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RTDIC_HOLD")}
+    env["PYTHONUNBUFFERED"] = "1"
+    if hold is not None:
+        env["RTDIC_HOLD"], env["RTDIC_HOLD_TIMEOUT"] = hold, "240"
+    return env
+
+
+def _held(proc: subprocess.Popen, phase: str, timeout: float = 240) -> list[str]:
+    """Read the run's stderr until it says it holds in ``phase``; the lines read."""
+    seen: list[str] = []
+
+    def holding() -> bool:
+        line = proc.stderr.readline()  # type: ignore[union-attr]
+        seen.append(line)
+        return f"rtdic: holding in phase {phase}" in line
+
+    _wait_for(holding, proc, timeout)
+    return seen
 
 
 @pytest.fixture(scope="module")
@@ -73,18 +91,10 @@ def _wait_for(predicate, proc, timeout: float) -> None:
 
 
 def _signal_while_simulating(out: Path, sig: signal.Signals) -> subprocess.CompletedProcess:
-    proc = subprocess.Popen(_command(out, SLOW, "--no-plots"), env=_env(),
+    proc = subprocess.Popen(_command(out, SLOW, "--no-plots"), env=_env("simulating"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # the progress bar writes "proposed" to stderr once the first controller is simulating
-    seen = []
-
-    def simulating() -> bool:
-        line = proc.stderr.readline()  # type: ignore[union-attr]
-        seen.append(line)
-        return "%" in line or "proposed" in line
-
-    _wait_for(simulating, proc, timeout=240)
-    time.sleep(0.5)
+    # held inside the first controller's loop, after its first progress step
+    seen = _held(proc, "simulating")
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=120)
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, "".join(seen) + stderr)
@@ -127,17 +137,12 @@ def test_sigkill_while_simulating_leaves_the_previous_run(previous, tmp_path):
 def test_signal_while_saving_leaves_the_previous_run(previous, tmp_path, sig):
     """A signal while the new folder is being written: the previous run folder is intact."""
     out = _fresh_copy(previous, tmp_path)
-    proc = subprocess.Popen(_command(out, SHORT, "--quiet"), env=_env(),
+    proc = subprocess.Popen(_command(out, SHORT, "--quiet"), env=_env("saving"),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-
-    def saving() -> bool:
-        return any(p.name.startswith(".run.new-") for p in tmp_path.iterdir())
-
-    _wait_for(saving, proc, timeout=240)
+    _held(proc, "saving")  # the hidden .run.new-* folder exists, nothing written into it yet
+    assert any(p.name.startswith(".run.new-") for p in tmp_path.iterdir())
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=120)
-    if proc.returncode == 0:
-        pytest.skip("the save finished before the signal arrived")  # a race lost, not a defect
     assert proc.returncode == EXIT[sig], stderr
     assert (out / "summary.json").read_text() == previous[1]
     assert json.loads(previous[1])["controllers"].keys() == load_run(out).logs.keys()

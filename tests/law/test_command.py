@@ -86,5 +86,10 @@ def test_dynamically_consistent_projection(task):
         add_nullspace_dynamically_consistent(J, J_bar, tau0, tau)
         scale = np.linalg.norm(J) * np.linalg.norm(J_bar) * np.linalg.norm(tau0)  # rounding
         np.testing.assert_allclose(tau, tau0 - J.T @ J_bar.T @ tau0, rtol=0, atol=1e-14 * scale)
-        np.testing.assert_allclose(J_bar.T @ tau, 0.0, atol=1e-14 * scale)
+        # J̄ᵀτ = (I − J̄ᵀJᵀ) J̄ᵀτ0: J̄ᵀJᵀ = M_x (J M⁻¹ Jᵀ) is I only to m·eps·cond(J M⁻¹ Jᵀ)
+        # (the inversion in task_inertia), and forming τ and J̄ᵀτ rounds n·eps·‖J̄‖·scale
+        # (measured on the worst draw, cond 6.6e3: 1.5 % of this bound)
+        eps, m = np.finfo(float).eps, J.shape[0]
+        bound = eps * np.linalg.norm(J_bar) * (m * condition * np.linalg.norm(tau0) + 7 * scale)
+        np.testing.assert_allclose(J_bar.T @ tau, 0.0, atol=bound)
         np.testing.assert_allclose(J @ np.linalg.solve(M, tau), 0.0, atol=1e-14 * scale)
