@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rtdic.errors import RtdicError, RunInterrupted
+from rtdic.robot_cli import add_parsers as add_robot_parsers
 
 if TYPE_CHECKING:
     from rtdic.experiments.results import Results
@@ -360,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     keys.add_argument("section", nargs="?",
                       help="one section, e.g. plant or controllers[].sta (default: all)")
     keys.set_defaults(func=_cmd_keys)
+    add_robot_parsers(sub)
     return p
 
 
@@ -372,7 +374,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     words = list(sys.argv[1:] if argv is None else argv)
-    commands = ("run", "check", "view", "sweep", "montecarlo", "report", "keys")
+    commands = ("run", "check", "view", "sweep", "montecarlo", "report", "keys", "robot", "drive")
     if words and not words[0].startswith("-") and words[0] not in commands:
         near = difflib.get_close_matches(words[0], commands, n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else ""

@@ -117,6 +117,24 @@ class RunInterrupted(KeyboardInterrupt):
         self.partial = partial
 
 
+class StopRun(RtdicError):
+    """A controller ended its run early on purpose; not a divergence.
+
+    A completed safety stop, or a robot session that ended.
+
+    Attributes:
+        record: what the stop reports (for the summary), e.g. the safety layer's trip.
+    """
+
+    def __init__(self, message: str, record: object = None):
+        super().__init__(message)
+        self.record = record
+
+
+class RobotIOError(RtdicError):
+    """Talking to a robot failed: no answer to the handshake, a closed session, a bad address."""
+
+
 class ParameterError(RtdicError, ValueError):
     """A controller, environment or simulation parameter outside its valid range."""
 

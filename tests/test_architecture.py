@@ -16,9 +16,11 @@ ALLOWED = {
     "model": {"jit", "law"},
     "controllers": {"jit", "law", "model"},
     "sim": {"jit", "law", "model", "controllers"},
-    "experiments": {"jit", "law", "model", "controllers", "sim"},
+    "robot_io": {"jit", "law", "model", "controllers", "sim"},
+    "experiments": {"jit", "law", "model", "controllers", "sim", "robot_io"},
     "viz": {"model", "experiments"},
-    "cli": {"experiments", "viz", "jit"},
+    "cli": {"experiments", "viz", "jit", "robot_cli"},
+    "robot_cli": {"experiments", "robot_io", "controllers"},
 }
 BASE = {"errors", "validation"}
 
@@ -99,7 +101,7 @@ def test_no_import_cycles():
 
 def test_no_late_imports_inside_functions():
     """Imports of rtdic sit at module level: no cycle hides behind a late import (CLI aside)."""
-    lazy_ok = {"rtdic.cli"}
+    lazy_ok = {"rtdic.cli", "rtdic.robot_cli"}  # the CLI imports a command's modules when run
     bad = []
     for path in PACKAGE.rglob("*.py"):
         name = _module_name(path)

@@ -123,6 +123,10 @@ class Controller:
         """Which backend runs :meth:`step`, and why."""
         return self._backend
 
+    def run_info(self) -> dict[str, object]:
+        """What a run log's ``info`` records of this controller beyond its backend (``{}``)."""
+        return {}
+
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Forget all history; the next :meth:`step` is sample 0.
 

@@ -22,6 +22,7 @@ from rtdic.controllers import (
     TdeImpedanceController,
     tde_condition,
 )
+from rtdic.controllers.safety import SafeController, SafetyLimits
 from rtdic.errors import RtdicError, RunInterrupted, shown
 from rtdic.experiments.config import (
     ConfigError,
@@ -30,6 +31,7 @@ from rtdic.experiments.config import (
 )
 from rtdic.experiments.results import Results
 from rtdic.experiments.runfolder import check_name
+from rtdic.experiments.safety_config import read_safety
 from rtdic.experiments.section import Section
 from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
 from rtdic.experiments.uncertainty import Uncertainty, read_uncertainty
@@ -62,6 +64,9 @@ class Experiment:
         controller_info: per controller, its resolved gains and discrete-time choices.
         uncertainty: the distributions of the file's ``uncertainty`` section, which a run
             ignores and ``rtdic montecarlo`` samples.
+        safety: the limits of the file's ``safety`` section; when ``safety.enabled``, every
+            controller of :attr:`controllers` runs behind them (a
+            :class:`~rtdic.controllers.safety.SafeController`).
     """
 
     name: str
@@ -79,6 +84,7 @@ class Experiment:
     notes: list[str] = field(default_factory=list)
     controller_info: dict[str, dict[str, Any]] = field(default_factory=dict)
     uncertainty: Uncertainty = field(default_factory=lambda: Uncertainty({}))
+    safety: SafetyLimits | None = None
 
     def run(
         self,
@@ -268,12 +274,17 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     if uncertainty:
         notes.append(f"uncertainty ({', '.join(uncertainty.distributions)}) is not drawn by a "
                      "single run, which simulates the nominal values; rtdic montecarlo draws it")
+    safety = read_safety(top.section("safety"), robot)
+    if safety.enabled:
+        controllers = {n: SafeController(c, safety) for n, c in controllers.items()}
+        notes.append("safety layer enabled: every controller runs behind its limits, per "
+                     "sample (summary: controllers.NAME.safety)")
     top.resolved["name"] = name
     return Experiment(
         name=name, source=ef.path, resolved=top.resolved, duration=duration, robot=robot,
         plant=plant, trajectory=trajectory, impedance=impedance, controllers=controllers,
         q0=np.asarray(q0, float), v0=np.asarray(v0, float), steady_from=steady_from,
-        notes=notes, controller_info=info, uncertainty=uncertainty,
+        notes=notes, controller_info=info, uncertainty=uncertainty, safety=safety,
     )
 
 

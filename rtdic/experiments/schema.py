@@ -85,6 +85,37 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
         Key("uncertainty", ("section",), "distributions that `rtdic montecarlo` samples (see "
             "`uncertainty`); `rtdic run` ignores them and says so", {},
             section="uncertainty"),
+        Key("safety", ("section",), "the safety layer between the controllers and the robot "
+            "(see `safety`)", {}, section="safety"),
+    )),
+    SectionSpec("safety", "The safety layer (`rtdic.controllers.safety`): limits on what each "
+                "controller commands and on the state it acts on, a watchdog, and the safe "
+                "stop any trip commands. Always on in `rtdic drive`; in `rtdic run` only with "
+                "`enabled: true` (a run then runs per sample, to show what the limits do).", (
+        Key("enabled", ("boolean",), "run the layer in `rtdic run` (`rtdic drive` always "
+            "runs it, whatever this says)", False),
+        Key("effort", ("raw", "vector"), "joint torque saturation: `urdf` (the URDF's "
+            "`<limit effort>`; 0 there means none) or numbers", "urdf", "N·m | N",
+            positive=True, shape="joint", type_text="`urdf` or numbers, one per joint"),
+        Key("torque_rate", ("vector",), "largest `|Δτ|/T` commanded (franka's `kDeltaTauMax` "
+            "is 1 N·m per ms)", 1000.0, "N·m/s | N/s", positive=True, shape="joint"),
+        Key("position_margin", ("vector",), "a joint closer than this to a URDF position "
+            "limit trips", 0.05, "rad | m", nonneg=True, shape="joint"),
+        Key("velocity", ("raw", "vector"), "joint speed limit: `urdf` (`<limit velocity>`; 0 "
+            "there means none) or numbers", "urdf", "rad/s | m/s", positive=True,
+            shape="joint", type_text="`urdf` or numbers, one per joint"),
+        Key("stale_periods", ("integer",), "`rtdic drive`: a state whose sequence number has "
+            "not advanced for this many periods trips the watchdog", 3, minimum=1,
+            maximum=10000),
+        Key("max_misses", ("integer",), "`rtdic drive`: this many consecutive deadline "
+            "misses trip the watchdog", 3, minimum=1, maximum=10000),
+        Key("stop", ("string",), "the safe stop: `hold` (`τ = g(q) − D q̇`, gravity of the "
+            "nominal model) or `zero` (zero torque, for robots whose brakes engage)", "hold",
+            choices=("hold", "zero")),
+        Key("hold_damping", ("vector",), "`D` of the `hold` stop", 5.0, "N·m·s/rad | N·s/m",
+            nonneg=True, shape="joint"),
+        Key("stop_duration", ("number",), "how long the safe stop is commanded before the "
+            "run ends", 0.5, "s", nonneg=True),
     )),
     SectionSpec("robot", "The robot: a URDF file or an example-robot-data model, its "
                 "end-effector frame and task space. The controllers' nominal model.", (

@@ -21,7 +21,8 @@ from rtdic.controllers.tde import TDE_STEP, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
 from rtdic.jit.compile import QUIET_ENV, is_warm
 from rtdic.model.task_space import Reference
-from rtdic.sim.loop import IDEAL_CHUNK, fusable
+from rtdic.sim.fusion import fusable
+from rtdic.sim.loop import IDEAL_CHUNK
 
 
 def start(config: str | os.PathLike[str], overrides: Sequence[str],

@@ -282,6 +282,11 @@ class Robot:
         return int(self.model.nv)
 
     @property
+    def joint_names(self) -> list[str]:
+        """The names of the model's joints, in the order of ``v`` (one per DoF for 1-DoF joints)."""
+        return [self.model.names[j] for j in range(1, self.model.njoints)]
+
+    @property
     def frame_names(self) -> list[str]:
         """Names of all frames of the model."""
         return [f.name for f in self.model.frames]

@@ -64,3 +64,22 @@ class ChunkInputs:
         self.filled = k_end
         self.G, self.RF = G, RF
         return G, RF
+
+
+def reference_rows(trajectory: TaskTrajectory, T: float, n_samples: int,
+                   chunk: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``x_d, ẋ_d, ẍ_d`` ``(n_samples, m)`` at ``k·T``, sampled as :class:`ChunkInputs` does.
+
+    The same ``sample_many`` calls over the same chunks of samples (a chunk's first row is the
+    previous chunk's last), so that a loop outside the simulation (``rtdic drive``) gives its
+    controller the references of ``simulate`` bit for bit.
+    """
+    m = trajectory.task.dim
+    X, XD, XDD = np.empty((n_samples, m)), np.empty((n_samples, m)), np.empty((n_samples, m))
+    for k0 in range(0, n_samples, chunk):
+        k_end = min(k0 + chunk + 1, n_samples)
+        x, xd, xdd = trajectory.sample_many(np.arange(k0, k_end) * T)
+        start = 0 if k0 == 0 else 1
+        X[k0 + start : k_end], XD[k0 + start : k_end] = x[start:], xd[start:]
+        XDD[k0 + start : k_end] = xdd[start:]
+    return X, XD, XDD

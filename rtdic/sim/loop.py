@@ -28,18 +28,17 @@ import numpy as np
 from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
 from rtdic.controllers.signals import SignalRecord
-from rtdic.controllers.tde import TdeImpedanceController
 from rtdic.errors import (
     ParameterError,
-    RtdicError,
     RunInterrupted,
     SingularityError,
+    StopRun,
 )
 from rtdic.jit import kernel
 from rtdic.model.task_space import Reference
-from rtdic.sim.chain import ChainModel, pack_chain
 from rtdic.sim.chunks import ChunkInputs
-from rtdic.sim.fused import DONE, STOPPED, tde_chunk
+from rtdic.sim.fused import DONE, STOPPED
+from rtdic.sim.fusion import fusion
 from rtdic.sim.ideal import ideal_chunk
 from rtdic.sim.interval import (
     BAD_TORQUE,
@@ -60,7 +59,6 @@ _INTERVAL = kernel(interval)
 #: The ideal response kernel (public: the background warm-up compiles it too).
 IDEAL_CHUNK = kernel(ideal_chunk)
 _PLANT_STEPS = kernel(plant_steps)
-_TDE_CHUNK = kernel(tde_chunk)
 
 #: Samples whose reference, wall, disturbance and ideal response are computed at once.
 CHUNK = 1024
@@ -128,6 +126,7 @@ def simulate(
     *,
     progress: Callable[[float], None] | None = None,
     fuse: bool = True,
+    chunk: int | None = None,
 ) -> RunLog:
     """Run ``controller`` on ``plant`` for ``duration`` seconds and log every control sample.
 
@@ -148,6 +147,8 @@ def simulate(
             compiled call (:mod:`rtdic.sim.fused`: the same law and interval, the frame's
             kinematics from the controller's chain model); ``False``: one ``controller.step``
             per sample from Python. Recorded in ``info["loop"]``.
+        chunk: samples whose exogenous inputs are computed at once (default :data:`CHUNK`;
+            a real-time robot computes the whole run's before its first cycle).
 
     Raises:
         ParameterError: when the control period is not a whole multiple of ``plant.dt``.
@@ -179,15 +180,18 @@ def simulate(
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
-        arrays, diverged, reason, interrupted, loop_kind = _run(
+        arrays, diverged, reason, interrupted, stopped, loop_kind = _run(
             plant, controller, trajectory, impedance, n_samples, n_sub, q, v, shapes, progress,
-            fuse)
+            fuse, chunk or CHUNK)
     finally:
         if gc_was_enabled:
             gc.enable()
     info: dict[str, Any] = {"backend": {"controller": controller.backend.as_dict(),
                                         "plant": plant.backend.as_dict(),
                                         "engine": dict(plant.engine_info)}, "loop": loop_kind}
+    info.update(controller.run_info())
+    if stopped:
+        info["stopped"] = True
     if interrupted:
         info["interrupted"] = True
     log = RunLog(controller.name, arrays, diverged, reason, time.perf_counter() - start, info)
@@ -224,17 +228,9 @@ def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
     return W, iw
 
 
-def _run(
-    plant: Plant, controller: Controller, trajectory: TaskTrajectory,
-    impedance: TargetImpedance, n_samples: int, n_sub: int, q0: np.ndarray, v0: np.ndarray,
-    shapes: dict[str, tuple[int, ...]], progress: Callable[[float], None] | None, fuse: bool,
-) -> tuple[dict[str, np.ndarray], bool, str, bool, str]:
-    """The loop of :func:`simulate`: ``(arrays, diverged, reason, interrupted, loop)``.
-
-    The arrays are truncated at the last complete sample on divergence or Ctrl-C.
-    """
-    T = controller.period
-    nv, m = plant.robot.nv, plant.robot.task.dim
+def _log_buffers(shapes: dict[str, tuple[int, ...]], n_samples: int,
+                 ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """The flat log ``LOG``, its named views, and the offsets and widths the kernels read."""
     sizes = {k: int(np.prod(s, dtype=np.int64)) for k, s in shapes.items()}
     log_off = np.full(len(FIELDS), -1, dtype=np.int64)
     log_w = np.zeros(len(FIELDS), dtype=np.int64)
@@ -246,6 +242,49 @@ def _run(
         log_off[fi], log_w[fi] = o, sizes[key]
         arrays[key] = LOG[o : o + n_samples * sizes[key]].reshape(n_samples, *shape)
         o += n_samples * sizes[key]
+    return LOG, arrays, log_off, log_w
+
+
+def ideal_response(plant: Plant, trajectory: TaskTrajectory, impedance: TargetImpedance,
+                   T: float, n_samples: int, e0: np.ndarray, e_dot0: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``e_ideal, x_ideal`` ``(n_samples, m)``: the ideal response of :func:`simulate` alone.
+
+    The same kernel and chunks, from the error ``(e0, ė0)`` at ``t = 0``, against the plant's
+    wall (for a loop outside the simulation, ``rtdic drive``, whose robot is real).
+    """
+    m = plant.robot.task.dim
+    n_sub = round(T / plant.settings.dt)
+    shapes = {"x_d": (m,), "x_ideal": (m,), "e_ideal": (m,), "F_e_measured": (m,)}
+    LOG, arrays, log_off, log_w = _log_buffers(shapes, n_samples)
+    W, iw = _pack(plant, impedance, trajectory.rotation, np.zeros(plant.robot.nq), T, n_samples,
+                  n_sub, log_off, log_w)
+    lv = loop_views(W, iw)
+    lv.e_id[:], lv.ed_id[:] = e0, e_dot0
+    chunks = ChunkInputs(plant, trajectory, T, n_sub, n_samples, arrays["x_d"],
+                         arrays["F_e_measured"])
+    run = IDEAL_CHUNK.dispatcher if plant.backend.used == "compiled" else IDEAL_CHUNK.python
+    for k0 in range(0, n_samples, CHUNK):
+        k1 = min(k0 + CHUNK, n_samples)
+        G, _ = chunks.make(k0, k1)
+        run(k0, k1, W, iw, LOG, G)
+    return arrays["e_ideal"].copy(), arrays["x_ideal"].copy()
+
+
+def _run(
+    plant: Plant, controller: Controller, trajectory: TaskTrajectory,
+    impedance: TargetImpedance, n_samples: int, n_sub: int, q0: np.ndarray, v0: np.ndarray,
+    shapes: dict[str, tuple[int, ...]], progress: Callable[[float], None] | None, fuse: bool,
+    chunk: int,
+) -> tuple[dict[str, np.ndarray], bool, str, bool, bool, str]:
+    """The loop of :func:`simulate`: ``(arrays, diverged, reason, interrupted, stopped, loop)``.
+
+    The arrays are truncated at the last complete sample on divergence, a
+    :class:`~rtdic.errors.StopRun` of the controller or Ctrl-C.
+    """
+    T = controller.period
+    nv, m = plant.robot.nv, plant.robot.task.dim
+    LOG, arrays, log_off, log_w = _log_buffers(shapes, n_samples)
     W, iw = _pack(plant, impedance, trajectory.rotation, q0, T, n_samples, n_sub, log_off,
                   log_w)
     engine, EW, EI = plant.engine_buffers()
@@ -256,7 +295,7 @@ def _run(
     Q[0], V[0] = q0, v0
     dummy = np.zeros(max(m, nv))
     chunks = ChunkInputs(plant, trajectory, T, n_sub, n_samples, XD, FM)
-    k0, k1 = 0, min(CHUNK, n_samples)
+    k0, k1 = 0, min(chunk, n_samples)
     G, RF = chunks.make(k0, k1)
     run_interval(-1, 0, dummy, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)  # sample 0
     lv = loop_views(W, iw)
@@ -264,19 +303,19 @@ def _run(
     run_ideal(k0, k1, W, iw, LOG, G)
     rotation, vshape, sshape = trajectory.rotation, (nv,), (m,)
     step, every = controller.step, max(1, n_samples // 100)
-    diverged, reason, k_done, interrupted = False, "", -1, False
+    diverged, reason, k_done, interrupted, stopped = False, "", -1, False, False
     # rtdic's typed signal records are views of the controller's state, valid for the whole
     # run: their surface is looked up once; any other controller's signals at every step
     fixed_s = controller.signals.get("s") if isinstance(controller.signals, SignalRecord) else None
     inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, Reference]] = []
     inputs_k0 = -1
-    fused = _fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI) if fuse else None
+    fused = fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI) if fuse else None
     was_fused = fused is not None
     k = 0
     try:
         while k < n_samples:
             if k == k1:
-                k0, k1 = k1, min(k1 + CHUNK, n_samples)
+                k0, k1 = k1, min(k1 + chunk, n_samples)
                 G, RF = chunks.make(k0, k1)
                 run_ideal(k0, k1, W, iw, LOG, G)
             if fused is not None:  # compiled, up to the next progress report or chunk end
@@ -307,6 +346,9 @@ def _run(
             except (ArithmeticError, SingularityError, np.linalg.LinAlgError) as err:
                 diverged, reason = True, f"t = {t:.4f} s: controller failed: {err}"
                 break
+            except StopRun as stop:  # the controller ended the run (a safety stop)
+                stopped, reason = True, f"t = {t:.4f} s: {stop}"
+                break
             if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != vshape:
                 tau = torque_array(tau, nv)
             s = fixed_s if fixed_s is not None else controller.signals.get("s")
@@ -329,62 +371,12 @@ def _run(
     except KeyboardInterrupt:  # Ctrl-C: keep every complete sample
         interrupted = True
         reason = f"interrupted at t = {(k_done + 1) * T:.4f} s (Ctrl-C or SIGTERM)"
-    if diverged or interrupted:
+    if diverged or interrupted or stopped:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
     kind = "per sample (controller.step)" if not was_fused else (
         "fused chunks (rtdic.sim.fused.tde_chunk)" if fused is not None else
         "fused chunks, then per sample from the sample the law refused")
-    return arrays, diverged, reason, interrupted, kind
-
-
-def fusable(plant: Plant, controller: Controller) -> bool:
-    """Whether :func:`simulate` runs ``controller`` fused (:mod:`rtdic.sim.fused`).
-
-    True for rtdic's own compiled :class:`TdeImpedanceController` on a compiled plant.
-    """
-    return _fusable_chain(plant, controller) is not None
-
-
-def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
-    """The controller's nominal chain when the run can be fused, else ``None``."""
-    cls = type(controller)
-    if (plant.backend.used != "compiled" or not isinstance(controller, TdeImpedanceController)
-            or controller.backend.used != "compiled" or cls.step is not Controller.step
-            or cls._advance is not Controller._advance
-            or cls._compute is not TdeImpedanceController._compute):
-        return None
-    try:
-        return ChainModel.from_robot(controller.robot)
-    except RtdicError:
-        return None
-
-
-def _fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
-            iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
-            ) -> Callable[..., tuple[int, int, int, np.ndarray]] | None:
-    """The runner of :func:`rtdic.sim.fused.tde_chunk` for this loop, or ``None``."""
-    chain = _fusable_chain(plant, controller)
-    if chain is None or not isinstance(controller, TdeImpedanceController):
-        return None
-    robot = controller.robot
-    buf = controller.law_buffers()
-    R_d = buf.R_d_fixed if buf.R_d_fixed is not None else trajectory.rotation
-    if R_d is None:
-        return None  # a pose task without a reference rotation: step() says so
-    CW, CI = pack_chain(chain, np.asarray(robot.model.frames[robot.frame_id].placement.rotation))
-    nv = robot.nv
-    scratch, out = np.zeros(18 + 8 * nv), np.zeros(3, dtype=np.int64)
-    tau = scratch[18 + 6 * nv : 18 + 7 * nv]
-    R_d = np.ascontiguousarray(R_d, dtype=float)
-    chunk = _TDE_CHUNK.dispatcher
-
-    def run(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,
-            ) -> tuple[int, int, int, np.ndarray]:
-        chunk(k0, ks, k1, W, iw, LOG, G, RF, engine, EW, EI, CW, CI, buf.W, buf.iw, buf.meta, R_d,
-              buf.posture, buf.redundant, scratch, out)
-        return int(out[0]), int(out[1]), int(out[2]), tau
-
-    return run
+    return arrays, diverged, reason, interrupted, stopped, kind
 
 
 def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from rtdic.experiments.plots import time_series
+from rtdic.experiments.plots import time_series, timing
 from rtdic.experiments.plots.common import Run, figure_legend, longest_run, prepare, shade
 from rtdic.experiments.plots.contact import predicted_force
 from rtdic.experiments.plots.path import trajectory
@@ -61,7 +61,8 @@ def save_figures(
     ``force.png`` (``F_e`` per position axis and the force predicted by the ideal impedance
     response), ``torques.png`` (up to :data:`~rtdic.experiments.plots.time_series.MAX_JOINTS`
     joints), ``ideal_deviation.png`` (``‖x − x_ideal‖``, log scale) and, when a log holds
-    ``nullspace_drift`` (redundant arms), ``nullspace_drift.png``.
+    ``nullspace_drift`` (redundant arms), ``nullspace_drift.png``; when a log holds a drive's
+    per-cycle timing (``rtdic drive``), ``timing.png``.
 
     Args:
         logs: run logs keyed by controller name (legend order).
@@ -119,6 +120,8 @@ def make_figures(
     }
     if any(run.matrix("nullspace_drift").size for run in runs):
         figures["nullspace_drift"] = time_series.nullspace_drift(runs)
+    if timing.has_timing(runs):  # a drive's log (rtdic drive)
+        figures["timing"] = timing.timing(runs, timing.run_period(runs))
     t_end = max((float(r.t[-1]) for r in runs if r.t.size and np.isfinite(r.t[-1])), default=None)
     for stem, fig in figures.items():
         shade(fig, steady_from, t_end)

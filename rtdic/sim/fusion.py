@@ -1,0 +1,68 @@
+"""When and how :func:`rtdic.sim.loop.simulate` runs a controller fused (:mod:`rtdic.sim.fused`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from rtdic.controllers.base import Controller
+from rtdic.controllers.tde import TdeImpedanceController
+from rtdic.errors import RtdicError
+from rtdic.jit import kernel
+from rtdic.sim.chain import ChainModel, pack_chain
+from rtdic.sim.fused import tde_chunk
+from rtdic.sim.plant import Plant
+from rtdic.sim.trajectory import TaskTrajectory
+
+_TDE_CHUNK = kernel(tde_chunk)
+
+
+def fusable(plant: Plant, controller: Controller) -> bool:
+    """Whether :func:`simulate` runs ``controller`` fused (:mod:`rtdic.sim.fused`).
+
+    True for rtdic's own compiled :class:`TdeImpedanceController` on a compiled plant.
+    """
+    return _fusable_chain(plant, controller) is not None
+
+
+def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
+    """The controller's nominal chain when the run can be fused, else ``None``."""
+    cls = type(controller)
+    if (plant.backend.used != "compiled" or not isinstance(controller, TdeImpedanceController)
+            or controller.backend.used != "compiled" or cls.step is not Controller.step
+            or cls._advance is not Controller._advance
+            or cls._compute is not TdeImpedanceController._compute):
+        return None
+    try:
+        return ChainModel.from_robot(controller.robot)
+    except RtdicError:
+        return None
+
+
+def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
+            iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
+            ) -> Callable[..., tuple[int, int, int, np.ndarray]] | None:
+    """The runner of :func:`rtdic.sim.fused.tde_chunk` for this loop, or ``None``."""
+    chain = _fusable_chain(plant, controller)
+    if chain is None or not isinstance(controller, TdeImpedanceController):
+        return None
+    robot = controller.robot
+    buf = controller.law_buffers()
+    R_d = buf.R_d_fixed if buf.R_d_fixed is not None else trajectory.rotation
+    if R_d is None:
+        return None  # a pose task without a reference rotation: step() says so
+    CW, CI = pack_chain(chain, np.asarray(robot.model.frames[robot.frame_id].placement.rotation))
+    nv = robot.nv
+    scratch, out = np.zeros(18 + 8 * nv), np.zeros(3, dtype=np.int64)
+    tau = scratch[18 + 6 * nv : 18 + 7 * nv]
+    R_d = np.ascontiguousarray(R_d, dtype=float)
+    chunk = _TDE_CHUNK.dispatcher
+
+    def run(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,
+            ) -> tuple[int, int, int, np.ndarray]:
+        chunk(k0, ks, k1, W, iw, LOG, G, RF, engine, EW, EI, CW, CI, buf.W, buf.iw, buf.meta, R_d,
+              buf.posture, buf.redundant, scratch, out)
+        return int(out[0]), int(out[1]), int(out[2]), tau
+
+    return run
