@@ -59,6 +59,13 @@ def cmd_robot(args: argparse.Namespace) -> int:
     options = RobotOptions(clock=args.clock, period=_period(exp, args.period),
                            window=args.window, wait=args.wait, faults=_faults(args.fault))
     sock = open_socket(args.host, args.port, args.allow_remote, _say)
+    setup = None
+    if args.clock == "realtime" and not args.no_realtime:  # a robot's control box is RT too
+        from rtdic.robot_io.timing import enter_realtime
+
+        setup = enter_realtime(args.priority, args.cpu, lock_memory=True)
+        for what, why in setup.refused.items():
+            _say(f"the OS refused {what}: {why}")
     host, port = sock.getsockname()[:2]
     token = new_token(args.token_file)
     _say(f"serving {exp.name} ({exp.plant.robot.name}, engine "
@@ -120,7 +127,7 @@ def cmd_drive(args: argparse.Namespace) -> int:
     def say(text: str) -> None:
         print(f"rtdic drive: {text}", file=sys.stderr, flush=True)
 
-    rec = drive(driver, ctrl, exp.trajectory, exp.duration, options, say)
+    rec = drive(driver, ctrl, exp.trajectory, exp.duration, options, say, warm_q=exp.q0)
     for what, why in rec.setup.refused.items():
         say(f"the OS refused {what}: {why}")
     log = drive_log(rec, ctrl, exp.plant, exp.trajectory, exp.impedance)
@@ -164,6 +171,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                      help="seconds to wait for a client (default 120)")
     rob.add_argument("--out", help="also save the plant's own log as a run folder")
     rob.add_argument("--no-plots", action="store_true")
+    rob.add_argument("--priority", type=int, default=90,
+                     help="realtime: SCHED_FIFO priority (default 90, above drive's 80)")
+    rob.add_argument("--no-realtime", action="store_true",
+                     help="realtime clock on the default scheduler")
+    rob.add_argument("--cpu", type=int, help="pin the robot to this CPU")
     rob.add_argument("--fault", action="append", metavar="KIND@T",
                      help="inject a fault for tests: nan, stale, reorder, garbage, die")
     rob.set_defaults(func=cmd_robot)

@@ -85,33 +85,42 @@ class DriveRecord:
 
 
 def drive(driver: Driver, controller: SafeController, trajectory: TaskTrajectory,
-          duration: float, options: DriveOptions | None = None, say: Any = None) -> DriveRecord:
+          duration: float, options: DriveOptions | None = None, say: Any = None,
+          warm_q: np.ndarray | None = None) -> DriveRecord:
     """Run ``controller`` on the robot behind ``driver`` for ``duration`` seconds.
+
+    ``warm_q``: a configuration (the config's initial one) at which the controller is stepped
+    once before connecting, so that loading its compiled kernels does not delay the first
+    cycles; the controller is reset afterwards.
 
     Raises:
         RobotIOError: the handshake or the first state did not come; the robot's joints or
             cycle do not match the controller's.
     """
     opt = options or DriveOptions()
-    robot, T = controller.robot, controller.period
-    driver.open(opt.connect_timeout)
     try:
-        check_joints(driver.joint_names, robot)
-        if abs(driver.period - T) > 1e-9 * T:
-            raise RobotIOError(f"the robot's cycle is {driver.period * 1e3:g} ms, the "
-                               f"controller's period {T * 1e3:g} ms: they must be equal")
-        return _loop(driver, controller, trajectory, duration, opt, say or (lambda s: None))
+        return _loop(driver, controller, trajectory, duration, opt, say or (lambda s: None),
+                     warm_q)
     finally:
         driver.close()
 
 
+def _warm_up(ctrl: SafeController, q: np.ndarray, ref: Reference) -> None:
+    """One step at ``q`` at rest, then a reset: the law's kernels are loaded, its state clean."""
+    v, f = np.zeros(ctrl.robot.nv), np.zeros(ctrl.robot.task.dim)
+    ctrl.reset(q, v)
+    try:
+        ctrl.step(0.0, q, v, f, ref)
+    except StopRun:
+        pass
+    ctrl.reset(q, v)
+
+
 def _loop(driver: Driver, ctrl: SafeController, trajectory: TaskTrajectory, duration: float,
-          opt: DriveOptions, say: Any) -> DriveRecord:
+          opt: DriveOptions, say: Any, warm_q: np.ndarray | None) -> DriveRecord:
     robot, T = ctrl.robot, ctrl.period
     nq, nv, m = robot.nq, robot.nv, robot.task.dim
     n = int(math.floor(duration / T + 1e-9)) + 1
-    if getattr(driver, "samples", -1) > 0:
-        n = min(n, int(driver.samples))  # type: ignore[attr-defined]
     X, XD, XDD = reference_rows(trajectory, T, n, CHUNK)
     refs = [Reference(X[k], XD[k], XDD[k], trajectory.rotation) for k in range(n)]
     A = {"t": np.arange(n) * T, "q": np.full((n, nq), np.nan), "v": np.full((n, nv), np.nan),
@@ -120,34 +129,46 @@ def _loop(driver: Driver, ctrl: SafeController, trajectory: TaskTrajectory, dura
          "seq": np.full(n, -1, dtype=np.int64), "fresh": np.zeros(n, dtype=np.int8),
          "read_us": np.zeros(n), "compute_us": np.zeros(n), "write_us": np.zeros(n),
          "slack_us": np.zeros(n), "tau_law": np.full((n, nv), np.nan)}
+    if warm_q is not None:  # load the law's compiled kernels (0.1-1 s) before the robot waits
+        _warm_up(ctrl, warm_q, refs[0])
+    setup = enter_realtime(opt.priority, opt.cpu)  # before the robot's clock starts
+    try:
+        return _cycles(driver, ctrl, opt, say, n, refs, A, setup)
+    finally:
+        leave_realtime(setup)
+
+
+def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n: int,
+            refs: list[Reference], A: dict[str, np.ndarray], setup: RealtimeSetup,
+            ) -> DriveRecord:
+    """The session: hand-shake, first state, the cycles, the record."""
+    robot, T = ctrl.robot, ctrl.period
+    nq, nv, m = robot.nq, robot.nv, robot.task.dim
     Q, V, TAU, FM, S, TL = A["q"], A["v"], A["tau"], A["F_e_measured"], A["s"], A["tau_law"]
     STAMP, SEQ, FRESH = A["stamp"], A["seq"], A["fresh"]
     RD, CP, WR, SL = A["read_us"], A["compute_us"], A["write_us"], A["slack_us"]
     state, f_e = RobotState(nq, nv), np.zeros(m)
     rows = np.asarray(robot.task.rows)
     lim = ctrl.limits
+    driver.open(opt.connect_timeout)
+    check_joints(driver.joint_names, robot)
+    if abs(driver.period - T) > 1e-9 * T:
+        raise RobotIOError(f"the robot's cycle is {driver.period * 1e3:g} ms, the "
+                           f"controller's period {T * 1e3:g} ms: they must be equal")
+    if getattr(driver, "samples", -1) > 0:
+        n = min(n, int(driver.samples))  # type: ignore[attr-defined]
     T_ns, window_ns = round(T * 1e9), round(driver.window * 1e9)
     lockstep = driver.lockstep
     if not driver.read(state, time.perf_counter_ns() + round(opt.connect_timeout * 1e9)):
         raise RobotIOError(f"no state from the robot within {opt.connect_timeout:g} s of the "
                            "handshake")
-    # one step before the loop loads the law's compiled kernels (hundreds of ms the first
-    # time in a process), then the controller starts afresh from the same state
-    q0, v0 = state.q.copy(), state.v.copy()
-    ctrl.reset(q0, v0)
-    np.take(state.wrench, rows, out=f_e)
-    try:
-        ctrl.step(0.0, q0, v0, f_e, refs[0])
-    except StopRun:
-        pass
-    ctrl.reset(q0, v0)
+    ctrl.reset(state.q.copy(), state.v.copy())
     signals = ctrl.signals
     s_view = signals.get("s") if hasattr(signals, "get") else None
     miss = np.zeros(n, dtype=bool)
     anchor = state.arrival_ns
     stale = misses = 0
     k_done, reason, stopped, interrupted = -1, "", False, False
-    setup = enter_realtime(opt.priority, opt.cpu)
     start = time.perf_counter()
     say(f"driving {ctrl.name} for {n} cycles ({'lockstep' if lockstep else 'realtime'}, "
         f"period {T * 1e3:g} ms)")
@@ -165,8 +186,9 @@ def _loop(driver: Driver, ctrl: SafeController, trajectory: TaskTrajectory, dura
                         due = anchor + k * T_ns
                         sleep_until(due - 150_000, 0)
                         fresh = driver.read(state, due + T_ns // 2)
-                        if fresh:
-                            anchor += (state.arrival_ns - due) // 4
+                        if fresh:  # follow the robot's clock; jump after a long hiccup
+                            late_ns = state.arrival_ns - due
+                            anchor += late_ns if abs(late_ns) > T_ns // 2 else late_ns // 4
                 t1 = time.perf_counter_ns()
                 if fresh:
                     stale = 0
@@ -207,8 +229,6 @@ def _loop(driver: Driver, ctrl: SafeController, trajectory: TaskTrajectory, dura
         stopped, reason = True, f"t = {k * T:.4f} s: {stop}"
     except KeyboardInterrupt:
         reason = f"abandoned at t = {k * T:.4f} s (second Ctrl-C)"
-    finally:
-        leave_realtime(setup)
     wall = time.perf_counter() - start
     if ctrl.tripped and not reason:
         reason = f"safety stop after {ctrl.trip_record.reason}"  # type: ignore[union-attr]

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from rtdic.controllers.base import Controller
 from rtdic.controllers.gains import TargetImpedance
 from rtdic.errors import RobotIOError, StopRun
 from rtdic.robot_io.sim_robot import (
@@ -33,6 +34,20 @@ class Served:
     counts: dict[str, int]
     overruns: int
     peer: str
+
+
+class _Silent(Controller):
+    """Zero torque: the controller of the warm-up run."""
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:  # type: ignore[override]
+        """No signals."""
+        return {}
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, f_e: np.ndarray,
+             ref: object) -> np.ndarray:
+        """Zero torque."""
+        return np.zeros(self.robot.nv)
 
 
 def new_token(token_file: str | Path | None = None) -> str:
@@ -73,6 +88,9 @@ def serve(
     if not (math.isfinite(T) and T > 0 and 0 < options.window < 1):
         raise RobotIOError("the robot's period must be > 0 and its window in (0, 1)")
     samples = int(math.floor(duration / T + 1e-9)) + 1
+    # two cycles with a silent controller first: the plant's compiled kernels are loaded
+    # (0.1-1 s in a new process) before a client waits on the robot's clock
+    simulate(plant, _Silent(plant.robot, T), trajectory, impedance, T, q0, v0, fuse=False)
     peer, session, drops = handshake(sock, token, plant.robot, options, samples, say)
     say(f"session with {peer[0]}:{peer[1]} ({options.clock}, period {T * 1e3:g} ms, "
         f"{samples} cycles, plant step {dt * 1e3:g} ms)")

@@ -33,7 +33,7 @@ import numpy as np
 from rtdic.controllers.base import Controller
 from rtdic.errors import RobotIOError, StopRun
 from rtdic.model.task_space import Reference
-from rtdic.robot_io.timing import sleep_until
+from rtdic.robot_io.timing import receive, sleep_until
 from rtdic.robot_io.wire import (
     CLOCKS,
     COMMAND,
@@ -96,6 +96,8 @@ class RobotLink(Controller):
         self.overruns = 0  # realtime: the robot itself reached a cycle after it was due
         self._period_ns = round(options.period * 1e9)
         self._window_ns = round(options.window * options.period * 1e9)
+        # realtime: poll for the command over the whole window (no kernel wake-up latency)
+        self._spin_ns = self._window_ns if options.clock == "realtime" else 0
         self._t0_ns = 0
         self._last_cmd_ns = 0
         self._faults = sorted(options.faults, key=lambda f: f[1])
@@ -149,14 +151,9 @@ class RobotLink(Controller):
     def _await(self, k: int, deadline_ns: int) -> bool:
         """Receive until the command for ``k`` arrived (True) or ``deadline_ns`` (False)."""
         sock, inbox = self.sock, self._inbox
-        while (left := deadline_ns - time.perf_counter_ns()) > 0:
-            sock.settimeout(left * 1e-9)
-            try:
-                n, addr = sock.recvfrom_into(inbox.buffer)
-            except (TimeoutError, InterruptedError):
-                return False
-            except ConnectionRefusedError:
-                continue
+        spin = self._spin_ns
+        while (got := receive(sock, inbox.buffer, deadline_ns, spin)) is not None:
+            n, addr = got
             if addr[:2] != self.peer[:2]:
                 self._drop("dropped_source", f"a datagram from {addr[0]}:{addr[1]}")
                 continue
@@ -168,8 +165,11 @@ class RobotLink(Controller):
             if kind == END:
                 raise StopRun("the client ended the session")
             seq = int(inbox.seq[0])
-            if seq > k or seq <= self._held_seq:
+            if seq > k:
                 self._drop("dropped_garbage", f"a command for cycle {seq} during cycle {k}")
+                continue
+            if seq <= self._held_seq:  # a second answer to a state already answered
+                self.counts["late"] += 1
                 continue
             if not np.all(np.isfinite(self._cmd)):
                 self._drop("dropped_garbage", f"a non-finite command for cycle {seq}")

@@ -6,6 +6,7 @@ import ctypes
 import ctypes.util
 import gc
 import os
+import socket
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -111,3 +112,27 @@ def cycle_statistics(cycle_ns: np.ndarray, miss: np.ndarray, period: float) -> d
     return {"cycles": n, "period_us": period * 1e6, "p50_us": float(p50), "p99_us": float(p99),
             "p99_9_us": float(p999), "max_us": float(us.max()), "misses": int(miss.sum()),
             "miss_rate": float(miss.mean()), "longest_miss_run": int(longest)}
+
+
+def receive(sock: socket.socket, buffer: bytearray, deadline_ns: int,
+            spin_ns: int) -> tuple[int, Any] | None:
+    """One datagram into ``buffer`` before ``deadline_ns``: ``(nbytes, address)`` or ``None``.
+
+    Blocks in the kernel until ``spin_ns`` before the deadline, then polls: a socket timeout
+    is rounded up to whole milliseconds by ``poll``, so the block ends a millisecond early.
+    A datagram already queued is returned even when the deadline has passed.
+    """
+    while True:
+        left = deadline_ns - time.perf_counter_ns()
+        if left > spin_ns + 1_000_000:
+            sock.settimeout((left - spin_ns - 1_000_000) * 1e-9)
+        else:
+            sock.setblocking(False)
+        try:
+            return sock.recvfrom_into(buffer)
+        except (TimeoutError, BlockingIOError, InterruptedError):
+            if left <= 0:
+                return None
+        except ConnectionRefusedError:  # an ICMP error of an earlier send: the peer is gone
+            if left <= 0:
+                return None

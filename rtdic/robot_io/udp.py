@@ -14,6 +14,7 @@ import numpy as np
 
 from rtdic.errors import RobotIOError
 from rtdic.robot_io.driver import RobotState
+from rtdic.robot_io.timing import receive
 from rtdic.robot_io.wire import (
     COMMAND,
     END,
@@ -114,20 +115,13 @@ class UdpDriver:
         if sock is None or self.ended is not None:
             return False
         drops = (None, "dropped_garbage", "dropped_version", "dropped_session")
+        fresh = False
         while True:
-            left = deadline_ns - time.perf_counter_ns()
-            if left <= 0:
-                return False
-            if self.lockstep or left > self.spin_ns:
-                sock.settimeout(left * 1e-9 if self.lockstep else (left - self.spin_ns) * 1e-9)
-            else:  # the last stretch before the deadline: poll (no wake-up latency)
-                sock.setblocking(False)
-            try:
-                n, addr = sock.recvfrom_into(inbox.buffer)
-            except (TimeoutError, BlockingIOError, InterruptedError):
-                continue
-            except ConnectionRefusedError:  # the robot's port is closed: it is gone
-                continue
+            got = receive(sock, inbox.buffer, 0 if fresh else deadline_ns,
+                          0 if self.lockstep else self.spin_ns)
+            if got is None:
+                return fresh
+            n, addr = got
             if addr[:2] != self._peer[:2]:
                 counts["dropped_source"] += 1
                 continue
@@ -137,9 +131,10 @@ class UdpDriver:
                 continue
             if kind == END:
                 self._ended()
-                return False
-            if kind != STATE:
-                counts["dropped_garbage"] += 1
+                return fresh
+            if kind != STATE:  # a repeated WELCOME (sent thrice), or a client's kind
+                if kind != WELCOME:
+                    counts["dropped_garbage"] += 1
                 continue
             seq = int(inbox.seq[0])
             if seq <= state.seq:
@@ -152,7 +147,9 @@ class UdpDriver:
             np.copyto(state.v, s["v"])
             np.copyto(state.wrench, s["wrench"])
             np.copyto(state.tau_measured, s["tau_measured"])
-            return True
+            if self.lockstep:
+                return True
+            fresh = True  # then only what is already queued: behind the robot, the newest wins
 
     def _ended(self) -> None:
         f = self._end
