@@ -180,7 +180,8 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
                 fresh = k == 0
                 if k > 0:
                     if lockstep:
-                        wait = opt.lockstep_timeout if not ctrl.tripped else T
+                        # a robot that fell silent is not waited for again during the stop
+                        wait = T if stale else opt.lockstep_timeout
                         fresh = driver.read(state, t0 + round(wait * 1e9))
                     else:
                         due = anchor + k * T_ns
