@@ -99,8 +99,13 @@ def drive(driver: Driver, controller: SafeController, trajectory: TaskTrajectory
     """
     opt = options or DriveOptions()
     try:
-        return _loop(driver, controller, trajectory, duration, opt, say or (lambda s: None),
-                     warm_q)
+        rec = _loop(driver, controller, trajectory, duration, opt, say or (lambda s: None),
+                    warm_q)
+        wait_end = getattr(driver, "wait_end", None)
+        if wait_end is not None and getattr(driver, "ended", None) is None:
+            wait_end(1.0)  # the robot's END brings its own counts
+        rec.driver = driver.report()
+        return rec
     finally:
         driver.close()
 
@@ -170,12 +175,13 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
     stale = misses = 0
     k_done, reason, stopped, interrupted = -1, "", False, False
     start = time.perf_counter()
-    say(f"driving {ctrl.name} for {n} cycles ({'lockstep' if lockstep else 'realtime'}, "
-        f"period {T * 1e3:g} ms)")
+    mode = "lockstep" if lockstep else "realtime"
     k = 0
     try:
         while k < n:
             try:
+                if k == 1:  # inside the loop: from this line on a Ctrl-C is a safe stop
+                    say(f"driving {ctrl.name} for {n} cycles ({mode}, period {T * 1e3:g} ms)")
                 t0 = time.perf_counter_ns()
                 fresh = k == 0
                 if k > 0:
@@ -238,8 +244,7 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
     busy = (A["compute_us"][:kept] + A["write_us"][:kept]) * 1e3
     timing = cycle_statistics(busy.astype(np.int64), miss[:kept], T)
     timing.update(_extra_timing(arrays, kept, T, lockstep))
-    report = driver.report() if hasattr(driver, "report") else {}
-    return DriveRecord(arrays, reason, stopped, interrupted, timing, setup, report, wall)
+    return DriveRecord(arrays, reason, stopped, interrupted, timing, setup, {}, wall)
 
 
 def _extra_timing(a: dict[str, np.ndarray], kept: int, T: float,

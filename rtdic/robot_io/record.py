@@ -42,7 +42,11 @@ def drive_log(rec: DriveRecord, ctrl: SafeController, plant: Plant, trajectory: 
     x, xdot, e = np.zeros((n, m)), np.zeros((n, m)), np.zeros((n, m))
     drift = np.zeros(n)
     q0 = a["q"][0] if n else None
+    finite = np.isfinite(a["q"]).all(axis=1) & np.isfinite(a["v"]).all(axis=1)
     for k in range(n):
+        if not finite[k]:  # a state the safety layer refused: nothing to derive from it
+            x[k] = xdot[k] = e[k] = drift[k] = np.nan
+            continue
         kin = robot.kinematics(a["q"][k], a["v"][k])
         x[k], xdot[k] = kin.x, kin.xdot
         e[k] = robot.task.error(Reference(X_d[k], XD_d[k], XDD_d[k], trajectory.rotation),

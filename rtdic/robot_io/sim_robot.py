@@ -96,8 +96,9 @@ class RobotLink(Controller):
         self.overruns = 0  # realtime: the robot itself reached a cycle after it was due
         self._period_ns = round(options.period * 1e9)
         self._window_ns = round(options.window * options.period * 1e9)
-        # realtime: poll for the command over the whole window (no kernel wake-up latency)
-        self._spin_ns = self._window_ns if options.clock == "realtime" else 0
+        # the command is waited for in the kernel: a robot that spun here at its higher
+        # priority would starve a client on the same CPU
+        self._spin_ns = 0
         self._t0_ns = 0
         self._last_cmd_ns = 0
         self._faults = sorted(options.faults, key=lambda f: f[1])
@@ -217,13 +218,9 @@ def handshake(sock: socket.socket, token: str, robot: Any, options: RobotOptions
     """Wait for a HELLO with ``token``; answer WELCOME. ``(peer, session, drop counts)``."""
     inbox = Inbox(0, 0)
     drops = {"dropped_token": 0, "dropped_garbage": 0, "dropped_version": 0}
-    end = time.monotonic() + options.wait
-    while (left := end - time.monotonic()) > 0:
-        sock.settimeout(left)
-        try:
-            n, addr = sock.recvfrom_into(inbox.buffer)
-        except TimeoutError:
-            break
+    end = time.perf_counter_ns() + round(options.wait * 1e9)
+    while (got := receive(sock, inbox.buffer, end)) is not None:
+        n, addr = got
         kind = inbox.check(n, None)
         if kind != HELLO:
             name = "dropped_version" if kind == Inbox.BAD_VERSION else "dropped_garbage"

@@ -6,6 +6,7 @@ import ctypes
 import ctypes.util
 import gc
 import os
+import select
 import socket
 import time
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ import numpy as np
 
 #: The last stretch before a deadline spent spinning instead of sleeping [ns]
 #: (``time.sleep`` overshoots ~30 µs median, ~70 µs p99 here).
-SPIN_NS = 200_000
+SPIN_NS = 150_000
 
 
 def sleep_until(deadline_ns: int, spin_ns: int = SPIN_NS) -> None:
@@ -115,24 +116,21 @@ def cycle_statistics(cycle_ns: np.ndarray, miss: np.ndarray, period: float) -> d
 
 
 def receive(sock: socket.socket, buffer: bytearray, deadline_ns: int,
-            spin_ns: int) -> tuple[int, Any] | None:
+            spin_ns: int = 0) -> tuple[int, Any] | None:
     """One datagram into ``buffer`` before ``deadline_ns``: ``(nbytes, address)`` or ``None``.
 
-    Blocks in the kernel until ``spin_ns`` before the deadline, then polls: a socket timeout
-    is rounded up to whole milliseconds by ``poll``, so the block ends a millisecond early.
-    A datagram already queued is returned even when the deadline has passed.
+    Waits in the kernel (``select``, microsecond timeouts; a socket timeout would be rounded
+    up to whole milliseconds by ``poll``), and polls instead in the last ``spin_ns`` before
+    the deadline. A datagram already queued is returned even when the deadline has passed.
+    The socket must be non-blocking.
     """
     while True:
         left = deadline_ns - time.perf_counter_ns()
-        if left > spin_ns + 1_000_000:
-            sock.settimeout((left - spin_ns - 1_000_000) * 1e-9)
-        else:
-            sock.setblocking(False)
+        if left > spin_ns:
+            select.select((sock,), (), (), (left - spin_ns) * 1e-9)
         try:
             return sock.recvfrom_into(buffer)
-        except (TimeoutError, BlockingIOError, InterruptedError):
-            if left <= 0:
-                return None
-        except ConnectionRefusedError:  # an ICMP error of an earlier send: the peer is gone
-            if left <= 0:
+        except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+            # ConnectionRefusedError: the ICMP answer to an earlier send, the peer is gone
+            if deadline_ns - time.perf_counter_ns() <= 0:
                 return None

@@ -78,12 +78,9 @@ class UdpDriver:
         while time.monotonic() < end:
             self._sock.sendto(hello.buffer, self._peer)
             stop = min(end, time.monotonic() + 0.2)
-            while (left := stop - time.monotonic()) > 0:
-                self._sock.settimeout(left)
-                try:
-                    n, addr = self._sock.recvfrom_into(inbox.buffer)
-                except (TimeoutError, ConnectionRefusedError):
-                    break
+            stop_ns = time.perf_counter_ns() + round((stop - time.monotonic()) * 1e9)
+            while (got := receive(self._sock, inbox.buffer, stop_ns)) is not None:
+                n, addr = got
                 if addr[:2] == self._peer[:2] and inbox.check(n, None) == WELCOME:
                     self._welcome(inbox.views[WELCOME].fields)
                     return

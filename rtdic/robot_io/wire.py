@@ -163,6 +163,7 @@ def bind_udp(host: str, port: int) -> socket.socket:
         info = socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)[0]
         sock = socket.socket(info[0], socket.SOCK_DGRAM)
         sock.bind(info[4])
+        sock.setblocking(False)  # every wait is a select with a deadline
     except OSError as e:
         raise RobotIOError(f"cannot bind udp {host}:{port}: {e.strerror or e}") from e
     return sock

@@ -82,7 +82,7 @@ def start_robot(config: Path, overrides: list[str], *extra: str, tmp: Path,
 
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
-    if not ready.wait(timeout) or proc.poll() is not None:
+    if not ready.wait(timeout) or not any(x.startswith("rtdic robot: ready") for x in lines):
         proc.kill()
         pytest.fail("rtdic robot did not get ready:\n" + "".join(lines))
     text = "".join(lines)
