@@ -123,6 +123,13 @@ class Controller:
         """Which backend runs :meth:`step`, and why."""
         return self._backend
 
+    def applied_torque(self, q: np.ndarray, tau: np.ndarray) -> None:
+        """The robot got ``tau`` [N·m] instead of the last step's torque (a limit acted).
+
+        A law that remembers what it commanded (TDE, eq. 18) takes the applied torque into
+        its history; the others ignore it (this default).
+        """
+
     def run_info(self) -> dict[str, object]:
         """What a run log's ``info`` records of this controller beyond its backend (``{}``)."""
         return {}

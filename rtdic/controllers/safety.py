@@ -15,7 +15,9 @@ damping ``D``) or ``zero`` — through the same saturation and rate limit, for
 The same object runs in ``rtdic run`` (when ``safety.enabled``) and ``rtdic drive``.
 
 The rate limit starts from ``g(q0)`` of the nominal model (the torque that holds the robot
-where :meth:`SafeController.reset` found it), not from zero.
+where :meth:`SafeController.reset` found it), not from zero. Whenever a limit changes the law's
+torque, the law is told the torque applied (:meth:`Controller.applied_torque`): TDE's delay
+line (eq. 18) then holds what the robot really got, so a limited law does not wind up.
 """
 
 from __future__ import annotations
@@ -238,6 +240,8 @@ class SafeController(Controller):
         rate = float(np.max(np.abs(self._dtau))) / self.period
         self._max_rate = max(self._max_rate, rate)
         np.add(self._prev, self._dtau, out=self._prev)
+        if self.trip_record is None and not np.array_equal(self._prev, tau):
+            self.inner.applied_torque(q, self._prev)  # the law learns what it really applied
         self._t = t
         return self._prev.copy()
 

@@ -21,7 +21,7 @@ from rtdic.errors import ParameterError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import proposed as law
 from rtdic.law.gfte import filter_coefficients
-from rtdic.law.tde import ESTIMATORS, lowpass_coefficient
+from rtdic.law.tde import ESTIMATORS, FU_HEAD, lowpass_coefficient
 from rtdic.model.cartesian import jacobian6
 from rtdic.model.robot import Robot
 from rtdic.validation import as_spd_matrix
@@ -100,8 +100,8 @@ class TdeImpedanceController(Controller):
         self._W = np.zeros(nf)
         self._iw = np.zeros(ni - 3 + task.n_position, dtype=np.int64)
         self._meta = np.array([m, nv, task.n_position, d, int(task.orientation)], dtype=np.int64)
-        (self._st, _, _, prm, m_bar, cfg, ns_k, ns_d, _, prev_R, self._ist, rows, axes, _, _) = \
-            law.tde_views(self._W, self._iw, self._meta)
+        (self._st, self._fu_buf, _, prm, m_bar, cfg, ns_k, ns_d, _, prev_R, self._ist, rows,
+         axes, _, _) = law.tde_views(self._W, self._iw, self._meta)
         rows[:], axes[:] = task.rows, task.axes
         phi, ef_gain = filter_coefficients(self.gains.gamma2, self.period)
         prm[:] = np.vstack([self.gains.gamma1, self.gains.gamma2, phi, ef_gain,
@@ -176,6 +176,20 @@ class TdeImpedanceController(Controller):
         self._W[: self._state_len] = 0.0
         self._cfg[law.LAMBDA1] = self._cfg[law.LAMBDA2] = 0.0
         self._ist[:] = 0
+
+    def applied_torque(self, q: np.ndarray, tau: np.ndarray) -> None:
+        """The robot got ``tau`` [N·m], not this step's torque (a limit acted on it).
+
+        TDE assumes it knows the force it applied ``h`` ago (eq. 18): the delay line's newest
+        entry becomes the task force of ``tau``, ``F = (J Jᵀ)⁻¹ J τ`` (the part of ``τ`` that
+        ``Jᵀ F`` spans; the null-space term drops out), with ``J`` at ``q``. Without it a
+        saturated or rate-limited law winds up. Call it right after :meth:`step`.
+        """
+        robot = self.robot
+        J6 = pin.computeFrameJacobian(robot.model, robot.data, np.asarray(q, float),
+                                      robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        J = jacobian6(J6)[robot.task.rows]
+        self._fu_buf[self._ist[FU_HEAD]] = np.linalg.solve(J @ J.T, J @ tau)
 
     def law_buffers(self) -> LawBuffers:
         """The law's buffers (views: a loop that runs the law advances this controller)."""

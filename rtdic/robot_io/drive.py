@@ -164,6 +164,8 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
         n = min(n, int(driver.samples))  # type: ignore[attr-defined]
     T_ns, window_ns = round(T * 1e9), round(driver.window * 1e9)
     lockstep = driver.lockstep
+    # a robot without a wrench sensor: the law gets F_e = 0 (said in the summary)
+    has_wrench = bool(getattr(driver, "has_wrench", True))
     if not driver.read(state, time.perf_counter_ns() + round(opt.connect_timeout * 1e9)):
         raise RobotIOError(f"no state from the robot within {opt.connect_timeout:g} s of the "
                            "handshake")
@@ -208,7 +210,8 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
                     if lockstep or stale >= lim.stale_periods:
                         ctrl.trip(k * T, f"stale state: no new state for {stale} cycle(s)",
                                   last_seq=state.seq)
-                np.take(state.wrench, rows, out=f_e)
+                if has_wrench:
+                    np.take(state.wrench, rows, out=f_e)
                 tau = ctrl.step(k * T, state.q, state.v, f_e, refs[k])
                 t2 = time.perf_counter_ns()
                 driver.write(tau, state.seq)
@@ -244,6 +247,7 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
     busy = (A["compute_us"][:kept] + A["write_us"][:kept]) * 1e3
     timing = cycle_statistics(busy.astype(np.int64), miss[:kept], T)
     timing.update(_extra_timing(arrays, kept, T, lockstep))
+    timing["wrench"] = "measured" if has_wrench else "not measured: F_e = 0 given to the law"
     return DriveRecord(arrays, reason, stopped, interrupted, timing, setup, {}, wall)
 
 

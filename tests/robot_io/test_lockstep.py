@@ -43,8 +43,8 @@ def test_lockstep_drive_equals_the_simulation_bit_for_bit(robot_factory, tmp_pat
     sim = simulate(exp.plant, exp.controllers[name], exp.trajectory, exp.impedance,
                    exp.duration, exp.q0, exp.v0, fuse=False)
     ref, trip = sim.arrays, sim.info["safety"]["tripped"]
-    # the Panda's proposed law meets the default limits (wrist effort 12 N·m, 1 N·m/ms, joint
-    # speed): the drive stops where the simulation does (exit 3, the safety stop)
+    # a law that trips the default limits stops the drive where it stops the simulation
+    # (exit 3, the safety stop)
     assert done.returncode == (0 if trip is None else 3), done.stderr + done.stdout
     drive = load_run(tmp_path / "drive")
     log = drive.logs[name]
