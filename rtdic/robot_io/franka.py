@@ -21,13 +21,14 @@ model's end-effector frame (``Robot.set_K``/``set_EE``, Desk) for it to mean wha
 ``wrench`` means; the simulator used for the tests reports zeros there, so its sign and frame
 are not checked by any test.
 
-**Deadlines.** libfranka's ``readOnce`` cannot be given a deadline: it drops buffered states
-and blocks until the robot's next one (one per millisecond) or its own UDP timeout. A state that
-arrives after ``deadline_ns`` is still returned (``arrival_ns`` shows it). A libfranka error (a
-reflex, a lost connection, ``communication_constraints_violation``) ends the session: it is kept
-for :meth:`FrankaDriver.report` and every later :meth:`FrankaDriver.read` returns False, so
-``rtdic drive``'s watchdog stops on the stale state. On the robot, libfranka's reflexes stop the
-arm themselves.
+**Deadlines.** libfranka's ``readOnce`` takes no deadline: it blocks until the robot's next
+state (one per millisecond) or its own UDP timeout, and the robot expects one command per state.
+So :meth:`FrankaDriver.read` always returns the next state, late or not (``arrival_ns`` shows
+when it came); the robot's clock paces the loop, as in libfranka's own control loop. A libfranka
+error (a reflex, a lost connection, ``communication_constraints_violation``) ends the session:
+it is kept in ``ended`` and :meth:`FrankaDriver.report`, every later :meth:`FrankaDriver.read`
+returns False, and ``rtdic drive`` stops with libfranka's reason. On the robot, its reflexes stop
+the arm themselves.
 """
 
 from __future__ import annotations
@@ -112,6 +113,9 @@ class FrankaDriver:
         self._torques: Any = None
         self._last: Any = None  # the last libfranka state (its counters for report())
         self.error: str | None = None
+        #: ``(code, text, counters)`` once libfranka ended the session (what ``rtdic drive``
+        #: reports as the robot's reason), else None
+        self.ended: tuple[int, str, dict[str, int]] | None = None
         self.counts = {"states": 0, "dropped_stale": 0, "commands": 0,
                        "commands_for_older_state": 0, "late_states": 0}
 
@@ -153,7 +157,7 @@ class FrankaDriver:
                                f"{result['error']}")
         self._pf, self._robot, self._control = pf, result["robot"], result["control"]
         self._torques = pf.Torques([0.0] * 7)
-        self.error = None
+        self.error, self.ended = None, None
 
     def close(self) -> None:
         """End the motion (a final zero command marked finished) and disconnect (idempotent).
@@ -173,20 +177,22 @@ class FrankaDriver:
 
     # ------------------------------------------------------------------ cycle
     def read(self, state: RobotState, deadline_ns: int) -> bool:
-        """The robot's next state newer than ``state.seq``; False once the session has ended.
+        """The robot's next state (newer than ``state.seq``); False once the session has ended.
 
-        ``state.seq`` is the robot's cycle counter (libfranka's ``time`` in ms), ``stamp``
-        the same in [s]. Blocks in libfranka's ``readOnce`` (see the module docstring): the
-        deadline is checked before each wait, not during it.
+        ``state.seq`` is the robot's cycle counter (libfranka's ``time`` in ms), ``stamp`` the
+        same in [s]. Unlike :meth:`Driver.read`'s contract, ``deadline_ns`` does not bound the
+        wait: libfranka's ``readOnce`` takes no timeout, and skipping a state would skip the
+        command the robot expects for it. A state that comes after ``deadline_ns`` is returned
+        all the same (counted in ``late_states``; the loop sees its ``arrival_ns``).
         """
         control = self._control
         if control is None or self.error is not None:
             return False
-        while time.perf_counter_ns() < deadline_ns:
+        for _ in range(3):  # a repeated state is skipped; the robot does not send any
             try:
                 s, _ = control.readOnce()
             except RuntimeError as e:  # a reflex, a lost connection: the session is over
-                self.error = f"{type(e).__name__}: {e}"
+                self._fail(e)
                 return False
             arrival = time.perf_counter_ns()
             seq = round(s.time.to_sec() * 1e3)
@@ -222,9 +228,13 @@ class FrankaDriver:
         try:
             self._control.writeOnce(self._torques)
         except RuntimeError as e:
-            self.error = f"{type(e).__name__}: {e}"
+            self._fail(e)
             return
         self.counts["commands"] += 1
+
+    def _fail(self, e: RuntimeError) -> None:
+        self.error = f"{type(e).__name__}: {e}"
+        self.ended = (1, f"libfranka: {self.error}", {})
 
     def report(self) -> dict[str, Any]:
         """The adapter's counts, libfranka's error if any, the robot's command success rate.
