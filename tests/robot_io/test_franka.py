@@ -389,8 +389,8 @@ def test_free_motion_study_through_the_adapter(franka_sim, fr3, tmp_path):
     The offline plant is rtdic's of the same URDF; franka-sim's adds 0.195 kg·m² of armature per
     joint and steps on its own clock. What holds: 5 s at 1 kHz without a safety stop, the timing
     section, rms(x - x_ideal) below 2 mm per axis. What does not (yet): issue 21's bound, within
-    2x of the offline run's rms(x - x_ideal) -- measured 4-9x and 19-52x on x and y, 1.2-1.9x
-    on z over five runs (0.39-0.82 / 0.21-0.58 / 0.04-0.08 mm against 0.10 / 0.011 / 0.04 mm);
+    2x of the offline run's rms(x - x_ideal) -- measured 3-9x and 14-52x on x and y, 1.2-1.9x
+    on z over seven runs (0.31-0.82 / 0.16-0.58 / 0.04-0.08 mm against 0.10 / 0.011 / 0.04 mm);
     the test ends as an expected failure with the figures while that is so (docs/franka.md).
     """
     where = FrankaDriver(franka_sim[0].host, fr3)
