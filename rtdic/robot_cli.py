@@ -93,9 +93,8 @@ def cmd_drive(args: argparse.Namespace) -> int:
     from rtdic.experiments.experiment import load_experiment
     from rtdic.experiments.results import Results
     from rtdic.experiments.runfolder import prepare_output
-    from rtdic.robot_io import DriveOptions, UdpDriver, drive
+    from rtdic.robot_io import DriveOptions, drive
     from rtdic.robot_io.record import drive_log
-    from rtdic.robot_io.wire import parse_address
 
     exp = load_experiment(args.config, args.set or ())
     names = list(exp.controllers)
@@ -108,19 +107,14 @@ def cmd_drive(args: argparse.Namespace) -> int:
     if not isinstance(ctrl, SafeController):  # drive always runs the layer
         assert exp.safety is not None
         ctrl = SafeController(ctrl, dataclasses.replace(exp.safety, enabled=True))
-    token = args.token
-    if token is None and args.token_file:
-        try:
-            token = Path(args.token_file).read_text().strip()
-        except OSError as e:
-            raise RtdicError(f"cannot read --token-file {args.token_file}: {e.strerror}") from e
-    if not token:
-        raise RtdicError("give the robot's token with --token or --token-file (rtdic robot "
-                         "prints it)")
-    host, port = parse_address(args.robot)
     out = Path(args.out) if args.out else Path("runs") / f"{exp.name}-drive"
     prepare_output(out)
-    driver = UdpDriver(host, port, token, allow_remote=args.allow_remote)
+    if args.driver == "franka":
+        from rtdic.robot_io.franka import FrankaDriver
+
+        driver = FrankaDriver(args.robot, ctrl.robot, wrench_from_robot=args.franka_wrench)
+    else:
+        driver = _udp_driver(args)
     options = DriveOptions(connect_timeout=args.connect_timeout,
                            priority=None if args.no_realtime else args.priority, cpu=args.cpu)
 
@@ -148,6 +142,24 @@ def cmd_drive(args: argparse.Namespace) -> int:
     if rec.interrupted:
         raise KeyboardInterrupt
     return EXIT_SAFETY_STOP if trip is not None else 0
+
+
+def _udp_driver(args: argparse.Namespace):  # noqa: ANN202
+    """The UDP driver of ``--robot HOST:PORT`` with the token of ``--token``/``--token-file``."""
+    from rtdic.robot_io import UdpDriver
+    from rtdic.robot_io.wire import parse_address
+
+    token = args.token
+    if token is None and args.token_file:
+        try:
+            token = Path(args.token_file).read_text().strip()
+        except OSError as e:
+            raise RtdicError(f"cannot read --token-file {args.token_file}: {e.strerror}") from e
+    if not token:
+        raise RtdicError("give the robot's token with --token or --token-file (rtdic robot "
+                         "prints it)")
+    host, port = parse_address(args.robot)
+    return UdpDriver(host, port, token, allow_remote=args.allow_remote)
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -181,7 +193,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     rob.set_defaults(func=cmd_robot)
     drv = sub.add_parser("drive", help="run one controller against a robot in real time")
     drv.add_argument("config")
-    drv.add_argument("--robot", required=True, metavar="HOST:PORT", help="the robot's address")
+    drv.add_argument("--robot", required=True, metavar="ADDRESS",
+                     help="the robot: HOST:PORT of an rtdic wire-format robot, or the IP of a "
+                          "Franka's control box with --driver franka")
+    drv.add_argument("--driver", choices=("udp", "franka"), default="udp",
+                     help="udp: rtdic's wire format (rtdic robot, docs/wire.md); franka: an "
+                          "FR3/Panda through pylibfranka (rtdic[franka], docs/franka.md)")
+    drv.add_argument("--franka-wrench", action="store_true",
+                     help="franka: give the law libfranka's O_F_ext_hat_K (default: F_e = 0)")
     drv.add_argument("--token", help="the robot's per-run token")
     drv.add_argument("--token-file", help="read the token from this file")
     drv.add_argument("--controller", help="the controller (required if the file has several)")

@@ -99,6 +99,8 @@ class FrankaDriver:
         self.window = FRANKA_PERIOD
         self.realtime_kernel = realtime_kernel
         self.wrench_from_robot = wrench_from_robot
+        #: without the robot's estimate, ``rtdic drive`` gives the law F_e = 0
+        self.has_wrench = wrench_from_robot
         self.collision_thresholds = collision_thresholds
         #: what :meth:`write` subtracts from the law's torque (the module docstring)
         self.gravity_subtracted = True
