@@ -265,7 +265,7 @@ class SafeController(Controller):
             out[:] = 0.0  # no trustworthy state: a hold would act on garbage
             return
         out[:] = pin.computeGeneralizedGravity(self.robot.model, self._data, q)
-        out -= lim.hold_damping * v  # type: ignore[operator]
+        out -= lim.hold_damping * v
 
     def run_info(self) -> dict[str, object]:
         """``{"safety": report}`` for the run log."""

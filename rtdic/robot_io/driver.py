@@ -58,7 +58,10 @@ class Driver(Protocol):
         window: a command must reach the robot within this time after the state's arrival [s].
     """
 
-    joint_names: Sequence[str]
+    @property
+    def joint_names(self) -> Sequence[str]:
+        """The robot's joints in the order of its ``q``."""
+
     period: float
     lockstep: bool
     window: float

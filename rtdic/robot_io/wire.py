@@ -95,7 +95,8 @@ class Message:
         dt = message_dtype(kind, nq, nv)
         buf = bytearray(dt.itemsize) if buffer is None else buffer
         rec = np.frombuffer(buf, dtype=dt, count=1)
-        fields = {name: rec[name][0] if rec[name].ndim > 1 else rec[name] for name in dt.names}
+        names = dt.names or ()
+        fields = {name: rec[name][0] if rec[name].ndim > 1 else rec[name] for name in names}
         msg = cls(kind, buf, fields)
         fields["magic"][0], fields["version"][0], fields["kind"][0] = MAGIC, VERSION, kind
         return msg
@@ -177,7 +178,7 @@ def is_loopback(host: str) -> bool:
         addrs = {a[4][0] for a in socket.getaddrinfo(host, None)}
     except OSError:
         return False
-    return all(ipaddress.ip_address(a.split("%")[0]).is_loopback for a in addrs)
+    return all(ipaddress.ip_address(str(a).split("%")[0]).is_loopback for a in addrs)
 
 
 def parse_address(text: str) -> tuple[str, int]:

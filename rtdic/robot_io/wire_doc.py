@@ -88,7 +88,7 @@ def _table(kind: int | None) -> str:
         count = " × ".join(str(d) for d in shape) or "1"
         ctype = _TYPES.get(typ, f"{int(typ[1:])} bytes" if typ.startswith("S") else typ)
         text = FIELD_DOCS[name].replace("|", "\\|")
-        off = dt.fields[name][1] if _fixed(fields, name) else "…"
+        off = dt.fields[name][1] if dt.fields and _fixed(fields, name) else "…"
         rows.append(f"| {off} | `{name}` | {ctype} | {count} | {text} |")
     return "\n".join(rows)
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import gc
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -228,7 +228,7 @@ def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
     return W, iw
 
 
-def _log_buffers(shapes: dict[str, tuple[int, ...]], n_samples: int,
+def _log_buffers(shapes: Mapping[str, tuple[int, ...]], n_samples: int,
                  ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """The flat log ``LOG``, its named views, and the offsets and widths the kernels read."""
     sizes = {k: int(np.prod(s, dtype=np.int64)) for k, s in shapes.items()}
