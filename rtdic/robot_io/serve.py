@@ -95,6 +95,7 @@ def serve(
     say(f"session with {peer[0]}:{peer[1]} ({options.clock}, period {T * 1e3:g} ms, "
         f"{samples} cycles, plant step {dt * 1e3:g} ms)")
     link = RobotLink(plant.robot, sock, peer, session, options, say)
+    link.allocate(samples)
     for k, n in drops.items():
         link.counts[k] += n
     # realtime: the reference, wall and ideal response of the whole run computed before the
@@ -111,6 +112,9 @@ def serve(
     if log.info.get("stopped") or log.diverged:
         code, text = END_STOPPED, log.reason
     send_end(sock, peer, session, code, text, link.counts)
+    kept = len(log.arrays["t"])
+    log.arrays["robot_send_late_us"] = link.send_late_us[:kept]
+    log.arrays["robot_command_us"] = link.command_us[:kept]
     log.info["robot"] = {"clock": options.clock, "period": T, "window": options.window,
                          **link.counts, "overruns": link.overruns}
     return Served(log, dict(link.counts), link.overruns, f"{peer[0]}:{peer[1]}")

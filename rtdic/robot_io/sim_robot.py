@@ -104,6 +104,16 @@ class RobotLink(Controller):
         self._faults = sorted(options.faults, key=lambda f: f[1])
         self._logged: dict[str, int] = {}
         self._stale = -1  # the "stale" fault: the cycle whose sequence number repeats
+        self._n = 0
+        self.allocate(0)
+
+    def allocate(self, n: int) -> None:
+        """Per-cycle timing for ``n`` cycles (preallocated): the state's lateness against
+        the robot's clock, and when each cycle's command came after its state [µs]."""
+        self._n = n
+        self.send_late_us = np.zeros(n)
+        self.command_us = np.full(n, np.nan)
+        self._sent_ns = np.zeros(n, dtype=np.int64)
 
     @property
     def signals(self) -> dict[str, np.ndarray]:  # type: ignore[override]
@@ -136,6 +146,8 @@ class RobotLink(Controller):
         f["wrench"][self._rows] = f_e
         f["tau_measured"][:] = self._held
         self._faulty_send(t, k)
+        if k < self._n:
+            self.send_late_us[k] = (time.perf_counter_ns() - due) * 1e-3 if realtime else 0.0
         deadline = due + (self._window_ns if realtime
                           else round(self.options.lockstep_timeout * 1e9))
         if not self._await(k, deadline):
@@ -177,6 +189,8 @@ class RobotLink(Controller):
                 continue
             self._held[:], self._held_seq = self._cmd, seq
             self._last_cmd_ns = time.perf_counter_ns()
+            if seq < self._n:
+                self.command_us[seq] = (self._last_cmd_ns - self._sent_ns[seq]) * 1e-3
             if seq == k:
                 return True
             self.counts["late"] += 1
@@ -192,6 +206,8 @@ class RobotLink(Controller):
     def _faulty_send(self, t: float, k: int) -> None:
         """Send the state, with the injected fault due at ``t`` (tests)."""
         buf = self._state.buffer
+        if k < self._n:
+            self._sent_ns[k] = time.perf_counter_ns()
         while self._faults and t >= self._faults[0][1] - 1e-12:
             kind, _ = self._faults.pop(0)
             f = self._state.fields
