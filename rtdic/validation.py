@@ -107,5 +107,66 @@ def check_finite(arr: np.ndarray, name: str) -> None:
         raise ParameterError(f"{name} contains {what} ({name}[{where}] = {value})")
 
 
+ROTATION_TOLERANCE = 1e-9
+"""Largest entry of ``|RᵀR − I|`` a rotation matrix may have: a rotation computed in double
+precision (products of a few rotations, ``rpyToMatrix``, ``exp3``) is orthonormal to ~1e-15;
+1e-9 still admits one stored in single precision and renormalised, never a scaled or sheared
+matrix (whose ``log3`` would be silently wrong)."""
+
+
+def as_rotation(value: object, name: str) -> np.ndarray:
+    """A read-only copy of a 3×3 rotation: real, finite, ``max|RᵀR − I| ≤ 1e-9``, ``det R > 0``.
+
+    Raises:
+        ParameterError: for anything else, naming ``name`` (and how far from orthonormal).
+        DimensionError: for a shape other than 3×3.
+    """
+    R = as_real_array(value, (3, 3), name).copy()
+    check_finite(R, name)
+    error = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if not error <= ROTATION_TOLERANCE:
+        raise ParameterError(f"{name} is not a rotation matrix: max|R^T R - I| = {error:.3g} "
+                             f"exceeds {ROTATION_TOLERANCE:g}")
+    if np.linalg.det(R) < 0:
+        raise ParameterError(f"{name} is a reflection (det = -1), not a rotation")
+    R.flags.writeable = False
+    return R
+
+
+def as_time(value: object, name: str = "t") -> float:
+    """A time [s] from a real scalar (Python or NumPy; not a boolean), finite, within ±1e100.
+
+    Raises:
+        ParameterError: for anything else (``None``, strings, arrays, objects, NaN, inf), naming
+            ``name``.
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(
+            value, int | float | np.integer | np.floating):
+        raise ParameterError(f"{name} must be a real number [s], got {type(value).__name__} "
+                             f"{shown(value)}")
+    t = float(value)
+    if not abs(t) <= INPUT_LIMIT:
+        raise ParameterError(f"{name} must be finite and within ±{INPUT_LIMIT:g} s, got {t}")
+    return t
+
+
+def as_times(value: object, name: str = "ts") -> np.ndarray:
+    """A 1-D float array of times [s] (each as :func:`as_time` requires).
+
+    Raises:
+        ParameterError: for anything that is not a 1-D array, list or tuple of real numbers,
+            or for a NaN, infinite or too large entry (naming it).
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        arr = as_real_array(value, value.shape, name)
+    elif isinstance(value, list | tuple):
+        arr = as_real_array(value, (len(value),), name)
+    else:
+        raise ParameterError(f"{name} must be a 1-D array of times [s], got "
+                             f"{type(value).__name__} {shown(value)}")
+    check_finite(arr, name)
+    return arr
+
+
 def _count(shape: tuple[int, ...]) -> str:
     return " x ".join(str(n) for n in shape)

@@ -33,7 +33,7 @@ from rtdic.jit.backend import BackendChoice
 from rtdic.law.guard import BAD_INPUT, BAD_SHAPE, OK
 from rtdic.model.robot import Robot
 from rtdic.model.task_space import Reference
-from rtdic.validation import INPUT_LIMIT, as_real_array, as_vector, check_finite
+from rtdic.validation import INPUT_LIMIT, as_real_array, as_rotation, as_vector, check_finite
 
 _F64 = np.dtype(np.float64)
 
@@ -240,6 +240,8 @@ class Controller:
         q, v, f_e, ref = self._check_arrays(q, v, f_e, ref)
         for name, a in self._named_inputs(q, v, f_e, ref):
             check_finite(a, name)
+        if self._pose_task:
+            as_rotation(ref.rotation, "ref.rotation")
         return t, q, v, f_e, ref
 
     def _named_inputs(
@@ -286,6 +288,8 @@ class Controller:
         if status == BAD_INPUT:
             for name, a in arrays:
                 check_finite(a, name)
+            if self._pose_task:
+                as_rotation(ref.rotation, "ref.rotation")
             raise ParameterError(
                 f"{self.name}: the robot model at q = {shown(q.tolist())} (with this v) gives "
                 f"values that are not finite or beyond ±{INPUT_LIMIT:g} (Jacobian, M⁻¹ or "

@@ -24,6 +24,7 @@ from rtdic.experiments.schema_uncertainty import UNCERTAINTY_SECTIONS
 from rtdic.jit import BACKENDS
 from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.law.tde import ESTIMATORS
+from rtdic.model.urdf_edit import MASS_SCALE_RANGE
 from rtdic.sim.plant import (
     ENGINES,
     FRICTION_VELOCITY_MIN,
@@ -183,7 +184,8 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "per axis", 0.0, "N", nonneg=True),
         Key("seed", ("integer",), "seed of the noise generator", 0, minimum=0, maximum=MAX_SEED),
         Key("mass_scale", ("number",), "every link's mass and inertia of the plant scaled by "
-            "this (model uncertainty)", 1.0, positive=True),
+            "this (model uncertainty)", 1.0, positive=True, minimum=MASS_SCALE_RANGE[0],
+            maximum=MASS_SCALE_RANGE[1]),
         Key("payload", ("section",), "a point mass added to the plant (see `plant.payload`)",
             {}, section="plant.payload"),
         Key("max_velocity", ("number",), "a joint speed beyond which the run is declared "

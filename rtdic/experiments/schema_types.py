@@ -52,7 +52,7 @@ class Key:
         unit: SI unit, ``""`` for none.
         choices: the allowed strings, for a string key.
         positive: the value must be ``> 0``; ``nonneg``: ``>= 0``.
-        minimum, maximum: integer bounds.
+        minimum, maximum: bounds of an integer, or of a number (inclusive).
         shape: for lists, what one entry is per (``"task axis"``, ``"joint"``, ``"3"``).
         type_text: the type as the reference prints it, where the kinds do not say it.
         section: the nested section's spec name, for a mapping.
@@ -67,8 +67,8 @@ class Key:
     choices: tuple[str, ...] = ()
     positive: bool = False
     nonneg: bool = False
-    minimum: int | None = None
-    maximum: int | None = None
+    minimum: float | None = None
+    maximum: float | None = None
     shape: str = ""
     type_text: str = ""
     section: str = ""
@@ -88,9 +88,9 @@ class Key:
         if self.choices:
             return " \\| ".join(f"`{c}`" for c in self.choices)
         if self.minimum is not None or self.maximum is not None:
-            low = "" if self.minimum is None else str(self.minimum)
+            low = "" if self.minimum is None else f"{self.minimum:g}"
             high = "2⁶³ − 1" if self.maximum == MAX_SEED else (
-                "" if self.maximum is None else str(self.maximum))
+                "" if self.maximum is None else f"{self.maximum:g}")
             return f"{low} … {high}"
         if self.positive:
             return "> 0"

@@ -108,7 +108,11 @@ class Section:
         k = self.spec.by_name[key]
         if value is None:
             return value  # type: ignore[return-value]  # an optional key left absent
-        return check_number(value, self._key(key), positive=k.positive, nonneg=k.nonneg)
+        x = check_number(value, self._key(key), positive=k.positive, nonneg=k.nonneg)
+        if (k.minimum is not None and x < k.minimum) or (k.maximum is not None and x > k.maximum):
+            raise ConfigError(self._key(key), f"must be from {k.minimum:g} to {k.maximum:g}, "
+                                              f"got {x:g}")
+        return x
 
     def integer(self, key: str, default: object = _MISSING) -> int:
         """An integer, within the schema's ``[minimum, maximum]``."""

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from rtdic.validation import INPUT_LIMIT
+from rtdic.validation import INPUT_LIMIT, ROTATION_TOLERANCE
 
 #: Step status: done; an input was NaN, infinite or beyond ±INPUT_LIMIT (nothing changed); the
 #: result overflowed (the state was restored); an input had the wrong length (nothing changed).
@@ -63,3 +63,22 @@ def bounded_rows(a: np.ndarray, rows: np.ndarray) -> bool:
             if not abs(a[rows[r], j]) <= INPUT_LIMIT:
                 return False
     return True
+
+
+def rotation_matrix(R: np.ndarray) -> bool:
+    """Whether the 3×3 ``R`` is bounded and a rotation: ``max|RᵀR − I| ≤ 1e-9``, ``det R > 0``.
+
+    The bound is :data:`~rtdic.validation.ROTATION_TOLERANCE` (an input: a reference
+    orientation; ``log3`` of a scaled or sheared matrix would be silently wrong).
+    """
+    if not bounded_matrix(R):
+        return False
+    for i in range(3):
+        for j in range(3):
+            dot = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            if not abs(dot - (1.0 if i == j else 0.0)) <= ROTATION_TOLERANCE:
+                return False
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+           - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    return det > 0.0

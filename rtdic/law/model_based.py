@@ -20,6 +20,7 @@ from rtdic.law.guard import (
     bounded_rows,
     bounded_vector,
     finite_vector,
+    rotation_matrix,
 )
 from rtdic.law.proposed import held
 from rtdic.law.rotation import task_coordinates, task_error
@@ -73,7 +74,7 @@ def model_based_step(
             and bounded_rows(J6, rows) and bounded_rows(Jdot6, rows) and bounded_vector(nle)
             and bounded_vector(p) and bounded_matrix(R) and bounded_vector(f_e)
             and bounded_vector(x_d) and bounded_vector(xdot_d) and bounded_vector(xddot_d)
-            and (not orientation or bounded_matrix(R_d))
+            and (not orientation or rotation_matrix(R_d))
             and (not redundant or bounded_vector(posture_error))):
         return -float(BAD_INPUT)
     J = J6[rows]

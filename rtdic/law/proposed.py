@@ -27,6 +27,7 @@ from rtdic.law.guard import (
     bounded_vector,
     finite_matrix,
     finite_vector,
+    rotation_matrix,
 )
 from rtdic.law.rotation import task_coordinates, task_error
 from rtdic.law.sta import sta_gains, super_twisting, super_twisting_implicit, theta_norm
@@ -224,7 +225,7 @@ def tde_step(
     if not (bounded_vector(q) and bounded_rows(J6, rows) and bounded_vector(p) and bounded_matrix(R)
             and bounded_vector(v) and bounded_vector(f_e) and bounded_vector(x_d)
             and bounded_vector(xdot_d) and bounded_vector(xddot_d)
-            and (not orientation or bounded_matrix(R_d))
+            and (not orientation or rotation_matrix(R_d))
             and (cfg[REDUNDANT] == 0.0 or bounded_vector(posture_error))):
         return BAD_INPUT
     save_step(st, fu_buf, u_buf, prev_p, prev_R, cfg, ist, backup, ist_backup)

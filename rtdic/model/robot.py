@@ -61,6 +61,10 @@ class _Source:
     q_reference: np.ndarray | None = None
 
 
+NO_VELOCITY = object()
+"""The default of :meth:`Robot.check_state`'s ``v``: check ``q`` alone."""
+
+
 class Robot:
     """A fixed-base manipulator with a chosen end-effector frame and task space.
 
@@ -291,15 +295,18 @@ class Robot:
         """True when the task has fewer coordinates than the robot has joints."""
         return self.task.dim < self.nv
 
-    def check_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
-        """Raise unless ``q`` (and ``v``) are finite real vectors of the model's sizes.
+    def check_state(self, q: np.ndarray, v: object = NO_VELOCITY) -> None:
+        """Raise unless ``q`` (and ``v``, when given) are finite real vectors of the model's sizes.
+
+        ``v=None`` is a bad velocity, not an absent one: leave ``v`` out to check ``q`` alone.
 
         Raises:
             DimensionError: for a wrong length.
-            ParameterError: for values that are not real numbers, or not finite.
+            ParameterError: for values that are not real numbers (``None``, strings, objects),
+                or not finite.
         """
         self._checked("q", q, self.nq)
-        if v is not None:
+        if v is not NO_VELOCITY:
             self._checked("v", v, self.nv)
 
     @staticmethod

@@ -26,9 +26,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rtdic.errors import DimensionError, UrdfError
+from rtdic.errors import DimensionError, UrdfError, shown
 from rtdic.model.urdf_check import parse_urdf_xml, validate_urdf_string
 from rtdic.model.urdf_text import read_urdf
+
+MASS_SCALE_RANGE = (1e-6, 1e6)
+"""The factors ``mass_scale`` may take: a million times a robot's mass is no model uncertainty,
+and far beyond it the plant's ``M`` and ``M⁻¹`` overflow (``1e300`` made LAPACK fail)."""
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _TENSOR_INDEX = dict(
@@ -51,7 +55,8 @@ def perturb_urdf(
 
     Args:
         xml_or_path: URDF text (anything starting with ``<``) or the path of a URDF file.
-        mass_scale: factor applied to the mass and to the inertia tensor of every link, > 0.
+        mass_scale: factor applied to the mass and to the inertia tensor of every link, within
+            :data:`MASS_SCALE_RANGE`.
             The centres of mass do not move.
         payload_kg: mass of the payload in [kg], >= 0. Zero adds nothing.
         payload_link: name of the link that carries the payload; required when
@@ -64,13 +69,15 @@ def perturb_urdf(
     Raises:
         UrdfError: the input URDF is invalid (see :mod:`rtdic.model.urdf_check`; masses and inertias
             are not required to be physical), ``payload_link`` is missing or unknown (the message
-            lists the links), ``payload_kg`` is negative, ``mass_scale`` is not positive, or a
-            value is not finite.
+            lists the links), ``payload_kg`` is negative, ``mass_scale`` is outside
+            :data:`MASS_SCALE_RANGE`, or a value is not finite.
         DimensionError: ``payload_xyz`` does not have three components.
     """
     root, where = _load(xml_or_path)
-    if not (math.isfinite(mass_scale) and mass_scale > 0.0):
-        raise UrdfError(where, f"mass_scale must be a finite number > 0, got {mass_scale!r}")
+    low, high = MASS_SCALE_RANGE
+    if not (isinstance(mass_scale, int | float) and low <= mass_scale <= high):
+        raise UrdfError(where, f"mass_scale must be a number from {low:g} to {high:g}, got "
+                               f"{shown(mass_scale)}")
     if not (math.isfinite(payload_kg) and payload_kg >= 0.0):
         raise UrdfError(where, f"payload_kg must be a finite mass >= 0 kg, got {payload_kg!r}")
     offset = np.atleast_1d(np.asarray(payload_xyz, dtype=float))

@@ -31,7 +31,7 @@ from rtdic.model.task_space import TaskSpace
 from rtdic.sim.contact import NO_CONTACT, PLANE_WALL, SPRING_WALL, ContactParams, wall_force
 from rtdic.sim.scene import Scene
 from rtdic.sim.trajectory import PathFunction
-from rtdic.validation import as_vector
+from rtdic.validation import as_real_array, as_time, as_times, as_vector, check_finite
 
 
 class NoContact:
@@ -47,17 +47,21 @@ class NoContact:
     location = None
 
     def force(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """Zero force [N]."""
+        """Zero force [N] (the arguments are checked as for a wall)."""
+        as_time(t)
+        _state(x, xdot, self.dim)
         return self._zero.copy()
 
     def force_from(
         self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray | None, xe_dot: np.ndarray | None
     ) -> np.ndarray:
         """Zero force [N]."""
+        _state(x, xdot, self.dim)
         return self._zero.copy()
 
     def location_at(self, t: float) -> np.ndarray | None:
         """No wall."""
+        as_time(t)
         return None
 
 
@@ -77,9 +81,10 @@ class _Wall:
         self, x: np.ndarray, xdot: np.ndarray, xe: np.ndarray, xe_dot: np.ndarray
     ) -> np.ndarray:
         """Contact force [N] for the wall (a point of the plane) at ``xe``, moving at ``xe_dot``."""
+        x, xdot = _state(x, xdot, self.dim)
+        xe, xe_dot = _state(xe, xe_dot, self.dim, "xe", "xe_dot")
         out = np.empty(self.dim)
-        wall_force(self.params, np.asarray(x, float), np.asarray(xdot, float),
-                   np.asarray(xe, float), np.asarray(xe_dot, float), out)
+        wall_force(self.params, x, xdot, xe, xe_dot, out)
         return out
 
     def location_at(self, t: float) -> np.ndarray:
@@ -212,7 +217,7 @@ class Disturbance:
 
     def many(self, ts: np.ndarray) -> np.ndarray:
         """``d_x`` at each time of ``ts``, shape ``(len(ts), dim)``."""
-        ts = np.asarray(ts, dtype=float)[:, None]
+        ts = as_times(ts)[:, None]
         if self.kind == "sine":
             return self.amplitude * np.sin(self.omega * ts + self.phase)
         if self.kind == "constant":
@@ -220,9 +225,19 @@ class Disturbance:
         return np.zeros((ts.shape[0], self.dim))
 
     def __call__(self, t: float) -> np.ndarray:
-        """``d_x(t)``."""
+        """``d_x(t)`` [N] at ``t`` [s] (``ParameterError`` for a ``t`` not a finite real)."""
+        t = as_time(t)
         if self.kind == "sine":
             return self.amplitude * np.sin(self.omega * t + self.phase)
         if self.kind == "constant":
             return self.amplitude.copy()
         return np.zeros(self.dim)
+
+
+def _state(x: object, xdot: object, dim: int, xname: str = "x", vname: str = "xdot"
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` [m] and ``xdot`` [m/s] as finite float vectors of ``dim`` position axes."""
+    x, xdot = as_real_array(x, (dim,), xname), as_real_array(xdot, (dim,), vname)
+    check_finite(x, xname)
+    check_finite(xdot, vname)
+    return x, xdot

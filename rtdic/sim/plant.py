@@ -202,7 +202,15 @@ def joint_friction(robot: Robot, settings: PlantSettings) -> JointFriction:
     if not base.modelled:
         return base
     M = pin.crba(model, robot.model.createData(), robot.q_neutral)
-    inv_mass = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+    with np.errstate(all="ignore"):
+        try:
+            inv_mass = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+        except np.linalg.LinAlgError:
+            inv_mass = np.full_like(M, np.nan)
+    if not np.all(np.isfinite(inv_mass)):  # absurd masses or inertias: no stiffness to speak of
+        raise ParameterError(f"{robot.name}: the plant's joint-space inertia M(q) at the "
+                             "reference posture is singular or overflows; check the URDF's "
+                             "masses and inertias (and plant.mass_scale, plant.payload)")
     dt, limit = settings.dt, STIFFNESS_SAFETY * STABILITY_LIMIT[settings.integrator]
 
     def kappa(vs: float) -> float:

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from rtdic.errors import ParameterError
 from rtdic.model.task_space import Reference, TaskSpace
-from rtdic.validation import as_vector
+from rtdic.validation import as_rotation, as_time, as_times, as_vector
 
 
 class PathFunction(Protocol):
@@ -69,7 +69,14 @@ class Cosine:
         return int(self.offset.size)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Value [m], velocity [m/s] and acceleration [m/s²] at ``t``."""
+        """Value [m], velocity [m/s] and acceleration [m/s²] at ``t`` [s].
+
+        Raises:
+            ParameterError: ``t`` not a finite real number.
+        """
+        return self._at(as_time(t))
+
+    def _at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         arg = self.omega * t + self.phase
         c, s = np.cos(arg), np.sin(arg)
         return (
@@ -80,7 +87,7 @@ class Cosine:
 
     def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`sample` at each time of ``ts``; arrays of shape ``(len(ts), dim)``."""
-        return self.sample(np.asarray(ts, dtype=float)[:, None])  # type: ignore[arg-type]
+        return self._at(as_times(ts)[:, None])
 
 
 @dataclass(frozen=True)
@@ -99,13 +106,14 @@ class Constant:
         return int(self.value.size)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The point, zero velocity, zero acceleration."""
+        """The point, zero velocity, zero acceleration (``t`` [s] checked as for a cosine)."""
+        as_time(t)
         z = np.zeros_like(self.value)
         return self.value.copy(), z, z.copy()
 
     def sample_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`sample` at each time of ``ts``; arrays of shape ``(len(ts), dim)``."""
-        x = np.tile(self.value, (len(ts), 1))
+        x = np.tile(self.value, (len(as_times(ts)), 1))
         return x, np.zeros_like(x), np.zeros_like(x)
 
 
@@ -126,10 +134,7 @@ class TaskTrajectory:
         if task.orientation:
             if rotation is None:
                 raise ParameterError("a 'pose' task needs a reference orientation")
-            rotation = np.array(rotation, dtype=float)
-            if rotation.shape != (3, 3) or not np.allclose(rotation @ rotation.T, np.eye(3)):
-                raise ParameterError("reference orientation must be a 3×3 rotation matrix")
-            rotation.flags.writeable = False
+            rotation = as_rotation(rotation, "reference orientation")
         self.task = task
         self.path = path
         self.rotation = rotation
@@ -137,8 +142,8 @@ class TaskTrajectory:
         self._zeros3 = np.zeros(3)
 
     def sample(self, t: float) -> Reference:
-        """The reference at ``t`` [s]."""
-        x, xd, xdd = self.path.sample(t)
+        """The reference at ``t`` [s] (``ParameterError`` for a ``t`` not a finite real)."""
+        x, xd, xdd = self.path.sample(as_time(t))
         if not self.task.orientation:
             return Reference(x, xd, xdd)
         z = self._zeros3

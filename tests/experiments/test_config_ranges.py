@@ -9,8 +9,10 @@ import time
 import pytest
 import yaml
 
+from rtdic.cli import main
 from rtdic.errors import ConfigError
 from rtdic.experiments import load_experiment
+from tests.conftest import CONFIGS
 from tests.experiments.test_config import BASE, TWO_LINK
 
 
@@ -97,3 +99,13 @@ def test_payload_errors_use_the_yaml_key(tmp_path):
     with pytest.raises(ConfigError, match=r"^plant\.payload\.link: unknown link 'nolink'; the "
                                           r"links are: base_link, "):
         load_experiment(ur5, ["plant.payload.link=nolink"])
+
+
+@pytest.mark.parametrize("scale", ["1e300", "1e-300", "1.0e7"])
+def test_mass_scale_beyond_a_million_is_a_config_error(scale):
+    """Issue 20 traceback 1: plant.mass_scale=1e300 is refused by key, not a LinAlgError."""
+    with pytest.raises(ConfigError, match=re.escape("plant.mass_scale: must be from 1e-06 to "
+                                                    "1e+06")):
+        load_experiment(CONFIGS / "panda_table.yaml", [f"plant.mass_scale={scale}"])
+    assert main(["check", str(CONFIGS / "panda_table.yaml"), "--set",
+                 f"plant.mass_scale={scale}"]) == 2

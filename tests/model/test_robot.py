@@ -200,3 +200,12 @@ def test_example_defaults():
     assert (panda.ee_frame, panda.nv, panda.task.dim) == ("panda_hand_tcp", 7, 6)
     assert panda.is_redundant
     assert "panda_finger_joint1" not in list(panda.model.names)
+
+
+@pytest.mark.parametrize("v", [None, "0", object(), np.array(["a", "b"])], ids=repr)
+def test_cartesian_model_refuses_a_velocity_that_is_not_an_array(two_link, v):
+    """Issue 20 traceback 2: cartesian_model(q, None) is a ParameterError naming v."""
+    with pytest.raises(rtdic.ParameterError, match="^v must"):
+        two_link.cartesian_model(np.array([0.3, 1.2]), v)
+    with pytest.raises(rtdic.ParameterError, match="^v must"):
+        two_link.check_state(np.array([0.3, 1.2]), v)
