@@ -9,46 +9,15 @@ import json
 import signal
 import sys
 import threading
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rtdic.errors import RtdicError, RunInterrupted
+from rtdic.pipes import stdout_closed
 
 if TYPE_CHECKING:
     from rtdic.experiments.results import Results
-
-
-class _Progress:
-    """A one-line text progress bar on stderr (no dependency, safe when not a terminal)."""
-
-    def __init__(self, names: Sequence[str], stream=sys.stderr):  # noqa: ANN001
-        self.names = list(names)
-        self.stream = stream
-        self.start = time.perf_counter()
-        self._last = -4
-        self._tty = bool(getattr(stream, "isatty", lambda: False)())
-
-    def __call__(self, name: str, fraction: float) -> None:
-        if 0.0 < fraction < 1.0:
-            from rtdic.experiments import phase  # loaded by then: run imported experiments
-
-            phase.enter("simulating")
-        pct = int(100 * fraction)
-        if fraction < 1.0 and (pct // 4 == self._last // 4 or not self._tty):
-            return
-        self._last = pct
-        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
-        i = self.names.index(name) + 1 if name in self.names else 0
-        elapsed = time.perf_counter() - self.start
-        end = "\n" if fraction >= 1.0 else ""
-        self.stream.write(
-            f"\r[{i}/{len(self.names)}] {name:<14} [{bar}] {pct:3d}%  {elapsed:6.1f} s{end}"
-        )
-        self.stream.flush()
-        if fraction >= 1.0:
-            self._last = -4
 
 
 def _fmt(values: Sequence[float | None]) -> str:
@@ -119,7 +88,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from rtdic.experiments import phase, warmup
     from rtdic.experiments.experiment import load_experiment
-    from rtdic.experiments.runfolder import prepare_output
+    from rtdic.experiments.progress import RunProgress
+    from rtdic.experiments.rescue import save_after_signal
+    from rtdic.experiments.runfolder import clean_stale, output_path, prepare_output
     from rtdic.jit.compile import mark_warm
 
     exp = load_experiment(args.config, args.set or ())
@@ -127,14 +98,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in exp.controllers]
     if unknown:
         raise RtdicError(f"unknown controller(s) {unknown}; the file has {list(exp.controllers)}")
-    out = Path(args.out) if args.out else Path("runs") / exp.name
-    prepare_output(out)  # before the simulation: a bad --out fails now, not after it
+    out = output_path(args.out, Path("runs") / exp.name)
+    # before the simulation: a bad --out fails now, not after it
+    prepare_output(out, names, replace=args.force)
+    for note in clean_stale(out):
+        print(f"rtdic: note: {note}", file=sys.stderr)
     # first run after an install or an edit: the controllers' kernels compile in a second
     # process while this one compiles the closed loop
     warming = warmup.start(args.config, args.set or (), names)
     tde = exp.tde_check()
     _print_check(exp, tde)
-    progress = None if args.quiet else _Progress(names)
+    progress = None if args.quiet else RunProgress(names)
     try:
         results = exp.run(names, progress=progress)
     except RunInterrupted as stop:
@@ -147,11 +121,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"run folder (incomplete run): {out}; samples kept per controller: {done}; "
               f"not run: {partial.not_run or 'none'}", file=sys.stderr)
         raise
-    phase.enter("simulated")
-    if warming is not None:
-        warming.join(timeout=60)
-    mark_warm()
-    results.save(out, figures=not args.no_plots, tde_check=tde)
+    try:
+        phase.enter("simulated")
+        if warming is not None:
+            warming.join(timeout=60)
+        mark_warm()
+        results.save(out, figures=not args.no_plots, tde_check=tde, replace=args.force)
+    except KeyboardInterrupt:  # every simulation finished: keep them (no figures), say where
+        save_after_signal(results, out, tde)
+        raise
     summary = json.loads((out / "summary.json").read_text())
     print(f"run folder: {out}")
     axes, npos = summary["task_axes"], summary["n_position"]
@@ -188,44 +166,21 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-def _study_progress(args: argparse.Namespace, what: str) -> tuple[Callable, Callable]:
-    """A tqdm bar (points, ETA, done and failed counts) on stderr, silent with ``--quiet``."""
-    bar = None
-
-    def update(done: int, failed: int, total: int) -> None:
-        nonlocal bar
-        if args.quiet:
-            return
-        if bar is None:
-            from tqdm import tqdm
-
-            tqdm.monitor_interval = 0  # no monitor thread beside the worker pool
-            bar = tqdm(total=total, initial=done, desc=what, unit="pt", file=sys.stderr,
-                       dynamic_ncols=True, smoothing=0.1)
-        bar.total = total
-        bar.n = done
-        bar.set_postfix_str(f"done {done}, failed {failed}", refresh=True)
-
-    def close() -> None:
-        if bar is not None:
-            bar.close()
-
-    return update, close
-
-
 def _run_study(args: argparse.Namespace, study, default_out: Path) -> int:  # noqa: ANN001
     from rtdic.experiments.executors import make_executor
+    from rtdic.experiments.progress import study_progress
+    from rtdic.experiments.runfolder import output_path
     from rtdic.experiments.study import run_study
     from rtdic.experiments.studyreport import format_report, report_study
 
-    out = Path(args.out) if args.out else default_out
+    out = output_path(args.out, default_out)
     executor = make_executor(args.scheduler, args.jobs, args.address)
     address = getattr(executor, "address", None)
     where = executor.name + (f" at {address}" if address else "")
     if not args.quiet:
         print(f"{study.kind} of {len(study.points)} points -> {out} ({where}, "
               f"{executor.workers} worker(s))", file=sys.stderr)
-    update, close = _study_progress(args, study.kind)
+    update, close = study_progress(args.quiet, study.kind)
     try:
         outcome = run_study(study, out, executor, keep_runs=args.keep_runs, progress=update)
     finally:
@@ -321,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--allow-divergence", action="store_true",
                      help="exit 0 even if a controller diverged (default: exit 1)")
+    run.add_argument("--force", action="store_true",
+                     help="replace an --out run folder even if it holds other controllers")
     run.add_argument("--strict", action="store_true",
                      help="(the default now) exit 1 if a controller diverged")
     run.set_defaults(func=_cmd_run)
@@ -395,6 +352,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 143 if terminated else 130
+    except BrokenPipeError:
+        if not stdout_closed():
+            raise
+        return 128 + signal.SIGPIPE  # 141: what a shell shows for `rtdic check ... | head -1`
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)  # type: ignore[arg-type]

@@ -87,6 +87,11 @@ class Experiment:
     ) -> Results:
         """Simulate each controller (all, or ``names``) and return the results.
 
+        ``progress(name, fraction)`` is called about 100 times per controller, and at its end
+        with 1.0; or, if ``progress`` has a method ``end(name, fraction, diverged)``, that is
+        called instead, with the fraction of the duration reached and the reason a diverged
+        run stopped (``""`` otherwise).
+
         Raises:
             RunInterrupted: on Ctrl-C, with the :class:`Results` of the finished controllers
                 and the interrupted one's log up to its last complete sample (``partial``).
@@ -106,7 +111,7 @@ class Experiment:
             except KeyboardInterrupt:  # before the loop started: nothing of it to keep
                 raise RunInterrupted(Results(self, logs, not_run=chosen[len(logs):])) from None
             if progress is not None:
-                progress(name, 1.0)
+                _progress_end(progress, name, logs[name], self.duration)
         return Results(self, logs)
 
     def tde_check(self, n_samples: int = 60) -> dict[str, Any]:
@@ -324,3 +329,15 @@ def _impedance(sec: Section, m: int) -> TargetImpedance:
         M_m, sec.vector("bandwidth_hz", m), sec.vector("damping_ratio", m), m)
     sec.resolved["K_m"], sec.resolved["D_m"] = imp.K_m.tolist(), imp.D_m.tolist()
     return imp
+
+
+def _progress_end(progress: Callable[[str, float], None], name: str, log: RunLog,
+                  duration: float) -> None:
+    """Tell ``progress`` that ``name`` finished: at the time it reached, and why if early."""
+    end = getattr(progress, "end", None)
+    if end is None:
+        progress(name, 1.0)
+        return
+    t = log.arrays.get("t")
+    reached = float(t[-1]) / duration if log.diverged and t is not None and len(t) else 1.0
+    end(name, reached, log.reason if log.diverged else "")

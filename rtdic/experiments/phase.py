@@ -8,7 +8,11 @@ most ``RTDIC_HOLD_TIMEOUT`` seconds (default 60), then goes on. Without the vari
 
 Phases: ``simulating`` (a controller's loop has computed at least one progress step),
 ``saving`` (the hidden ``.NAME.new-*`` folder exists and is being written),
-``simulated`` (every requested simulation has finished, nothing is saved yet).
+``simulated`` (every requested simulation has finished, nothing is saved yet),
+``rescuing`` (a signal struck after the simulations; their logs are being saved without
+figures), ``point`` (a study's worker has started a point), ``study`` (a study has written
+at least one point and waits for the next).
+``RTDIC_HOLD`` may name several phases, separated by commas; each is held once.
 """
 
 from __future__ import annotations
@@ -17,13 +21,14 @@ import os
 import sys
 import time
 
-PHASES = ("simulating", "saving", "simulated")
+PHASES = ("simulating", "saving", "simulated", "rescuing", "point", "study")
 _held: set[str] = set()
 
 
 def enter(phase: str) -> None:
     """Mark that the process entered ``phase``; hold there when ``RTDIC_HOLD`` names it."""
-    if os.environ.get("RTDIC_HOLD") != phase or phase in _held:
+    hold = os.environ.get("RTDIC_HOLD")
+    if hold is None or phase in _held or phase not in hold.split(","):
         return
     _held.add(phase)  # once per process: a held phase is announced and held once
     try:

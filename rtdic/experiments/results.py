@@ -23,7 +23,7 @@ import numpy as np
 
 from rtdic.errors import RtdicError, shown
 from rtdic.experiments.plots import save_figures
-from rtdic.experiments.runfolder import SAFE_NAME, replace_file, write_atomically
+from rtdic.experiments.runfolder import SAFE_NAME, prepare_output, replace_file, write_atomically
 from rtdic.experiments.summary import ControllerSummary, RunSummary
 from rtdic.sim.environment import environment_params
 from rtdic.sim.loop import RunLog
@@ -46,6 +46,9 @@ class Results:
         self.logs = logs
         #: Controllers that an interrupted run never started (``[]`` for a complete run).
         self.not_run = list(not_run)
+        #: Set when a signal struck after every simulation had finished (while or before
+        #: saving): the folder is then written without figures and says so.
+        self.interrupted_saving = False
 
     @property
     def interrupted(self) -> bool:
@@ -96,7 +99,8 @@ class Results:
             interrupted={
                 "partial": [n for n, log in self.logs.items() if log.info.get("interrupted")],
                 "not_run": self.not_run,
-            } if self.interrupted else None,
+                "while": "saving" if self.interrupted_saving else "simulating",
+            } if self.interrupted or self.interrupted_saving else None,
         )
 
     def summary(self, tde_check: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -105,12 +109,16 @@ class Results:
 
     def save(
         self, out_dir: str | os.PathLike[str], *, figures: bool = True,
-        tde_check: dict[str, Any] | None = None,
+        tde_check: dict[str, Any] | None = None, replace: bool = False,
     ) -> Path:
         """Write the run folder atomically (:mod:`rtdic.experiments.runfolder`); its path.
 
-        A folder holding an earlier run is replaced whole; a folder of other files is refused.
+        A folder holding an earlier run is replaced whole; a folder of other files is refused,
+        and so is a run folder of controllers this one does not have (their logs would go),
+        unless ``replace`` (or the run was interrupted: what it computed is kept, as it says).
         """
+        prepare_output(out_dir, list(self.logs),
+                       replace=replace or self.interrupted or self.interrupted_saving)
         summary = self.summary(tde_check)
 
         def write(folder: Path) -> None:

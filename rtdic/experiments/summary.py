@@ -100,7 +100,8 @@ class RunSummary:
         v0: initial velocity.
         tde_condition: ``Ω``/``ρ`` of every TDE controller, when checked.
         interrupted: for a run stopped by Ctrl-C: the controllers whose log is partial and
-            those never run; ``None`` for a complete run.
+            those never run, and ``while`` it was stopped (``simulating``, or ``saving``: every
+            simulation had finished, the folder has no figures); ``None`` for a complete run.
         plant: what the plant modelled beyond the URDF's inertias (``joint_friction``: the
             damping and Coulomb friction per joint, applied or ignored; see
             :meth:`rtdic.sim.plant.JointFriction.as_dict`).
@@ -117,7 +118,7 @@ class RunSummary:
     q0: list[float]
     v0: list[float]
     tde_condition: dict[str, Any] | None = None
-    interrupted: dict[str, list[str]] | None = None
+    interrupted: dict[str, Any] | None = None
     plant: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
