@@ -30,8 +30,8 @@ def save_after_signal(results: Results, out: str | os.PathLike[str],
     print("\ninterrupted after every simulation had finished: saving their logs and summary "
           "without figures (Ctrl-C again to abandon) ...", file=sys.stderr, flush=True)
     results.interrupted_saving = True
-    phase.enter("rescuing")
     try:
+        phase.enter("rescuing")
         folder = results.save(out, figures=False, tde_check=tde_check)
     except KeyboardInterrupt:
         print(f"abandoned: {out} is as it was before this run", file=sys.stderr, flush=True)

@@ -37,7 +37,7 @@ def test_a_run_replaces_an_earlier_run_folder_whole(tmp_path):
     out = tmp_path / "run"
     load_experiment(CONFIG, SHORT).run().save(out, figures=False)
     (out / "stale.png").write_text("old figure")
-    load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False)
+    load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False, replace=True)
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "tdic"]
     assert list(json.loads((out / "summary.json").read_text())["controllers"]) == ["tdic"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
@@ -88,7 +88,7 @@ def test_a_failed_save_leaves_the_previous_run(tmp_path, monkeypatch):
 
     monkeypatch.setattr(results, "_savez", boom)
     with pytest.raises(KeyboardInterrupt):
-        load_experiment(CONFIG, SHORT).run(["impedance"]).save(out, figures=False)
+        load_experiment(CONFIG, SHORT).run(["impedance"]).save(out, figures=False, replace=True)
     assert (out / "summary.json").read_text() == before
     assert np.load(out / "tdic" / "log.npz")["t"].size > 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

@@ -6,8 +6,10 @@ Each test runs the real command in a subprocess and signals it in one phase:
   folder (``summary.json`` says ``interrupted``; the finished controllers' logs, the
   interrupted one's up to its last sample) and exit 130 / 143; SIGKILL leaves the previous
   run folder as it was;
-* while saving (the hidden ``.NAME.new-*`` folder exists): SIGINT and SIGTERM abandon the new
-  folder, SIGKILL leaves it behind; in every case the previous run folder is intact.
+* after every simulation finished (before or while saving: the hidden ``.NAME.new-*`` folder
+  exists): SIGINT and SIGTERM save the finished simulations without figures, marked
+  ``interrupted while saving``; a second one abandons that save (the previous folder stays);
+  SIGKILL leaves the previous folder and a hidden ``.NAME.new-*``, which the next run removes.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ def _command(out: Path, overrides: list[str], *extra: str) -> list[str]:
 
 
 def _env(hold: str | None = None) -> dict[str, str]:
-    """The environment of a run; ``hold`` holds it in that phase (:mod:`rtdic.experiments.phase`)."""
+    """The environment of a run; ``hold`` holds it in that phase (rtdic.experiments.phase)."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("RTDIC_HOLD")}
     env["PYTHONUNBUFFERED"] = "1"
     if hold is not None:
@@ -132,22 +134,76 @@ def test_sigkill_while_simulating_leaves_the_previous_run(previous, tmp_path):
     load_run(out)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
-                         ids=["SIGINT", "SIGTERM", "SIGKILL"])
-def test_signal_while_saving_leaves_the_previous_run(previous, tmp_path, sig):
-    """A signal while the new folder is being written: the previous run folder is intact."""
+def test_sigkill_while_saving_leaves_the_previous_run(previous, tmp_path):
+    """SIGKILL while the new folder is being written: the previous run folder is intact."""
     out = _fresh_copy(previous, tmp_path)
     proc = subprocess.Popen(_command(out, SHORT, "--quiet"), env=_env("saving"),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     _held(proc, "saving")  # the hidden .run.new-* folder exists, nothing written into it yet
     assert any(p.name.startswith(".run.new-") for p in tmp_path.iterdir())
-    proc.send_signal(sig)
+    proc.send_signal(signal.SIGKILL)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == EXIT[sig], stderr
+    assert proc.returncode == EXIT[signal.SIGKILL], stderr
     assert (out / "summary.json").read_text() == previous[1]
     assert json.loads(previous[1])["controllers"].keys() == load_run(out).logs.keys()
     leftovers = [p for p in tmp_path.iterdir() if p.name.startswith(".")]
-    if sig == signal.SIGKILL:
-        assert all(p.name.startswith(".run.new-") for p in leftovers)  # hidden, never `run`
-    else:
-        assert not leftovers
+    assert all(p.name.startswith(".run.new-") for p in leftovers)  # hidden, never `run`
+
+
+@pytest.mark.parametrize("hold", ["simulated", "saving"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_after_the_simulations_still_saves_them(previous, tmp_path, sig, hold):
+    """Issue 20 item 6: a signal once every simulation finished saves them, marked, no figures."""
+    out = _fresh_copy(previous, tmp_path)
+    proc = subprocess.Popen(_command(out, SHORT), env=_env(hold), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    seen = _held(proc, hold)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=120)
+    stderr = "".join(seen) + stderr
+    assert proc.returncode == EXIT[sig], stderr
+    assert "interrupted after every simulation had finished" in stderr
+    assert f"interrupted while saving: no figures): {out}" in stderr
+    run = load_run(out)
+    assert run.summary["interrupted"] == {"partial": [], "not_run": [], "while": "saving"}
+    assert run.logs.keys() == json.loads(previous[1])["controllers"].keys()
+    before = load_run(previous[0]).logs  # the same config, run to its end: bit-identical logs
+    for name, log in run.logs.items():
+        np.testing.assert_array_equal(log["q"], before[name]["q"])
+        np.testing.assert_array_equal(log["t"], before[name]["t"])
+    assert not list(out.glob("*.png"))
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_second_signal_abandons_the_rescue_save(previous, tmp_path):
+    """Ctrl-C while saving, then Ctrl-C during the save of the logs: the previous run stays."""
+    out = _fresh_copy(previous, tmp_path)
+    proc = subprocess.Popen(_command(out, SHORT, "--quiet"), env=_env("saving,rescuing"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seen = _held(proc, "saving")
+    proc.send_signal(signal.SIGINT)
+    seen += _held(proc, "rescuing")
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, "".join(seen) + stderr
+    assert f"abandoned: {out} is as it was before this run" in stderr
+    assert (out / "summary.json").read_text() == previous[1]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_a_later_run_removes_what_a_killed_save_left(previous, tmp_path):
+    """Issue 20 item 5: the .run.new-* of a SIGKILLed save is removed by the next run, said so."""
+    out = _fresh_copy(previous, tmp_path)
+    proc = subprocess.Popen(_command(out, SHORT, "--quiet"), env=_env("saving"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    _held(proc, "saving")
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=120)
+    (stale,) = [p for p in tmp_path.iterdir() if p.name.startswith(".run.new-")]
+    done = subprocess.run(_command(out, SHORT, "--quiet", "--no-plots"), env=_env(),
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert (f"rtdic: note: removed {stale.name}: an unfinished save of process {proc.pid}, "
+            "which is gone") in done.stderr
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    load_run(out)
