@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rtdic.errors import RtdicError, RunInterrupted
-from rtdic.pipes import stdout_closed
 
 if TYPE_CHECKING:
     from rtdic.experiments.results import Results
@@ -353,6 +352,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 143 if terminated else 130
     except BrokenPipeError:
+        from rtdic.experiments.pipes import stdout_closed
+
         if not stdout_closed():
             raise
         return 128 + signal.SIGPIPE  # 141: what a shell shows for `rtdic check ... | head -1`
