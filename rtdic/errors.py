@@ -24,8 +24,22 @@ def shown(value: object) -> str:
     return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
 
 
+MAX_MESSAGE = 2000
+"""Characters of an error message at most (a safety net: values are cut by :func:`shown`)."""
+
+
 class RtdicError(Exception):
-    """Base class of every error rtdic raises on purpose."""
+    """Base class of every error rtdic raises on purpose.
+
+    Its message is at most :data:`MAX_MESSAGE` characters, whatever it was built from.
+    """
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        if len(text) <= MAX_MESSAGE:
+            return text
+        tail = f"... [{len(text)} characters, cut]"
+        return text[:MAX_MESSAGE - len(tail)] + tail
 
 
 class UrdfError(RtdicError, ValueError):
@@ -54,7 +68,7 @@ class FrameError(RtdicError, ValueError):
     def __init__(self, frame: str, available: Sequence[str], reason: str | None = None):
         self.frame = frame
         self.available = list(available)
-        self.reason = reason or f"unknown end-effector frame {frame!r}"
+        self.reason = reason or f"unknown end-effector frame {shown(frame)}"
         super().__init__(f"{self.reason}; the model has: {', '.join(self.available)}")
 
 

@@ -21,7 +21,8 @@ def as_vector(value: object, n: int, name: str, *, positive: bool = False) -> np
     try:
         arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
     except (TypeError, ValueError) as e:
-        raise ParameterError(f"{name} must be a number or a list of numbers, got {value!r}") from e
+        raise ParameterError(f"{name} must be a number or a list of numbers, got "
+                             f"{shown(value)}") from e
     if arr.ndim != 1:
         raise DimensionError(name, (n,), arr.shape)
     if arr.size == 1 and n != 1:

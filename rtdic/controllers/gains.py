@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtdic.errors import ParameterError
+from rtdic.errors import ParameterError, shown
 from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.validation import as_vector
 
@@ -171,13 +171,14 @@ class Sampling:
     def __post_init__(self) -> None:
         if not (isinstance(self.period, float | int) and np.isfinite(self.period)
                 and self.period > 0):
-            raise ParameterError(f"period must be > 0 s, got {self.period!r}")
+            raise ParameterError(f"period must be > 0 s, got {shown(self.period)}")
         steps = self.delay_steps
         if (isinstance(steps, bool) or not isinstance(steps, int | np.integer)
                 or not 1 <= steps <= MAX_DELAY_STEPS):
             raise ParameterError(
                 f"delay_steps must be a whole number of periods from 1 to {MAX_DELAY_STEPS}, "
-                f"got {steps!r} (use Sampling.create(period, delay) to give the delay in seconds)"
+                f"got {shown(steps)} (use Sampling.create(period, delay) to give the delay in "
+                "seconds)"
             )
 
     @classmethod
@@ -270,12 +271,13 @@ class StaGains:
             value = getattr(self, name)
             ok = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
             if not (ok and math.isfinite(value) and value >= 0):
-                raise ParameterError(f"sta.{name} must be a number >= 0 (eq. 22), got {value!r}")
+                raise ParameterError(f"sta.{name} must be a number >= 0 (eq. 22), got "
+                                     f"{shown(value)}")
             object.__setattr__(self, name, float(value))
         if not self.epsilon > 0:
             raise ParameterError(f"sta.epsilon must be > 0, got {self.epsilon}")
         if self.discretization not in DISCRETIZATIONS:
             raise ParameterError(
                 f"sta.discretization must be one of {DISCRETIZATIONS}, got "
-                f"{self.discretization!r}"
+                f"{shown(self.discretization)}"
             )

@@ -17,7 +17,7 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import GfteGains, Sampling, StaGains, TargetImpedance
 from rtdic.controllers.signals import TdeSignals
-from rtdic.errors import ParameterError
+from rtdic.errors import ParameterError, shown
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import proposed as law
 from rtdic.law.gfte import filter_coefficients
@@ -73,7 +73,7 @@ class TdeImpedanceController(Controller):
             raise ParameterError(f"impedance has {impedance.dim} axes, the task has {m}")
         if estimator not in ESTIMATORS:
             raise ParameterError(
-                f"unknown acceleration estimator {estimator!r}; use one of {ESTIMATORS}"
+                f"unknown acceleration estimator {shown(estimator)}; use one of {ESTIMATORS}"
             )
         if cutoff_hz is not None and not cutoff_hz > 0:
             raise ParameterError(f"estimator cutoff must be > 0 Hz, got {cutoff_hz}")

@@ -144,7 +144,7 @@ def apply_overrides(doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, 
         try:
             value = load_yaml(text)
         except yaml.YAMLError as e:
-            raise ConfigError("--set", f"cannot parse value of {path!r}: {e}") from e
+            raise ConfigError("--set", f"cannot parse value of {shown(path)}: {e}") from e
         parts = [p for p in path.strip().split(".") if p]
         if not parts:
             raise ConfigError("--set", f"empty key in {shown(item)}")

@@ -24,7 +24,7 @@ import signal
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from rtdic.errors import RtdicError
+from rtdic.errors import RtdicError, shown
 
 #: What a task function returns for a task it could not run (a worker lost, say).
 Failure = Callable[[Any, BaseException], Any]
@@ -165,7 +165,7 @@ def make_executor(scheduler: str = "local", jobs: int | None = None,
     if scheduler == "dask":
         return DaskExecutor(address, jobs)
     if scheduler != "local":
-        raise RtdicError(f"unknown scheduler {scheduler!r} (local, dask)")
+        raise RtdicError(f"unknown scheduler {shown(scheduler)} (local, dask)")
     if address is not None:
         raise RtdicError("--address needs --scheduler dask")
     return SerialExecutor() if jobs == 1 else PoolExecutor(jobs)

@@ -199,7 +199,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
              and (dist_kind == "none" or (dist_kind == "constant" and k != "amplitude"))]
     if extra:
         raise ConfigError(f"disturbance.{extra[0]}",
-                          f"is not used by a disturbance of type {dist_kind!r}; remove it")
+                          f"is not used by a disturbance of type {shown(dist_kind)}; remove it")
     disturbance = Disturbance(
         dist_kind, m,
         dist_sec.vector("amplitude", m) if dist_kind != "none" else 0.0,
@@ -258,7 +258,8 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
         ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of,
                                         inertia_at_q0)
         if ctrl.name in controllers:
-            raise ConfigError(f"controllers[{i}].name", f"duplicate controller name {ctrl.name!r}")
+            raise ConfigError(f"controllers[{i}].name",
+                              f"duplicate controller name {shown(ctrl.name)}")
         controllers[ctrl.name] = ctrl
         info[ctrl.name] = cinfo
         if cinfo.get("gain_mismatch"):

@@ -24,7 +24,7 @@ from rtdic.controllers import (
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.errors import FrameError, ParameterError, RtdicError, TaskSpaceError, UrdfError
+from rtdic.errors import FrameError, ParameterError, RtdicError, TaskSpaceError, UrdfError, shown
 from rtdic.experiments.config import (
     ConfigError,
     resolve_path,
@@ -327,7 +327,7 @@ def _controller(
         if isinstance(est, str):
             est_kind, cutoff = est, None
             if est_kind not in ESTIMATORS:
-                raise ConfigError(f"{where}.estimator", f"{est!r} is not one of {ESTIMATORS}")
+                raise ConfigError(f"{where}.estimator", f"{shown(est)} is not one of {ESTIMATORS}")
         else:
             esec = sec.section("estimator")
             est_kind = esec.string("type")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtdic.errors import ConfigError
+from rtdic.errors import ConfigError, shown
 from rtdic.experiments.config import apply_overrides, load_yaml, read_experiment_file
 from rtdic.experiments.study import Point, Study, nominal_facts
 
@@ -43,15 +43,15 @@ def parse_vary(spec: str) -> Axis:
     Values are YAML scalars; lists need ``;`` separators: ``"m_bar=[0.01,0.01];[0.1,0.1]"``.
     """
     if "=" not in spec:
-        raise ConfigError("--vary", f"expected KEYS=V1,V2,..., got {spec!r}")
+        raise ConfigError("--vary", f"expected KEYS=V1,V2,..., got {shown(spec)}")
     keys, values = spec.split("=", 1)
     sep = ";" if ";" in values or values.strip().startswith("[") else ","
     vals = tuple(load_yaml(v) for v in values.split(sep) if v.strip())
     if not vals:
-        raise ConfigError("--vary", f"no values in {spec!r}")
+        raise ConfigError("--vary", f"no values in {shown(spec)}")
     ks = tuple(k.strip() for k in keys.split(",") if k.strip())
     if not ks:
-        raise ConfigError("--vary", f"no keys in {spec!r}")
+        raise ConfigError("--vary", f"no keys in {shown(spec)}")
     label = "/".join(dict.fromkeys(k.split(".")[-1] for k in ks))
     return Axis(ks, vals, label)
 

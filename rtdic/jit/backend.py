@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from rtdic.errors import BackendError, ParameterError
+from rtdic.errors import BackendError, ParameterError, shown
 
 Backend = Literal["auto", "compiled", "python"]
 BACKENDS: tuple[str, ...] = ("auto", "compiled", "python")
@@ -46,7 +46,7 @@ def choose_backend(requested: object, what: str, obstacle: str | None = None) ->
         BackendError: for ``"compiled"`` when ``obstacle`` is given.
     """
     if requested not in BACKENDS:
-        raise ParameterError(f"{what}: unknown backend {requested!r}; use one of {BACKENDS}")
+        raise ParameterError(f"{what}: unknown backend {shown(requested)}; use one of {BACKENDS}")
     if requested == "python":
         return BackendChoice("python", "python", "requested")
     if obstacle is not None:

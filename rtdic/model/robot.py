@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError
+from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError, shown
 from rtdic.jit import Backend
 from rtdic.model.cartesian import CartesianModel, cartesian_model, jacobian6
 from rtdic.model.examples import (
@@ -191,7 +191,7 @@ class Robot:
             for jn in source.locked_joints:
                 if not full.existJointName(jn):
                     names = [n for n in full.names][1:]
-                    raise RtdicError(f"cannot lock unknown joint {jn!r}; joints are: {names}")
+                    raise RtdicError(f"cannot lock unknown joint {shown(jn)}; joints are: {names}")
                 ids.append(full.getJointId(jn))
             try:
                 model = pin.buildReducedModel(full, ids, q_full)
@@ -241,7 +241,7 @@ class Robot:
         except ImportError as e:  # pragma: no cover - a dependency of the package
             raise RtdicError("example-robot-data-loaders is not installed") from e
         if name not in ROBOTS:
-            raise RtdicError(f"unknown example robot {name!r}; available: {sorted(ROBOTS)}")
+            raise RtdicError(f"unknown example robot {shown(name)}; available: {sorted(ROBOTS)}")
         loader_cls = ROBOTS[name]
         if name == "ur3" and loader_cls.__name__ == "UR5Loader":
             # example-robot-data registers "ur3" with the UR5 loader; take the UR3 one
@@ -250,9 +250,10 @@ class Robot:
             loader_cls = UR3Loader
         defaults = EXAMPLE_DEFAULTS.get(name, ExampleDefaults(None))
         if getattr(loader_cls, "free_flyer", False) and not defaults.fixed_base:
-            raise RtdicError(f"example robot {name!r} has a floating base; rtdic needs fixed base")
+            raise RtdicError(f"example robot {shown(name)} has a floating base; rtdic needs "
+                             "fixed base")
         if not getattr(loader_cls, "urdf_filename", ""):
-            raise RtdicError(f"example robot {name!r} has no URDF (SDF only)")
+            raise RtdicError(f"example robot {shown(name)} has no URDF (SDF only)")
         df_path, model_path, q_srdf = example_files(loader_cls)
         if defaults.posture is not None:
             q_reference = np.asarray(defaults.posture, float)

@@ -72,7 +72,7 @@ class TaskSpace:
             if spec == "pose":
                 return cls(axes=(0, 1, 2), orientation=True)
             raise TaskSpaceError(
-                f"unknown task {spec!r}: use 'position', 'pose' or a list of axes from "
+                f"unknown task {shown(spec)}: use 'position', 'pose' or a list of axes from "
                 f"{list(AXIS_NAMES)}"
             )
         if not isinstance(spec, list | tuple):
@@ -87,7 +87,7 @@ class TaskSpace:
         for name in names:
             if not isinstance(name, str) or name not in AXIS_NAMES:
                 raise TaskSpaceError(
-                    f"unknown task axis {name!r}: valid axes are {list(AXIS_NAMES)} "
+                    f"unknown task axis {shown(name)}: valid axes are {list(AXIS_NAMES)} "
                     f"(or use task 'position' / 'pose')"
                 )
             axes.append(AXIS_NAMES.index(name))

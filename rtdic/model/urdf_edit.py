@@ -79,7 +79,7 @@ def perturb_urdf(
         raise UrdfError(where, f"mass_scale must be a number from {low:g} to {high:g}, got "
                                f"{shown(mass_scale)}")
     if not (math.isfinite(payload_kg) and payload_kg >= 0.0):
-        raise UrdfError(where, f"payload_kg must be a finite mass >= 0 kg, got {payload_kg!r}")
+        raise UrdfError(where, f"payload_kg must be a finite mass >= 0 kg, got {shown(payload_kg)}")
     offset = np.atleast_1d(np.asarray(payload_xyz, dtype=float))
     if offset.shape != (3,):
         raise DimensionError("payload_xyz", (3,), offset.shape)
@@ -92,7 +92,8 @@ def perturb_urdf(
         carrier = links.get(payload_link)
         if carrier is None:
             raise UrdfError(
-                where, f"unknown payload_link {payload_link!r}; the links are: {', '.join(links)}"
+                where, f"unknown payload_link {shown(payload_link)}; the links are: "
+                       f"{', '.join(links)}"
             )
     elif payload_kg > 0.0:
         raise UrdfError(

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtdic.errors import ParameterError, RtdicError
+from rtdic.errors import ParameterError, RtdicError, shown
 from rtdic.model.task_space import TaskSpace
 from rtdic.sim.contact import NO_CONTACT, PLANE_WALL, SPRING_WALL, ContactParams, wall_force
 from rtdic.sim.scene import Scene
@@ -208,7 +208,7 @@ class Disturbance:
         phase: object = 0.0,
     ):
         if kind not in ("sine", "constant", "none"):
-            raise ParameterError(f"unknown disturbance {kind!r}: use sine, constant or none")
+            raise ParameterError(f"unknown disturbance {shown(kind)}: use sine, constant or none")
         self.kind = kind
         self.dim = dim
         self.amplitude = as_vector(amplitude, dim, "disturbance.amplitude")

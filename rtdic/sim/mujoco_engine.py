@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from rtdic.errors import BackendError, RtdicError
+from rtdic.errors import BackendError, RtdicError, shown
 from rtdic.model.robot import Robot
 from rtdic.sim.scene import Scene
 
@@ -113,7 +113,7 @@ def _weld(joint: ET.Element, value: np.ndarray) -> None:
         angle = value[0] if value.size == 1 else math.atan2(value[1], value[0])
         R = R @ pin.exp3(axis * angle)
     else:
-        raise RtdicError(f"cannot weld a locked {kind} joint {joint.get('name')!r} for MuJoCo")
+        raise RtdicError(f"cannot weld a locked {kind} joint {shown(joint.get('name'))} for MuJoCo")
     origin.set("xyz", " ".join(repr(float(c)) for c in xyz))
     origin.set("rpy", " ".join(repr(float(c)) for c in pin.rpy.matrixToRpy(R)))
     joint.set("type", "fixed")

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from rtdic.errors import ParameterError, RtdicError
+from rtdic.errors import ParameterError, RtdicError, shown
 from rtdic.jit import Backend, BackendChoice, choose_backend
 from rtdic.model.robot import Robot
 from rtdic.sim.chain import ChainModel, pack_chain
@@ -93,25 +93,26 @@ class PlantSettings:
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
-            raise ParameterError(f"unknown plant.engine {self.engine!r}; use {ENGINES}")
+            raise ParameterError(f"unknown plant.engine {shown(self.engine)}; use {ENGINES}")
         if not self.dt > 0:
             raise ParameterError(f"plant.dt must be > 0 s, got {self.dt}")
         if self.integrator not in INTEGRATORS:
-            raise ParameterError(f"unknown integrator {self.integrator!r}; use {INTEGRATORS}")
+            raise ParameterError(f"unknown integrator {shown(self.integrator)}; use {INTEGRATORS}")
         if self.force_noise_std < 0:
             raise ParameterError("plant.force_noise_std must be >= 0")
         seed = self.seed
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not (
                 0 <= seed <= MAX_SEED):
-            raise ParameterError(f"plant.seed must be an integer from 0 to 2**63 - 1, got {seed!r}")
+            raise ParameterError(f"plant.seed must be an integer from 0 to 2**63 - 1, got "
+                                 f"{shown(seed)}")
         choose_backend(self.backend, "plant")  # an unknown name fails here
         if self.joint_friction not in JOINT_FRICTION:
-            raise ParameterError(f"unknown plant.joint_friction {self.joint_friction!r}; use "
+            raise ParameterError(f"unknown plant.joint_friction {shown(self.joint_friction)}; use "
                                  f"{JOINT_FRICTION}")
         fv = self.friction_velocity
         if fv is not None and not (isinstance(fv, int | float) and math.isfinite(fv) and fv > 0):
             raise ParameterError(f"plant.friction_velocity must be a number > 0 rad/s (or auto), "
-                                 f"got {fv!r}")
+                                 f"got {shown(fv)}")
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from rtdic.errors import ParameterError
+from rtdic.errors import ParameterError, shown
 from rtdic.sim.contact import SCENE, ContactParams
 from rtdic.validation import as_vector
 
@@ -54,14 +54,14 @@ class SceneBody:
 
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
-            raise ParameterError(f"scene body {self.name!r}: unknown shape {self.shape!r}; use "
-                                 f"{SHAPES}")
-        size = as_vector(self.size, 3, f"scene body {self.name!r} size")
+            raise ParameterError(f"scene body {shown(self.name)}: unknown shape "
+                                 f"{shown(self.shape)}; use {SHAPES}")
+        size = as_vector(self.size, 3, f"scene body {shown(self.name)} size")
         if np.any(size[:2] <= 0) or (self.shape == "box" and size[2] <= 0):
-            raise ParameterError(f"scene body {self.name!r}: size must be > 0 m, got {size}")
+            raise ParameterError(f"scene body {shown(self.name)}: size must be > 0 m, got {size}")
         R = np.asarray(self.rotation, float)
         if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
-            raise ParameterError(f"scene body {self.name!r}: rotation must be a 3x3 rotation")
+            raise ParameterError(f"scene body {shown(self.name)}: rotation must be a 3x3 rotation")
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "position", as_vector(self.position, 3, "position"))
         object.__setattr__(self, "rotation", R.copy())
@@ -83,7 +83,7 @@ class Tool:
 
     def __post_init__(self) -> None:
         if self.shape not in TOOL_SHAPES:
-            raise ParameterError(f"unknown tool shape {self.shape!r}; use {TOOL_SHAPES}")
+            raise ParameterError(f"unknown tool shape {shown(self.shape)}; use {TOOL_SHAPES}")
         if not self.radius > 0 or self.length < 0 or (self.shape == "capsule" and
                                                       not self.length > 0):
             raise ParameterError(f"tool radius must be > 0 m (capsule: length > 0 m), got "

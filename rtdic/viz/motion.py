@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from rtdic.errors import RtdicError
+from rtdic.errors import RtdicError, shown
 from rtdic.experiments.results import RunFolder, load_run
 from rtdic.model.robot import Robot
 from rtdic.viz.camera import _camera
@@ -209,7 +209,7 @@ def _load(run_dir: str | os.PathLike[str], controllers: Sequence[str] | None,
     names = list(controllers) if controllers else list(run.logs)[: 1 if first_only else None]
     for name in names:
         if name not in run.logs:
-            raise RtdicError(f"unknown controller {name!r}; the run has {list(run.logs)}")
+            raise RtdicError(f"unknown controller {shown(name)}; the run has {list(run.logs)}")
     robot = robot_from_summary(run.summary)
     geom = visual_model(robot)
     return [_replay(run, name, robot, geom) for name in names]

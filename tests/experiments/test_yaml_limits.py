@@ -63,3 +63,28 @@ def test_messages_show_values_cut_short(tmp_path):
     with pytest.raises(ConfigError) as info:
         _load(tmp_path, CONFIG.replace("duration: 10.0", "duration: " + "x" * 5_000_000))
     assert len(str(info.value)) < 300 and "..." in str(info.value)
+
+
+def test_a_64_alias_bomb_gives_a_short_message_at_once(tmp_path):
+    """Issue 20 item 4: 64 aliases (the limit) expanding to 8⁹ strings: a ≤ 2 kB message, fast."""
+    levels = ["&a0 [lol, lol, lol, lol, lol, lol, lol, lol]"]
+    levels += [f"&a{i} [" + ", ".join([f"*a{i - 1}"] * 8) + "]" for i in range(1, 9)]
+    text = CONFIG.replace("task: [x, y]", "task: [[" + ", ".join(levels) + "]]").replace(
+        "urdf: ../robots", f"urdf: {ROOT}/robots")
+    assert text.count("*a") == 64
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"^robot.task: unknown task axis \[\['lol'") as e:
+        _load(tmp_path, text)
+    # the value alone, rendered whole, would be ~1 GB; a message shows at most 80 characters of
+    # it (MAX_SHOWN), and building it must not walk the expansion (1 s: a load is ~0.1 s)
+    assert len(str(e.value)) <= 2000
+    assert time.perf_counter() - start < 1.0
+
+
+def test_every_rtdic_error_message_is_at_most_2000_characters():
+    """The base class cuts a message built from an unbounded value (a safety net)."""
+    from rtdic.errors import MAX_MESSAGE, RtdicError
+
+    text = str(RtdicError("x" * 10**6))
+    assert len(text) == MAX_MESSAGE and text.endswith("... [1000000 characters, cut]")
+    assert str(RtdicError("short")) == "short"

@@ -217,10 +217,10 @@ def test_bad_payload_mass(payload):
         perturb_urdf(TWO_LINK, payload_kg=payload, payload_link="tip")
 
 
-@pytest.mark.parametrize("scale", [0.0, -1.0, float("nan")])
+@pytest.mark.parametrize("scale", [0.0, -1.0, float("nan"), 1e300, 1e-300, "2", None])
 def test_bad_mass_scale(scale):
-    """A non-positive or non-finite mass_scale is refused."""
-    with pytest.raises(UrdfError, match="mass_scale must be a finite number > 0"):
+    """A mass_scale outside [1e-6, 1e6] (or not a number) is refused."""
+    with pytest.raises(UrdfError, match="mass_scale must be a number from 1e-06 to 1e"):
         perturb_urdf(TWO_LINK, mass_scale=scale)
 
 
