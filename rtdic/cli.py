@@ -233,6 +233,14 @@ def _study_options(p: argparse.ArgumentParser) -> None:
                    help="also keep each point's run folder (OUT/runs/KEY, no figures)")
     p.add_argument("--no-plots", action="store_true", help="skip the study's figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _limits_option(p)
+
+
+def _limits_option(p: argparse.ArgumentParser) -> None:
+    """``--allow-outside-limits``: ``--set initial.allow_outside_limits=true``."""
+    p.add_argument("--allow-outside-limits", action="append_const", dest="set",
+                   const="initial.allow_outside_limits=true",
+                   help="run from an initial.q outside the URDF's joint limits (a note)")
 
 
 def _cmd_keys(args: argparse.Namespace) -> int:
@@ -275,6 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--allow-divergence", action="store_true",
                      help="exit 0 even if a controller diverged (default: exit 1)")
+    _limits_option(run)
     run.add_argument("--force", action="store_true",
                      help="replace an --out run folder even if it holds other controllers")
     run.add_argument("--strict", action="store_true",
@@ -283,6 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     chk = sub.add_parser("check", help="validate an experiment without running it")
     chk.add_argument("config")
     chk.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
+    _limits_option(chk)
     chk.set_defaults(func=_cmd_check)
     view = sub.add_parser("view", help="replay a run folder in meshcat")
     view.add_argument("run_dir")

@@ -34,6 +34,7 @@ from rtdic.experiments.section import Section
 from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
 from rtdic.experiments.uncertainty import Uncertainty, read_uncertainty
 from rtdic.model.ik import solve_ik, task_velocity_to_joint
+from rtdic.model.limits import limit_violations
 from rtdic.model.robot import Robot
 from rtdic.sim.environment import Disturbance, NoContact, PlaneWall
 from rtdic.sim.loop import RunLog, simulate
@@ -187,6 +188,13 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     q_explicit = None
     if q_spec != "auto":
         q_explicit = _initial_q(init, robot)
+    outside = [v.describe("initial.q") for v in limit_violations(robot, q_explicit)] \
+        if q_explicit is not None else []
+    if outside and not init.boolean("allow_outside_limits"):
+        raise ConfigError("initial.q", f"{'; '.join(outside)} (the URDF's <limit>): give a "
+                          "posture inside, or allow it with initial.allow_outside_limits: true "
+                          "(rtdic --allow-outside-limits)")
+    init.boolean("allow_outside_limits")
     origin_q = q_explicit if q_explicit is not None else robot.q_neutral
     origin = robot.placement(origin_q)
 
@@ -234,6 +242,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     controllers: dict[str, Controller] = {}
     info: dict[str, dict[str, Any]] = {}
     notes: list[str] = list(dict.fromkeys((*robot.notes, *plant.robot.notes)))
+    notes += [f"{o} (allowed by initial.allow_outside_limits)" for o in outside]
     raw_ctrls = top.raw("controllers")
     if not isinstance(raw_ctrls, list) or not raw_ctrls:
         raise ConfigError("controllers", "must be a non-empty list of controllers")

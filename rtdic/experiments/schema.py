@@ -114,6 +114,9 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
         Key("v", ("raw", "vector"), "`auto` (the joint velocity of `ẋ_d(0)`), `zero`, or one "
             "value per joint", "auto", "rad/s | m/s", type_text="`auto`, `zero` or list",
             shape="joint"),
+        Key("allow_outside_limits", ("boolean",), "run from a `q` outside the URDF's joint "
+            "limits (a note instead of an error; the command-line flag "
+            "`--allow-outside-limits` sets it)", False),
     )),
     SectionSpec("trajectory", "The desired task path `x_d(t)` (positions) and, for `pose` "
                 "tasks, a constant desired orientation.", (

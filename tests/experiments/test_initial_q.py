@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,10 @@ import pytest
 import yaml
 
 import rtdic
+from rtdic.cli import main
+from rtdic.errors import ConfigError
+from rtdic.experiments import load_experiment
+from tests.conftest import CONFIGS
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -55,3 +60,20 @@ def test_wrong_length_names_both_accepted_lengths_and_the_joints(tmp_path, kinov
                        r"or position per joint: j2s6s200_joint_1, .*\) or 9 \(Pinocchio's "
                        r"configuration, cos and sin for each continuous joint\), got 7$"):
         _load(tmp_path, doc)
+
+
+def test_initial_q_outside_the_joint_limits_is_an_error_or_a_note(capsys):
+    """Issue 20 item 11: q0 = [42, 42] (limits ±6.2832) is refused; allowed, it is a note."""
+    config = CONFIGS / "paper_contact.yaml"
+    with pytest.raises(ConfigError, match=re.escape(
+            "initial.q: initial.q[0] = 42 is outside [-6.2832, 6.2832], the limits of joint "
+            "'joint1'; initial.q[1] = 42 is outside")):
+        load_experiment(config, ["initial.q=[42, 42]"])
+    exp = load_experiment(config, ["initial.q=[42, 1.0]", "initial.allow_outside_limits=true"])
+    assert ("initial.q[0] = 42 is outside [-6.2832, 6.2832], the limits of joint 'joint1' "
+            "(allowed by initial.allow_outside_limits)") in exp.notes
+    load_experiment(config, ["initial.q=[6.2832, -6.2832]"])  # on the limits: inside
+    assert main(["check", str(config), "--set", "initial.q=[42, 42]"]) == 2
+    assert main(["check", str(config), "--set", "initial.q=[42, 42]",
+                 "--allow-outside-limits"]) == 0
+    assert "NOTE initial.q[1] = 42 is outside" in capsys.readouterr().out
