@@ -170,7 +170,7 @@ def _run_study(args: argparse.Namespace, study, default_out: Path) -> int:  # no
     from rtdic.experiments.progress import study_progress
     from rtdic.experiments.runfolder import output_path
     from rtdic.experiments.study import run_study
-    from rtdic.experiments.studyreport import format_report, report_study
+    from rtdic.experiments.studyreport import format_report, interrupted_study, report_study
 
     out = output_path(args.out, default_out)
     executor = make_executor(args.scheduler, args.jobs, args.address)
@@ -182,8 +182,14 @@ def _run_study(args: argparse.Namespace, study, default_out: Path) -> int:  # no
     update, close = study_progress(args.quiet, study.kind)
     try:
         outcome = run_study(study, out, executor, keep_runs=args.keep_runs, progress=update)
+    except KeyboardInterrupt:  # as run does: what finished is kept (and said), then 130/143
+        close()
+        print(f"\n{interrupted_study(out)}", file=sys.stderr)
+        raise
     finally:
         close()
+    for line in outcome.changed:
+        print(f"rtdic: note: {line}", file=sys.stderr)
     rep = report_study(out, figures=not args.no_plots)
     print(format_report(rep))
     print(f"{outcome.computed} point(s) computed, {outcome.skipped} found done, "

@@ -31,8 +31,10 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.errors import RtdicError, shown
+from rtdic.experiments import phase
 from rtdic.experiments.executors import SerialExecutor
 from rtdic.experiments.experiment import load_experiment
+from rtdic.experiments.inputs import InputFiles
 from rtdic.experiments.runfolder import replace_file
 from rtdic.experiments.summary import to_json
 
@@ -56,10 +58,19 @@ class Point:
     overrides: tuple[str, ...]
     q0_offset: tuple[float, ...] | None = None
 
-    def key(self, config_digest: str) -> str:
-        """A hash of the file, the overrides and the offset (16 hex digits)."""
-        text = json.dumps({"config": config_digest, "overrides": list(self.overrides),
-                           "q0_offset": self.q0_offset}, sort_keys=True)
+    def key(self, config_digest: str, inputs: dict[str, str] | None = None) -> str:
+        """A hash of the file, the overrides, the offset and every input file's contents.
+
+        Args:
+            config_digest: SHA-256 of the experiment file.
+            inputs: ``{path: sha256}`` of the files the point reads
+                (:class:`~rtdic.experiments.inputs.InputFiles`): an edited URDF is a new key.
+        """
+        doc: dict[str, Any] = {"config": config_digest, "overrides": list(self.overrides),
+                               "q0_offset": self.q0_offset}
+        if inputs:
+            doc["inputs"] = sorted(inputs.values())
+        text = json.dumps(doc, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -88,13 +99,17 @@ class Study:
     n_joints: int
     controller_types: tuple[str, ...] = ()
     digest: str = field(init=False)
+    #: ``{path: sha256}`` of each point's input files (the file, its URDF), in point order.
+    inputs: tuple[dict[str, str], ...] = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "digest", hashlib.sha256(self.config.read_bytes()).hexdigest())
+        files = InputFiles(self.config)
+        object.__setattr__(self, "inputs", tuple(files(p.overrides) for p in self.points))
 
     def keys(self) -> list[str]:
         """Each point's key, in order."""
-        return [p.key(self.digest) for p in self.points]
+        return [p.key(self.digest, i) for p, i in zip(self.points, self.inputs, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -106,6 +121,8 @@ class Outcome:
         computed: points computed by this call; skipped: points found finished on disk.
         failed: points (of all) that errored; diverged: points where a controller diverged.
         wall_s: this call's wall time [s].
+        changed: one line per input file whose contents changed since the study folder's
+            last run, with the number of points recomputed for it.
     """
 
     results: list[dict[str, Any]]
@@ -114,6 +131,7 @@ class Outcome:
     failed: int
     diverged: int
     wall_s: float
+    changed: tuple[str, ...] = ()
 
 
 def run_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -156,9 +174,13 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def lost_point(task: dict[str, Any], error: BaseException) -> dict[str, Any]:
-    """The result of a point whose worker was lost (``KilledWorker``, a dead scheduler)."""
+    """The result of a point whose worker was lost (``KilledWorker``, a dead scheduler).
+
+    Marked ``lost``: it is in the table as an error, and a rerun computes it again (the
+    point did not fail; its worker did).
+    """
     return {"key": task["key"], "status": "error", "reason": f"{type(error).__name__}: "
-            f"{shown(str(error))} (the worker running it was lost)", "timing": {}}
+            f"{shown(str(error))} (the worker running it was lost)", "timing": {}, "lost": True}
 
 
 def read_point(path: Path) -> dict[str, Any] | None:
@@ -168,6 +190,12 @@ def read_point(path: Path) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     return doc if isinstance(doc, dict) and doc.get("key") == path.stem else None
+
+
+def done_point(path: Path) -> dict[str, Any] | None:
+    """:func:`read_point`, but ``None`` for a point whose worker was lost (rerun it)."""
+    doc = read_point(path)
+    return None if doc is None or doc.get("lost") else doc
 
 
 def run_study(
@@ -197,6 +225,7 @@ def run_study(
     executor = executor or SerialExecutor()
     keys = study.keys()
     points_dir = folder / "points"
+    changed = changed_inputs(folder, study, keys)
     _write_json(folder / "study.json", {
         "kind": study.kind, "config": str(study.config), "config_sha256": study.digest,
         "parameters": study.parameters, "controllers": list(study.controllers),
@@ -204,11 +233,11 @@ def run_study(
         "n_joints": study.n_joints,
         "controller_types": dict(zip(study.controllers, study.controller_types, strict=False)),
         "points": [{"index": p.index, "key": k, "labels": p.labels,
-                    "overrides": list(p.overrides), "q0_offset": p.q0_offset}
-                   for p, k in zip(study.points, keys, strict=True)]})
+                    "overrides": list(p.overrides), "q0_offset": p.q0_offset, "inputs": i}
+                   for p, k, i in zip(study.points, keys, study.inputs, strict=True)]})
     found: dict[str, dict[str, Any]] = {}
     for k in dict.fromkeys(keys):
-        doc = read_point(points_dir / f"{k}.json")
+        doc = done_point(points_dir / f"{k}.json")
         if doc is not None and (not keep_runs or (folder / "runs" / k / "summary.json").is_file()):
             found[k] = doc
     todo = [{"config": str(study.config), "overrides": list(p.overrides),
@@ -225,6 +254,7 @@ def run_study(
     try:
         for result in executor.run(task_fn, todo, lost_point):
             _write_json(points_dir / f"{result['key']}.json", result)
+            phase.enter("study")  # a point is on disk (signal tests hold the study here)
             found[result["key"]] = result
             computed += 1
             failed += result["status"] == "error"
@@ -235,7 +265,30 @@ def run_study(
     results = [found[k] for k in keys]
     return Outcome(results, computed, skipped, sum(r["status"] == "error" for r in results),
                    sum(r["status"] == "diverged" for r in results),
-                   time.perf_counter() - started)
+                   time.perf_counter() - started, changed)
+
+
+def changed_inputs(folder: Path, study: Study, keys: Sequence[str]) -> tuple[str, ...]:
+    """What changed since the folder's last run: ``"PATH changed: N point(s) recomputed"``.
+
+    Compares each point with the point at the same index in the folder's ``study.json``
+    (same overrides and offset) whose key differs.
+    """
+    try:
+        old = json.loads((folder / "study.json").read_text())["points"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return ()
+    count: dict[str, int] = {}
+    for p, k, inputs, before in zip(study.points, keys, study.inputs, old, strict=False):
+        if not isinstance(before, dict) or before.get("key") == k or \
+                before.get("overrides") != list(p.overrides):
+            continue
+        was = before.get("inputs") or {}
+        for path, digest in inputs.items():
+            if was.get(path, digest) != digest:
+                count[path] = count.get(path, 0) + 1
+    return tuple(f"{path} changed since the last run: {n} point(s) recomputed"
+                 for path, n in count.items())
 
 
 def load_study(out: str | os.PathLike[str]) -> tuple[dict[str, Any], list[dict[str, Any] | None]]:

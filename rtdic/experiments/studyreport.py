@@ -84,3 +84,17 @@ def format_report(rep: Report) -> str:
     if rep.missing:
         lines.append(f"({rep.missing} point(s) not finished: rerun the study's command)")
     return "\n".join(lines)
+
+
+def interrupted_study(folder: str | os.PathLike[str]) -> str:
+    """After Ctrl-C: write the table of the finished points (no figures); what to tell the user.
+
+    The finished points are already on disk (each as it finished); rerunning the study's
+    command resumes it with the others.
+    """
+    rep = report_study(folder, figures=False)
+    done = len(rep.meta["points"]) - rep.missing
+    tables = ", ".join(str(f) for f in rep.files)
+    return (f"interrupted: {done} of {len(rep.meta['points'])} point(s) finished and kept in "
+            f"{Path(folder) / 'points'} (table of those: {tables}); rerun the same command "
+            f"to resume with the other {rep.missing}")
