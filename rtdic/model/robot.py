@@ -61,6 +61,12 @@ class _Source:
     q_reference: np.ndarray | None = None
 
 
+MAX_DOF = 100
+"""Most degrees of freedom of a robot. Pinocchio's ``Data`` allocates four ``nv³`` tensors of
+second derivatives (``d2tau_dqdq`` …): 32 MB and 0.04 s at ``nv = 100``, 1.8 GB and 1.9 s at
+300, 32 GB at 1000. Links joined by fixed joints are not degrees of freedom: loading stays
+linear in links (:data:`~rtdic.model.urdf_check.MAX_URDF_LINKS`)."""
+
 NO_VELOCITY = object()
 """The default of :meth:`Robot.check_state`'s ``v``: check ``q`` alone."""
 
@@ -93,6 +99,12 @@ class Robot:
         name: str | None = None,
         source: _Source | None = None,
     ):
+        if model.nv > MAX_DOF:  # before createData, which would take minutes and gigabytes
+            raise RtdicError(
+                f"{name or model.name}: {model.nv} degrees of freedom; rtdic handles at most "
+                f"{MAX_DOF}: Pinocchio's Data holds nv x nv x nv second-derivative tensors "
+                f"(32 nv^3 bytes: {32 * model.nv**3 / 1e9:.3g} GB here) and takes time to match; "
+                "lock joints (lock_joints) or make them fixed in the URDF")
         self.model = model
         self.data = model.createData()
         self.task = TaskSpace.from_spec(task)
