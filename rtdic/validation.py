@@ -11,6 +11,28 @@ INPUT_LIMIT = 1e100
 larger values are no measurement, and their products overflow (see :mod:`rtdic.law.guard`)."""
 
 
+def real_numbers(value: object, name: str) -> np.ndarray:
+    """A float array from a real number or a (nested) list or array of them.
+
+    Strings are not numbers here (``"0"`` is refused, not parsed), nor are booleans, complex
+    numbers, ``None`` or other objects.
+
+    Raises:
+        ParameterError: for anything else, naming ``name``.
+    """
+    bad = ParameterError(f"{name} must be a number or a list of numbers, got "
+                         f"{type(value).__name__} {shown(value)}")
+    if isinstance(value, str | bytes):
+        raise bad
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged lists
+        raise bad from None
+    if arr.dtype.kind not in "fiu":
+        raise bad
+    return arr.astype(float)
+
+
 def as_vector(value: object, n: int, name: str, *, positive: bool = False) -> np.ndarray:
     """A read-only float vector of length ``n`` from a scalar (broadcast) or a sequence.
 
@@ -18,11 +40,7 @@ def as_vector(value: object, n: int, name: str, *, positive: bool = False) -> np
         DimensionError: for a wrong length.
         ParameterError: for non-finite values, or non-positive ones when ``positive``.
     """
-    try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
-    except (TypeError, ValueError) as e:
-        raise ParameterError(f"{name} must be a number or a list of numbers, got "
-                             f"{shown(value)}") from e
+    arr = np.atleast_1d(real_numbers(value, name)).copy()
     if arr.ndim != 1:
         raise DimensionError(name, (n,), arr.shape)
     if arr.size == 1 and n != 1:
@@ -44,7 +62,7 @@ def as_spd_matrix(value: object, n: int, name: str) -> np.ndarray:
         DimensionError: for a wrong shape.
         ParameterError: when the matrix is not symmetric positive definite.
     """
-    arr = np.asarray(value, dtype=float)
+    arr = real_numbers(value, name)
     if arr.ndim <= 1:
         mat = np.diag(as_vector(arr, n, name, positive=True))
     else:

@@ -105,8 +105,10 @@ class GfteGains:
                 impedance is under-damped and cannot be written as two real first-order filters).
         """
         kp, kd = impedance.K_p, impedance.K_d
-        disc = kd**2 - 4.0 * kp
-        bad = np.flatnonzero(disc < 0)
+        # s² − K_d s + K_p = 0, without forming K_d² (which overflows beyond 1e154):
+        # (K_d/2)² − K_p = (K_d/2 − √K_p)(K_d/2 + √K_p)
+        half, sqrt_kp = 0.5 * kd, np.sqrt(kp)
+        bad = np.flatnonzero(half < sqrt_kp)
         if bad.size:
             raise ParameterError(
                 "cannot factor gamma1, gamma2 from the impedance: K_d^2 < 4 K_p on axes "
@@ -114,8 +116,13 @@ class GfteGains:
                 "the target is under-damped, give gamma1 and gamma2 explicitly"
             )
 
-        root = np.sqrt(disc)
-        g1, g2 = 0.5 * (kd + root), 0.5 * (kd - root)
+        with np.errstate(over="ignore"):
+            disc = kd**2 - 4.0 * kp
+        fits = np.isfinite(disc)
+        root = np.where(fits, np.sqrt(np.abs(disc)),
+                        2.0 * np.sqrt(half - sqrt_kp) * np.sqrt(half + sqrt_kp))
+        g1 = 0.5 * (kd + root)
+        g2 = np.where(fits, 0.5 * (kd - root), kp / g1)  # Vieta where K_d² overflows
         g1.flags.writeable = False
         g2.flags.writeable = False
         return cls(gamma1=g1, gamma2=g2, factored=True)

@@ -8,6 +8,7 @@ import pinocchio as pin
 from rtdic.errors import RtdicError
 from rtdic.model.robot import Robot
 from rtdic.model.task_space import Reference
+from rtdic.validation import as_real_array, check_finite
 
 
 def solve_ik(
@@ -27,7 +28,9 @@ def solve_ik(
     Raises:
         RtdicError: when the target is not reached (out of reach or a singular path).
     """
-    q = np.array(robot.q_neutral if q_start is None else q_start, dtype=float)
+    q = robot.q_neutral.copy() if q_start is None else as_real_array(q_start, (robot.nq,),
+                                                                      "q_start").copy()
+    check_finite(q, "q_start")
     task = robot.task
     err = np.inf
     for _ in range(max_iter):
@@ -47,6 +50,13 @@ def solve_ik(
 
 
 def task_velocity_to_joint(robot: Robot, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-    """The minimum-norm joint velocity with ``J(q) v = ẋ``."""
+    """The minimum-norm joint velocity with ``J(q) v = ẋ``.
+
+    Raises:
+        ParameterError, DimensionError: ``q`` or ``xdot`` not finite real arrays of the
+            model's and the task's sizes.
+    """
     J = robot.kinematics(q, np.zeros(robot.nv)).J
+    xdot = as_real_array(xdot, (robot.task.dim,), "xdot")
+    check_finite(xdot, "xdot")
     return J.T @ np.linalg.solve(J @ J.T, xdot)

@@ -30,7 +30,7 @@ from rtdic.model.examples import (
 from rtdic.model.task_space import TaskSpace, TaskSpec
 from rtdic.model.urdf_check import validate_urdf_string
 from rtdic.model.urdf_text import read_urdf
-from rtdic.validation import as_real_array, check_finite
+from rtdic.validation import as_real_array, check_finite, real_numbers
 
 
 class TaskKinematics(NamedTuple):
@@ -188,9 +188,10 @@ class Robot:
         notes = validate_urdf_string(source.urdf_xml, source.path, locked=source.locked_joints)
         full = _build_model(source.urdf_xml, source.path)
         if gravity is not None:
-            g = np.asarray(gravity, dtype=float)
+            g = real_numbers(gravity, "gravity")
             if g.shape != (3,):
                 raise DimensionError("gravity", (3,), g.shape)
+            check_finite(g, "gravity")
             full.gravity.linear = g
         if q_neutral is None:
             q_neutral = source.q_reference

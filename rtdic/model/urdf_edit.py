@@ -29,6 +29,7 @@ import numpy as np
 from rtdic.errors import DimensionError, UrdfError, shown
 from rtdic.model.urdf_check import parse_urdf_xml, validate_urdf_string
 from rtdic.model.urdf_text import read_urdf
+from rtdic.validation import real_numbers
 
 MASS_SCALE_RANGE = (1e-6, 1e6)
 """The factors ``mass_scale`` may take: a million times a robot's mass is no model uncertainty,
@@ -80,7 +81,7 @@ def perturb_urdf(
                                f"{shown(mass_scale)}")
     if not (math.isfinite(payload_kg) and payload_kg >= 0.0):
         raise UrdfError(where, f"payload_kg must be a finite mass >= 0 kg, got {shown(payload_kg)}")
-    offset = np.atleast_1d(np.asarray(payload_xyz, dtype=float))
+    offset = np.atleast_1d(real_numbers(payload_xyz, "payload_xyz"))
     if offset.shape != (3,):
         raise DimensionError("payload_xyz", (3,), offset.shape)
     if not np.all(np.isfinite(offset)):

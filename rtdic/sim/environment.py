@@ -115,10 +115,10 @@ class SpringWall(_Wall):
         self.stiffness = as_vector(self.stiffness, n, "environment.stiffness")
         if np.any(self.stiffness < 0):
             raise ParameterError("environment.stiffness must be >= 0")
-        self.damping = as_vector(self.damping if self.damping.size else 0.0, n, "damping")
+        self.damping = as_vector(_or(self.damping, 0.0), n, "damping")
         if np.any(self.damping < 0):
             raise ParameterError("environment.damping must be >= 0")
-        d = as_vector(self.direction if self.direction.size else 1.0, n, "direction")
+        d = as_vector(_or(self.direction, 1.0), n, "direction")
         if not np.all(np.abs(d) == 1.0):
             raise ParameterError(f"environment.direction must be +1 or -1 per axis, got {d}")
         self.direction = d
@@ -241,3 +241,8 @@ def _state(x: object, xdot: object, dim: int, xname: str = "x", vname: str = "xd
     check_finite(x, xname)
     check_finite(xdot, vname)
     return x, xdot
+
+
+def _or(value: object, default: float) -> object:
+    """``value``, or ``default`` for an empty array (the dataclass's "not given")."""
+    return default if isinstance(value, np.ndarray) and value.size == 0 else value
