@@ -20,8 +20,7 @@ def real_numbers(value: object, name: str) -> np.ndarray:
     Raises:
         ParameterError: for anything else, naming ``name``.
     """
-    bad = ParameterError(f"{name} must be a number or a list of numbers, got "
-                         f"{type(value).__name__} {shown(value)}")
+    bad = ParameterError(f"{name} must be a number or a list of numbers, got {shown(value)}")
     if isinstance(value, str | bytes):
         raise bad
     try:
