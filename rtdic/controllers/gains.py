@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtdic.errors import ParameterError
+from rtdic.errors import ParameterError, shown
 from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.validation import as_vector
 
@@ -105,8 +105,10 @@ class GfteGains:
                 impedance is under-damped and cannot be written as two real first-order filters).
         """
         kp, kd = impedance.K_p, impedance.K_d
-        disc = kd**2 - 4.0 * kp
-        bad = np.flatnonzero(disc < 0)
+        # s² − K_d s + K_p = 0, without forming K_d² (which overflows beyond 1e154):
+        # (K_d/2)² − K_p = (K_d/2 − √K_p)(K_d/2 + √K_p)
+        half, sqrt_kp = 0.5 * kd, np.sqrt(kp)
+        bad = np.flatnonzero(half < sqrt_kp)
         if bad.size:
             raise ParameterError(
                 "cannot factor gamma1, gamma2 from the impedance: K_d^2 < 4 K_p on axes "
@@ -114,8 +116,13 @@ class GfteGains:
                 "the target is under-damped, give gamma1 and gamma2 explicitly"
             )
 
-        root = np.sqrt(disc)
-        g1, g2 = 0.5 * (kd + root), 0.5 * (kd - root)
+        with np.errstate(over="ignore"):
+            disc = kd**2 - 4.0 * kp
+        fits = np.isfinite(disc)
+        root = np.where(fits, np.sqrt(np.abs(disc)),
+                        2.0 * np.sqrt(half - sqrt_kp) * np.sqrt(half + sqrt_kp))
+        g1 = 0.5 * (kd + root)
+        g2 = np.where(fits, 0.5 * (kd - root), kp / g1)  # Vieta where K_d² overflows
         g1.flags.writeable = False
         g2.flags.writeable = False
         return cls(gamma1=g1, gamma2=g2, factored=True)
@@ -171,13 +178,14 @@ class Sampling:
     def __post_init__(self) -> None:
         if not (isinstance(self.period, float | int) and np.isfinite(self.period)
                 and self.period > 0):
-            raise ParameterError(f"period must be > 0 s, got {self.period!r}")
+            raise ParameterError(f"period must be > 0 s, got {shown(self.period)}")
         steps = self.delay_steps
         if (isinstance(steps, bool) or not isinstance(steps, int | np.integer)
                 or not 1 <= steps <= MAX_DELAY_STEPS):
             raise ParameterError(
                 f"delay_steps must be a whole number of periods from 1 to {MAX_DELAY_STEPS}, "
-                f"got {steps!r} (use Sampling.create(period, delay) to give the delay in seconds)"
+                f"got {shown(steps)} (use Sampling.create(period, delay) to give the delay in "
+                "seconds)"
             )
 
     @classmethod
@@ -270,12 +278,13 @@ class StaGains:
             value = getattr(self, name)
             ok = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
             if not (ok and math.isfinite(value) and value >= 0):
-                raise ParameterError(f"sta.{name} must be a number >= 0 (eq. 22), got {value!r}")
+                raise ParameterError(f"sta.{name} must be a number >= 0 (eq. 22), got "
+                                     f"{shown(value)}")
             object.__setattr__(self, name, float(value))
         if not self.epsilon > 0:
             raise ParameterError(f"sta.epsilon must be > 0, got {self.epsilon}")
         if self.discretization not in DISCRETIZATIONS:
             raise ParameterError(
                 f"sta.discretization must be one of {DISCRETIZATIONS}, got "
-                f"{self.discretization!r}"
+                f"{shown(self.discretization)}"
             )

@@ -36,6 +36,7 @@ from rtdic.experiments.section import Section
 from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
 from rtdic.experiments.uncertainty import Uncertainty, read_uncertainty
 from rtdic.model.ik import solve_ik, task_velocity_to_joint
+from rtdic.model.limits import limit_violations
 from rtdic.model.robot import Robot
 from rtdic.sim.environment import Disturbance, NoContact, PlaneWall
 from rtdic.sim.loop import RunLog, simulate
@@ -93,6 +94,11 @@ class Experiment:
     ) -> Results:
         """Simulate each controller (all, or ``names``) and return the results.
 
+        ``progress(name, fraction)`` is called about 100 times per controller, and at its end
+        with 1.0; or, if ``progress`` has a method ``end(name, fraction, diverged)``, that is
+        called instead, with the fraction of the duration reached and the reason a diverged
+        run stopped (``""`` otherwise).
+
         Raises:
             RunInterrupted: on Ctrl-C, with the :class:`Results` of the finished controllers
                 and the interrupted one's log up to its last complete sample (``partial``).
@@ -112,7 +118,7 @@ class Experiment:
             except KeyboardInterrupt:  # before the loop started: nothing of it to keep
                 raise RunInterrupted(Results(self, logs, not_run=chosen[len(logs):])) from None
             if progress is not None:
-                progress(name, 1.0)
+                _progress_end(progress, name, logs[name], self.duration)
         return Results(self, logs)
 
     def tde_check(self, n_samples: int = 60) -> dict[str, Any]:
@@ -188,6 +194,13 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     q_explicit = None
     if q_spec != "auto":
         q_explicit = _initial_q(init, robot)
+    outside = [v.describe("initial.q") for v in limit_violations(robot, q_explicit)] \
+        if q_explicit is not None else []
+    if outside and not init.boolean("allow_outside_limits"):
+        raise ConfigError("initial.q", f"{'; '.join(outside)} (the URDF's <limit>): give a "
+                          "posture inside, or allow it with initial.allow_outside_limits: true "
+                          "(rtdic --allow-outside-limits)")
+    init.boolean("allow_outside_limits")
     origin_q = q_explicit if q_explicit is not None else robot.q_neutral
     origin = robot.placement(origin_q)
 
@@ -200,7 +213,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
              and (dist_kind == "none" or (dist_kind == "constant" and k != "amplitude"))]
     if extra:
         raise ConfigError(f"disturbance.{extra[0]}",
-                          f"is not used by a disturbance of type {dist_kind!r}; remove it")
+                          f"is not used by a disturbance of type {shown(dist_kind)}; remove it")
     disturbance = Disturbance(
         dist_kind, m,
         dist_sec.vector("amplitude", m) if dist_kind != "none" else 0.0,
@@ -235,6 +248,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     controllers: dict[str, Controller] = {}
     info: dict[str, dict[str, Any]] = {}
     notes: list[str] = list(dict.fromkeys((*robot.notes, *plant.robot.notes)))
+    notes += [f"{o} (allowed by initial.allow_outside_limits)" for o in outside]
     raw_ctrls = top.raw("controllers")
     if not isinstance(raw_ctrls, list) or not raw_ctrls:
         raise ConfigError("controllers", "must be a non-empty list of controllers")
@@ -259,7 +273,8 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
         ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of,
                                         inertia_at_q0)
         if ctrl.name in controllers:
-            raise ConfigError(f"controllers[{i}].name", f"duplicate controller name {ctrl.name!r}")
+            raise ConfigError(f"controllers[{i}].name",
+                              f"duplicate controller name {shown(ctrl.name)}")
         controllers[ctrl.name] = ctrl
         info[ctrl.name] = cinfo
         if cinfo.get("gain_mismatch"):
@@ -335,3 +350,15 @@ def _impedance(sec: Section, m: int) -> TargetImpedance:
         M_m, sec.vector("bandwidth_hz", m), sec.vector("damping_ratio", m), m)
     sec.resolved["K_m"], sec.resolved["D_m"] = imp.K_m.tolist(), imp.D_m.tolist()
     return imp
+
+
+def _progress_end(progress: Callable[[str, float], None], name: str, log: RunLog,
+                  duration: float) -> None:
+    """Tell ``progress`` that ``name`` finished: at the time it reached, and why if early."""
+    end = getattr(progress, "end", None)
+    if end is None:
+        progress(name, 1.0)
+        return
+    t = log.arrays.get("t")
+    reached = float(t[-1]) / duration if log.diverged and t is not None and len(t) else 1.0
+    end(name, reached, log.reason if log.diverged else "")

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError
+from rtdic.errors import DimensionError, FrameError, RtdicError, UrdfError, shown
 from rtdic.jit import Backend
 from rtdic.model.cartesian import CartesianModel, cartesian_model, jacobian6
 from rtdic.model.examples import (
@@ -30,7 +30,7 @@ from rtdic.model.examples import (
 from rtdic.model.task_space import TaskSpace, TaskSpec
 from rtdic.model.urdf_check import validate_urdf_string
 from rtdic.model.urdf_text import read_urdf
-from rtdic.validation import as_real_array, check_finite
+from rtdic.validation import as_real_array, check_finite, real_numbers
 
 
 class TaskKinematics(NamedTuple):
@@ -61,6 +61,16 @@ class _Source:
     q_reference: np.ndarray | None = None
 
 
+MAX_DOF = 100
+"""Most degrees of freedom of a robot. Pinocchio's ``Data`` allocates four ``nv³`` tensors of
+second derivatives (``d2tau_dqdq`` …): 32 MB and 0.04 s at ``nv = 100``, 1.8 GB and 1.9 s at
+300, 32 GB at 1000. Links joined by fixed joints are not degrees of freedom: loading stays
+linear in links (:data:`~rtdic.model.urdf_check.MAX_URDF_LINKS`)."""
+
+NO_VELOCITY = object()
+"""The default of :meth:`Robot.check_state`'s ``v``: check ``q`` alone."""
+
+
 class Robot:
     """A fixed-base manipulator with a chosen end-effector frame and task space.
 
@@ -89,6 +99,12 @@ class Robot:
         name: str | None = None,
         source: _Source | None = None,
     ):
+        if model.nv > MAX_DOF:  # before createData, which would take minutes and gigabytes
+            raise RtdicError(
+                f"{name or model.name}: {model.nv} degrees of freedom; rtdic handles at most "
+                f"{MAX_DOF}: Pinocchio's Data holds nv x nv x nv second-derivative tensors "
+                f"(32 nv^3 bytes: {32 * model.nv**3 / 1e9:.3g} GB here) and takes time to match; "
+                "lock joints (lock_joints) or make them fixed in the URDF")
         self.model = model
         self.data = model.createData()
         self.task = TaskSpace.from_spec(task)
@@ -172,9 +188,10 @@ class Robot:
         notes = validate_urdf_string(source.urdf_xml, source.path, locked=source.locked_joints)
         full = _build_model(source.urdf_xml, source.path)
         if gravity is not None:
-            g = np.asarray(gravity, dtype=float)
+            g = real_numbers(gravity, "gravity")
             if g.shape != (3,):
                 raise DimensionError("gravity", (3,), g.shape)
+            check_finite(g, "gravity")
             full.gravity.linear = g
         if q_neutral is None:
             q_neutral = source.q_reference
@@ -187,7 +204,7 @@ class Robot:
             for jn in source.locked_joints:
                 if not full.existJointName(jn):
                     names = [n for n in full.names][1:]
-                    raise RtdicError(f"cannot lock unknown joint {jn!r}; joints are: {names}")
+                    raise RtdicError(f"cannot lock unknown joint {shown(jn)}; joints are: {names}")
                 ids.append(full.getJointId(jn))
             try:
                 model = pin.buildReducedModel(full, ids, q_full)
@@ -237,7 +254,7 @@ class Robot:
         except ImportError as e:  # pragma: no cover - a dependency of the package
             raise RtdicError("example-robot-data-loaders is not installed") from e
         if name not in ROBOTS:
-            raise RtdicError(f"unknown example robot {name!r}; available: {sorted(ROBOTS)}")
+            raise RtdicError(f"unknown example robot {shown(name)}; available: {sorted(ROBOTS)}")
         loader_cls = ROBOTS[name]
         if name == "ur3" and loader_cls.__name__ == "UR5Loader":
             # example-robot-data registers "ur3" with the UR5 loader; take the UR3 one
@@ -246,9 +263,10 @@ class Robot:
             loader_cls = UR3Loader
         defaults = EXAMPLE_DEFAULTS.get(name, ExampleDefaults(None))
         if getattr(loader_cls, "free_flyer", False) and not defaults.fixed_base:
-            raise RtdicError(f"example robot {name!r} has a floating base; rtdic needs fixed base")
+            raise RtdicError(f"example robot {shown(name)} has a floating base; rtdic needs "
+                             "fixed base")
         if not getattr(loader_cls, "urdf_filename", ""):
-            raise RtdicError(f"example robot {name!r} has no URDF (SDF only)")
+            raise RtdicError(f"example robot {shown(name)} has no URDF (SDF only)")
         df_path, model_path, q_srdf = example_files(loader_cls)
         if defaults.posture is not None:
             q_reference = np.asarray(defaults.posture, float)
@@ -296,15 +314,18 @@ class Robot:
         """True when the task has fewer coordinates than the robot has joints."""
         return self.task.dim < self.nv
 
-    def check_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
-        """Raise unless ``q`` (and ``v``) are finite real vectors of the model's sizes.
+    def check_state(self, q: np.ndarray, v: object = NO_VELOCITY) -> None:
+        """Raise unless ``q`` (and ``v``, when given) are finite real vectors of the model's sizes.
+
+        ``v=None`` is a bad velocity, not an absent one: leave ``v`` out to check ``q`` alone.
 
         Raises:
             DimensionError: for a wrong length.
-            ParameterError: for values that are not real numbers, or not finite.
+            ParameterError: for values that are not real numbers (``None``, strings, objects),
+                or not finite.
         """
         self._checked("q", q, self.nq)
-        if v is not None:
+        if v is not NO_VELOCITY:
             self._checked("v", v, self.nv)
 
     @staticmethod
