@@ -108,8 +108,11 @@ class RobotLink(Controller):
         self.allocate(0)
 
     def allocate(self, n: int) -> None:
-        """Per-cycle timing for ``n`` cycles (preallocated): the state's lateness against
-        the robot's clock, and when each cycle's command came after its state [µs]."""
+        """Preallocate the per-cycle timing of ``n`` cycles [µs].
+
+        The state's lateness against the robot's clock, and when each cycle's command came
+        after its state.
+        """
         self._n = n
         self.send_late_us = np.zeros(n)
         self.command_us = np.full(n, np.nan)
