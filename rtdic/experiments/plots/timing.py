@@ -13,7 +13,7 @@ from rtdic.experiments.plots.common import Run, new_figure, no_data
 def timing(runs: Sequence[Run], period_s: float | None) -> Figure:
     """Per cycle: compute + write time and the slack to the deadline; their histograms."""
     fig = new_figure(11.0, 6.5)
-    axes = fig.subplots(2, 2, gridspec_kw={"width_ratios": (3, 1)})
+    axes = fig.subplots(2, 2, gridspec_kw={"width_ratios": (3, 1)}, sharey="row")
     (busy_ax, busy_hist), (slack_ax, slack_hist) = axes
     shown = False
     for run in runs:
@@ -30,7 +30,9 @@ def timing(runs: Sequence[Run], period_s: float | None) -> Figure:
         if late.any():
             slack_ax.plot(t[late], s[late], "x", ms=5, color="red",
                           label=f"{run.label}: {int(late.sum())} misses")
-        busy_hist.hist(b, bins=60, orientation="horizontal", color=run.style.color, log=True)
+        low = float(b[b > 0].min()) if np.any(b > 0) else 1.0
+        edges = np.geomspace(low, max(float(b.max()), low) * 1.01, 61)
+        busy_hist.hist(b, bins=edges, orientation="horizontal", color=run.style.color, log=True)
         slack_hist.hist(s, bins=60, orientation="horizontal", color=run.style.color, log=True)
     if not shown:
         no_data(busy_ax)
