@@ -29,6 +29,7 @@ CASES = [
                  "proposed", id="panda-proposed"),
     pytest.param(CONFIGS / "panda_wall.yaml", ["duration=0.25", "metrics.steady_from=0.1"],
                  "tdic", id="panda-tdic"),
+    pytest.param(TUNED, [*SHORT, "plant.engine=mujoco"], "proposed", id="two_link-mujoco"),
 ]
 
 
