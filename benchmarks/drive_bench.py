@@ -26,15 +26,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
+
+from rtdic.robot_io.process import RobotProcess, start_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "paper_contact_tuned.yaml"
@@ -52,28 +52,9 @@ def _sets(rate: float, seconds: float) -> list[str]:
     return [a for kv in out for a in ("--set", kv)]
 
 
-def _robot(sets: list[str], out: Path, fifo: bool) -> tuple[subprocess.Popen, int, str]:
-    cmd = [sys.executable, "-m", "rtdic.cli", "robot", str(CONFIG), *sets, "--clock",
-           "realtime", "--out", str(out), "--no-plots", *([] if fifo else ["--no-realtime"])]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    lines: list[str] = []
-    ready = threading.Event()
-
-    def read() -> None:
-        for line in proc.stderr:  # type: ignore[union-attr]
-            lines.append(line)
-            if line.startswith("rtdic robot: ready"):
-                ready.set()
-        ready.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    if not ready.wait(300):
-        proc.kill()
-        raise SystemExit("robot did not start:\n" + "".join(lines))
-    text = "".join(lines)
-    port = int(re.search(r"udp://127\.0\.0\.1:(\d+)", text).group(1))  # type: ignore[union-attr]
-    token = re.search(r"token ([0-9a-f]{32})", text).group(1)  # type: ignore[union-attr]
-    return proc, port, token
+def _robot(sets: list[str], out: Path, fifo: bool) -> RobotProcess:
+    return start_robot(CONFIG, [], *sets, "--clock", "realtime", "--out", str(out),
+                       "--no-plots", *([] if fifo else ["--no-realtime"]), timeout=300)
 
 
 def _offline(sets: list[str], out: Path) -> list[float]:
@@ -98,13 +79,13 @@ def one(rate: float, seconds: float, fifo: bool, tmp: Path) -> dict:
 
     sets = _sets(rate, seconds)
     tag = f"{int(rate)}hz-{'fifo' if fifo else 'other'}"
-    proc, port, token = _robot(sets, tmp / f"robot-{tag}", fifo)
+    robot = _robot(sets, tmp / f"robot-{tag}", fifo)
     drive = subprocess.run(
         [sys.executable, "-m", "rtdic.cli", "drive", str(CONFIG), *sets, "--robot",
-         f"127.0.0.1:{port}", "--token", token, "--controller", CONTROLLER, "--out",
+         robot.address, "--token", robot.token, "--controller", CONTROLLER, "--out",
          str(tmp / f"drive-{tag}"), "--no-plots", *([] if fifo else ["--no-realtime"])],
         capture_output=True, text=True, timeout=seconds * 3 + 300)
-    proc.wait(timeout=120)
+    robot.finish(timeout=120)
     d = load_run(tmp / f"drive-{tag}")
     c = d.summary["controllers"][CONTROLLER]
     log = d.logs[CONTROLLER]

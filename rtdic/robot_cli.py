@@ -133,6 +133,9 @@ def cmd_drive(args: argparse.Namespace) -> int:
               f"{tm['p99_us']:.1f} µs, p99.9 {tm['p99_9_us']:.1f} µs, max {tm['max_us']:.1f} "
               f"µs; misses {tm['misses']} (longest run {tm['longest_miss_run']}), stale "
               f"{tm['stale_cycles']}")
+        if tm.get("steal_ms"):
+            print(f"  the hypervisor took {tm['steal_ms']:.0f} ms of CPU time from this machine "
+                  "during the run (steal, /proc/stat): misses then are the host's")
     trip = ctrl.trip_record
     if trip is not None:
         print(f"  SAFETY STOP ({ctrl.limits.stop}) at t = {trip.t:.4f} s: {trip.reason}; "

@@ -31,6 +31,7 @@ from rtdic.model.task_space import Reference
 from rtdic.robot_io.driver import Driver, RobotState, check_joints
 from rtdic.robot_io.timing import (
     RealtimeSetup,
+    cpu_steal_ms,
     cycle_statistics,
     enter_realtime,
     leave_realtime,
@@ -177,6 +178,7 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
     stale = misses = 0
     k_done, reason, stopped, interrupted = -1, "", False, False
     start = time.perf_counter()
+    steal0 = cpu_steal_ms()
     mode = "lockstep" if lockstep else "realtime"
     k = 0
     try:
@@ -240,6 +242,7 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
     except KeyboardInterrupt:
         reason = f"abandoned at t = {k * T:.4f} s (second Ctrl-C)"
     wall = time.perf_counter() - start
+    steal1 = cpu_steal_ms()
     if ctrl.tripped and not reason:
         reason = f"safety stop after {ctrl.trip_record.reason}"  # type: ignore[union-attr]
     kept = k_done + 1
@@ -248,6 +251,8 @@ def _cycles(driver: Driver, ctrl: SafeController, opt: DriveOptions, say: Any, n
     timing = cycle_statistics(busy.astype(np.int64), miss[:kept], T)
     timing.update(_extra_timing(arrays, kept, T, lockstep))
     timing["wrench"] = "measured" if has_wrench else "not measured: F_e = 0 given to the law"
+    # the host's share: misses while the hypervisor ran something else are not the loop's
+    timing["steal_ms"] = None if steal0 is None or steal1 is None else steal1 - steal0
     return DriveRecord(arrays, reason, stopped, interrupted, timing, setup, {}, wall)
 
 

@@ -99,6 +99,22 @@ def leave_realtime(setup: RealtimeSetup) -> None:
         gc.enable()
 
 
+def cpu_steal_ms() -> float | None:
+    """CPU time the hypervisor has taken from this machine since boot [ms], all CPUs summed.
+
+    The ``steal`` column of ``/proc/stat`` (kernel ticks): time a virtual CPU was ready to run
+    but the host ran something else. No setting inside the guest (``SCHED_FIFO``, affinity)
+    can prevent it, so a loop's misses during steal are the host's, not the loop's. ``None``
+    where the kernel does not report it. Resolution: one tick (10 ms at ``USER_HZ`` = 100).
+    """
+    try:
+        with open("/proc/stat", "rb") as f:
+            fields = f.readline().split()
+        return int(fields[8]) * 1e3 / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def cycle_statistics(cycle_ns: np.ndarray, miss: np.ndarray, period: float) -> dict[str, Any]:
     """Percentiles of the cycle's busy time [µs], misses and the longest run of misses."""
     n = int(cycle_ns.size)

@@ -8,15 +8,13 @@ periods (and so trip the watchdog before the fault), the test retries once and s
 from __future__ import annotations
 
 import signal
-import subprocess
-import threading
 
 import numpy as np
 import pytest
 
 from rtdic.experiments import load_experiment, load_run
 from rtdic.sim.loop import simulate
-from tests.robot_io.conftest import SHORT, TUNED, _env, drive_command, run_drive
+from tests.robot_io.conftest import SHORT, TUNED, run_drive, start_drive
 
 LONG = ["duration=3.0", "metrics.steady_from=1.0"]
 T = 0.001  # the tuned study's period [s]
@@ -51,8 +49,11 @@ def test_robot_killed_midrun_the_watchdog_stops_within_three_periods(robot_facto
     trip = c["safety"]["tripped"]
     assert trip["reason"].startswith("stale state: no new state for 3 cycle(s)"), trip
     log = run.logs["tdic"]
-    last_fresh = log["t"][log["fresh"] == 1].max()
-    assert 0.3 - T <= last_fresh <= trip["t"] <= last_fresh + 3 * T + 1e-9
+    fresh = log["fresh"] == 1
+    # the robot died sending its cycle at 0.3 s: the last state it sent is stamped 0.299 s
+    assert log["stamp"][fresh].max() == pytest.approx(0.3 - T, abs=1e-9)
+    last_fresh = log["t"][fresh].max()  # on the drive's own grid
+    assert trip["t"] == pytest.approx(last_fresh + 3 * T, abs=1e-9)  # three stale cycles
     assert "safety stop" in c["reason"] and "stale state" in c["reason"]
 
 
@@ -134,23 +135,9 @@ def test_ctrl_c_during_drive_stops_safely_saves_and_exits_130(robot_factory, tmp
     """SIGINT in the loop: the safe stop runs for its duration, the folder is saved, exit 130."""
     robot = robot_factory(TUNED, LONG, "--clock", "realtime")
     out = tmp_path / "d"
-    proc = subprocess.Popen(drive_command(TUNED, robot, out, LONG, "--controller", "tdic"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
-    driving = threading.Event()
-    err: list[str] = []
-
-    def read() -> None:
-        for line in proc.stderr:  # type: ignore[union-attr]
-            err.append(line)
-            if "rtdic drive: driving" in line:
-                driving.set()
-
-    reader = threading.Thread(target=read, daemon=True)
-    reader.start()
-    assert driving.wait(120), "".join(err)
+    proc, err = start_drive(TUNED, robot, out, LONG, "--controller", "tdic")
     proc.send_signal(signal.SIGINT)
     stdout, _ = proc.communicate(timeout=60)
-    reader.join(timeout=10)
     robot.finish()
     assert proc.returncode == 130, "".join(err) + stdout
     run, c = _summary(out)

@@ -349,12 +349,13 @@ def test_open_without_a_robot_is_a_clear_error(panda_robot):
 #:    the wrist offline too (joint 7 at 6.5 rad/s in rtdic's plant given the armature).
 #:  * safety: the watchdog waits 20 cycles (the FCI's own communication check) instead of 3, for
 #:    franka-sim's and this loaded machine's gaps (p99 3.4 ms, max 14 ms measured); the torque
-#:    rate is held to 900 N·m/s, below the FCI's 1000: the robot judges what it is sent,
-#:    τ - g(q), whose rate differs from the law's by ġ (a limiter at exactly the threshold
-#:    trips on rounding). Lower is not better here: TDIC restarts from τ = 0 while the limiter
-#:    starts from g(q0), and at 400 N·m/s the law winds up against it (joint 6 past its 4.18
-#:    rad/s in 0.1 s, measured). Under heavy load franka-sim may still apply one command in two
-#:    and abort with controller_torque_discontinuity (seen once at 1800 N·m/s).
+#:    rate is held to 450 N·m/s, under half the FCI's 1000: the robot judges what it applies,
+#:    τ - g(q), between the commands it took, and under load franka-sim applies one command in
+#:    two (success rate 0.81-0.93 with both cores busy), which doubles the rate it sees. At 900
+#:    N·m/s it aborted with controller_torque_discontinuity (1448 N·m/s on joint 4) in a full
+#:    suite run; at 450, with both cores busy, three runs of three finished (rms 1.0-1.2 mm on
+#:    x). The anti-windup (the limited torque fed back into the TDE's delay line) keeps the law
+#:    from winding up against the limiter, which before it did at 400 N·m/s.
 STUDY = """
 name: fr3-free-franka-sim
 description: FR3 (franka-sim's URDF), position task, free motion, driven through pylibfranka.
@@ -372,7 +373,7 @@ trajectory:
 environment: {{type: none}}
 impedance: {{M_m: [4, 4, 4], D_m: [150, 150, 150], K_m: [900, 900, 900]}}
 metrics: {{steady_from: 1.0}}
-safety: {{stale_periods: 20, max_misses: 20, torque_rate: 900}}
+safety: {{stale_periods: 20, max_misses: 20, torque_rate: 450}}
 controllers:
   - name: tdic
     type: tdic

@@ -43,5 +43,5 @@ def test_realtime_1khz_tracks_as_offline(robot_factory, tmp_path):
     assert c["driver"]["robot"]["cycles"] == 10001
     offline = _offline_rms("proposed")
     drive = np.asarray(c["rms_x_minus_ideal"], float)
-    assert np.all(drive <= 2.0 * offline), (drive, offline)
+    assert np.all(drive <= 2.0 * offline), (drive, offline, timing, c["driver"])
     assert np.all(drive >= 0.5 * offline), (drive, offline)  # the same study, not a frozen arm

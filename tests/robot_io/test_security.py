@@ -5,14 +5,13 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
-import threading
 
 import pytest
 
 from rtdic.errors import RobotIOError
 from rtdic.experiments import load_run
 from rtdic.robot_io import UdpDriver
-from tests.robot_io.conftest import SHORT, TUNED, _env, drive_command, run_drive, sets
+from tests.robot_io.conftest import SHORT, TUNED, _env, run_drive, sets, start_drive
 
 LONG = ["duration=8.0", "metrics.steady_from=1.0"]
 
@@ -36,20 +35,7 @@ def test_wrong_token_is_dropped_and_the_right_one_served(robot_factory, tmp_path
 def test_a_second_drive_is_refused_while_one_runs(robot_factory, tmp_path):
     """A second client with the right token mid-session is never served; the first finishes."""
     robot = robot_factory(TUNED, LONG)  # lockstep: this test is about who is served, not time
-    first = subprocess.Popen(drive_command(TUNED, robot, tmp_path / "one", LONG, "--controller",
-                                           "tdic"),
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
-    driving = threading.Event()
-    err: list[str] = []
-
-    def read() -> None:
-        for line in first.stderr:  # type: ignore[union-attr]
-            err.append(line)
-            if "rtdic drive: driving" in line:
-                driving.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    assert driving.wait(120), "".join(err)
+    first, err = start_drive(TUNED, robot, tmp_path / "one", LONG, "--controller", "tdic")
     second = run_drive(TUNED, robot, tmp_path / "two", LONG, "--controller", "tdic",
                        "--connect-timeout", "1")
     # a stray datagram from yet another socket, mid-session
