@@ -13,8 +13,6 @@ from rtdic.experiments import load_run
 from rtdic.robot_io import UdpDriver
 from tests.robot_io.conftest import SHORT, TUNED, _env, run_drive, sets, start_drive
 
-LONG = ["duration=8.0", "metrics.steady_from=1.0"]
-
 
 def test_wrong_token_is_dropped_and_the_right_one_served(robot_factory, tmp_path):
     """A HELLO with a wrong token is dropped and logged; the robot then serves the right one."""
@@ -32,12 +30,22 @@ def test_wrong_token_is_dropped_and_the_right_one_served(robot_factory, tmp_path
     assert robot_counts["dropped_token"] >= 1
 
 
+#: A realtime session long enough to outlast the second client's handshake (1 s) whatever the
+#: load; its watchdogs relaxed, since this test is about who is served, not about deadlines.
+HELD = ["duration=10.0", "metrics.steady_from=1.0", "safety.stale_periods=1000",
+        "safety.max_misses=1000"]
+
+
 def test_a_second_drive_is_refused_while_one_runs(robot_factory, tmp_path):
     """A second client with the right token mid-session is never served; the first finishes."""
-    robot = robot_factory(TUNED, LONG)  # lockstep: this test is about who is served, not time
-    first, err = start_drive(TUNED, robot, tmp_path / "one", LONG, "--controller", "tdic")
-    second = run_drive(TUNED, robot, tmp_path / "two", LONG, "--controller", "tdic",
+    # realtime, so that the first session lasts its 10 s of wall time: in lockstep it ended
+    # (8 s simulated in < 1 s) before the second client's HELLO on a fast machine
+    robot = robot_factory(TUNED, HELD, "--clock", "realtime")
+    first, err = start_drive(TUNED, robot, tmp_path / "one", HELD, "--controller", "tdic")
+    second = run_drive(TUNED, robot, tmp_path / "two", HELD, "--controller", "tdic",
                        "--connect-timeout", "1")
+    assert first.poll() is None, ("the first session ended before the second client was "
+                                  "refused: the test did not test", "".join(err))
     # a stray datagram from yet another socket, mid-session
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.sendto(b"RTDC" + bytes(40), ("127.0.0.1", robot.port))
