@@ -108,7 +108,7 @@ def one(rate: float, seconds: float, fifo: bool, tmp: Path) -> dict:
         "drive": {k: tm.get(k) for k in ("cycles", "p50_us", "p99_us", "p99_9_us", "max_us",
                                          "misses", "miss_rate", "longest_miss_run",
                                          "stale_cycles", "compute_p50_us", "compute_p99_us",
-                                         "controller_share_p50")},
+                                         "controller_share_p50", "steal_ms")},
         "realtime": c["realtime"],
         "robot": {**{k: c["driver"].get("robot", {}).get(k) for k in
                      ("cycles", "missed", "late")},
@@ -147,7 +147,8 @@ def main() -> None:
                       f"{d['max_us']:.0f} µs; drive misses {d['misses']} "
                       f"({100 * (d['miss_rate'] or 0):.3f} %), robot missed {rb['missed']} "
                       f"({100 * row['miss_rate_robot']:.3f} %) {row['miss_causes']}; share "
-                      f"{100 * (d['controller_share_p50'] or 0):.1f} %; rms "
+                      f"{100 * (d['controller_share_p50'] or 0):.1f} %; steal {d['steal_ms']} ms; "
+                      f"rms "
                       f"{row['rms_x_minus_ideal']} vs offline {offline}; "
                       f"{row['reason'] or 'finished'}", flush=True)
     doc = {"machine": {"cpus": os.cpu_count(), "uname": " ".join(os.uname())},
