@@ -126,6 +126,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--rates", type=float, nargs="+", default=[1000.0, 2000.0, 4000.0])
+    ap.add_argument("--modes", nargs="+", choices=["fifo", "other"], default=["fifo", "other"],
+                    help="with SCHED_FIFO (and mlockall), with the default scheduler, or both")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "drive_bench.json"))
     args = ap.parse_args()
     rows = []
@@ -133,7 +135,7 @@ def main() -> None:
         tmp = Path(tmp_s)
         for rate in args.rates:
             offline = _offline(_sets(rate, args.seconds), tmp / f"offline-{int(rate)}")
-            for fifo in (True, False):
+            for fifo in [m == "fifo" for m in args.modes]:
                 load0 = os.getloadavg()[0]
                 t0 = time.time()
                 row = one(rate, args.seconds, fifo, tmp)
