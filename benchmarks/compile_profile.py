@@ -109,6 +109,7 @@ def _child(config: str, overrides: list[str], out: str) -> None:
 
 
 def main() -> None:
+    """Profile one cold start in a child process; print the table; write the JSON."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("config", nargs="?", default=str(ROOT / "configs" / "paper_contact.yaml"))
     ap.add_argument("--set", action="append", default=[])

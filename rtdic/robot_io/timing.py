@@ -115,6 +115,21 @@ def cpu_steal_ms() -> float | None:
         return None
 
 
+def cpu_busy_ms() -> float | None:
+    """CPU time spent running tasks on this machine since boot [ms], all CPUs summed.
+
+    ``user + nice + system`` of ``/proc/stat`` (interrupts, idle and steal excluded); less the
+    CPU time of known processes over an interval, it is what *other* processes took from them
+    (a loaded machine). ``None`` where the kernel does not report it. Resolution: one tick.
+    """
+    try:
+        with open("/proc/stat", "rb") as f:
+            fields = f.readline().split()
+        return sum(int(x) for x in fields[1:4]) * 1e3 / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def cycle_statistics(cycle_ns: np.ndarray, miss: np.ndarray, period: float) -> dict[str, Any]:
     """Percentiles of the cycle's busy time [µs], misses and the longest run of misses."""
     n = int(cycle_ns.size)
