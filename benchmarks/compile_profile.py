@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: numba pass names, grouped into the stages reported.
 STAGES = {
     "nopython_type_inference": "type inference",
-    "native_lowering": "lowering + LLVM",
+    "native_lowering": "lowering",
+    "nopython_backend": "backend",
     "nopython_rewrites": "rewrites",
     "inline_inlinables": "IR inlining",
     "inline_closure_likes": "IR inlining",
@@ -38,7 +39,7 @@ STAGES = {
 def _child(config: str, overrides: list[str], out: str) -> None:
     from numba.core import event
 
-    stack: list[list] = []  # [name, t0, children_time, llvm_time, passes]
+    stack: list[list] = []  # [name, t0, children_time, llvm_time, passes, pass depth]
     funcs: dict[str, dict] = defaultdict(lambda: {"n": 0, "inclusive_s": 0.0,
                                                   "exclusive_s": 0.0, "llvm_s": 0.0,
                                                   "stages": defaultdict(float)})
@@ -51,13 +52,15 @@ def _child(config: str, overrides: list[str], out: str) -> None:
 
     class Compile(event.Listener):
         def on_start(self, ev: event.Event) -> None:
-            stack.append([fname(ev), time.perf_counter(), 0.0, 0.0, defaultdict(float)])
+            stack.append([fname(ev), time.perf_counter(), 0.0, 0.0, defaultdict(float),
+                          len(pass_t0)])
 
         def on_end(self, ev: event.Event) -> None:
-            name, t0, children, llvm, passes = stack.pop()
+            name, t0, children, llvm, passes, _ = stack.pop()
             dt = time.perf_counter() - t0
             f = funcs[name]
             f["n"] += 1
+            f.setdefault("signatures", []).append(str((ev.data or {}).get("args")))
             f["inclusive_s"] += dt
             f["exclusive_s"] += dt - children
             f["llvm_s"] += llvm
@@ -70,11 +73,11 @@ def _child(config: str, overrides: list[str], out: str) -> None:
 
     class Pass(event.Listener):
         def on_start(self, ev: event.Event) -> None:
-            pass_t0.append((ev.data["name"], time.perf_counter()))
+            pass_t0.append((ev.data["name"].split(" [")[0], time.perf_counter()))
 
         def on_end(self, ev: event.Event) -> None:
             name, t0 = pass_t0.pop()
-            if stack:
+            if stack and len(pass_t0) == stack[-1][5]:  # a pass of this function, not nested
                 stack[-1][4][STAGES.get(name, "other passes")] += time.perf_counter() - t0
 
     class Llvm(event.Listener):
@@ -105,6 +108,12 @@ def _child(config: str, overrides: list[str], out: str) -> None:
     t2 = time.perf_counter()
     exp.run()
     doc["second_run_s"] = time.perf_counter() - t2
+    warm = []
+    for _ in range(5):
+        t3 = time.perf_counter()
+        exp.run()
+        warm.append(time.perf_counter() - t3)
+    doc["warm_run_s"] = sorted(warm)[2]  # the median of five
     Path(out).write_text(json.dumps(doc, indent=2))
 
 
@@ -133,7 +142,8 @@ def main() -> None:
     doc["load_avg_1min"] = os.getloadavg()[0]
     funcs = sorted(doc["functions"].items(), key=lambda kv: -kv[1]["exclusive_s"])
     print(f"process {wall:.1f} s (load {doc['load_s']:.1f} s, first run {doc['first_run_s']:.1f}"
-          f" s, second {doc['second_run_s']:.2f} s), peak RSS {doc['peak_rss_mb']:.0f} MB, "
+          f" s, second {doc['second_run_s']:.3f} s, warm median {doc['warm_run_s']:.3f} s), "
+          f"peak RSS {doc['peak_rss_mb']:.0f} MB, "
           f"load average {doc['load_avg_1min']:.2f}")
     total = sum(f["exclusive_s"] for _, f in funcs)
     print(f"compile, all functions: {total:.1f} s exclusive; by function (exclusive s, "
@@ -141,7 +151,8 @@ def main() -> None:
     for name, f in funcs[:args.top]:
         stages = ", ".join(f"{k} {v:.1f}" for k, v in sorted(f["stages"].items(),
                                                              key=lambda kv: -kv[1]) if v > 0.05)
-        print(f"  {f['exclusive_s']:6.2f} {f['inclusive_s']:6.2f} {f['n']:3d}  {name}  [{stages}]")
+        print(f"  {f['exclusive_s']:6.2f} {f['inclusive_s']:6.2f} {f['n']:3d}  {name}  "
+              f"[{stages}; LLVM {f['llvm_s']:.1f}]")
     if args.json:
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
 

@@ -37,7 +37,7 @@ __all__ = ["ALIGNED_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle", "
 
 #: Inlined by the compiled backend into its callers (see rtdic.jit.compile); the others are
 #: compiled once each (with the ABA passes inlined) and called with a handle and a few arrays.
-INLINE = ("chain_integrate", "chain_kinematics", "chain_forward_dynamics")
+INLINE = ("chain_integrate",)
 
 
 def chain_kinematics(h: ChainHandle, q: np.ndarray, v: np.ndarray, p: np.ndarray,

@@ -77,7 +77,7 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
     W, iw, LOG, G, RF = borrowed(W), borrowed(iw), borrowed(LOG), borrowed(G), borrowed(RF)
     LW, Liw, meta, R_d = borrowed(LW), borrowed(Liw), borrowed(meta), borrowed(R_d)
     posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
-    ctrl = open_chain(0, CW, CI)
+    ctrl = open_chain(k0 - k0, CW, CI)  # 0, not a literal: open_chain's one specialisation
     log = log_layout(iw)
     nv = posture.shape[0]
     p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))

@@ -211,7 +211,9 @@ def scene_wrench(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: n
         for j in range(tau.shape[0]):
             tau[j] = 0.0
     stage_acceleration(eng, lv.contact, lv.p, lv.R, lv.vel, lv.scratch, lv.wrench, q, v, tau,
-                       G, i, 0, lv.a_stage[3], iw[I_FRICTION] == 1, lv.friction)
+                       G, i, i - i, lv.a_stage[3], iw[I_FRICTION] == 1, lv.friction)
+    # (i - i: the half-step index 0 typed as interval's, not the literal 0, which numba would
+    # compile as a second specialisation of stage_acceleration, ~10 s of a cold start)
     contact_wrench(eng, out)
 
 
@@ -271,11 +273,11 @@ def stage_acceleration(eng: Any, c: ContactParams, p: np.ndarray, R: np.ndarray,
     """
     kinematics(eng, q, v, p, R, vel)
     external_wrench(c, p, vel[:3], G[0, i, j], G[1, i, j], G[2, i, j], scratch, wrench)
+    applied = tau
     if has_friction:
         friction_torque(fr[0], fr[1], fr[2], v, tau, fr[3])
-        forward_dynamics(eng, fr[3], wrench, qdd)
-    else:
-        forward_dynamics(eng, tau, wrench, qdd)
+        applied = fr[3]
+    forward_dynamics(eng, applied, wrench, qdd)  # one call site: its passes compiled once
 
 
 def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.ndarray,
