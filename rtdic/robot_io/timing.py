@@ -99,6 +99,16 @@ def leave_realtime(setup: RealtimeSetup) -> None:
         gc.enable()
 
 
+def _proc_stat_ms(first: int, last: int) -> float | None:
+    """The sum of columns ``first … last − 1`` of ``/proc/stat``'s ``cpu`` line [ms]."""
+    try:
+        with open("/proc/stat", "rb") as f:
+            fields = f.readline().split()
+        return sum(int(x) for x in fields[first:last]) * 1e3 / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def cpu_steal_ms() -> float | None:
     """CPU time the hypervisor has taken from this machine since boot [ms], all CPUs summed.
 
@@ -107,12 +117,7 @@ def cpu_steal_ms() -> float | None:
     can prevent it, so a loop's misses during steal are the host's, not the loop's. ``None``
     where the kernel does not report it. Resolution: one tick (10 ms at ``USER_HZ`` = 100).
     """
-    try:
-        with open("/proc/stat", "rb") as f:
-            fields = f.readline().split()
-        return int(fields[8]) * 1e3 / os.sysconf("SC_CLK_TCK")
-    except (OSError, IndexError, ValueError):
-        return None
+    return _proc_stat_ms(8, 9)
 
 
 def cpu_busy_ms() -> float | None:
@@ -122,12 +127,7 @@ def cpu_busy_ms() -> float | None:
     CPU time of known processes over an interval, it is what *other* processes took from them
     (a loaded machine). ``None`` where the kernel does not report it. Resolution: one tick.
     """
-    try:
-        with open("/proc/stat", "rb") as f:
-            fields = f.readline().split()
-        return sum(int(x) for x in fields[1:4]) * 1e3 / os.sysconf("SC_CLK_TCK")
-    except (OSError, IndexError, ValueError):
-        return None
+    return _proc_stat_ms(1, 4)
 
 
 def cycle_statistics(cycle_ns: np.ndarray, miss: np.ndarray, period: float) -> dict[str, Any]:
