@@ -4,8 +4,9 @@
 # and a sphere of radius 1 cm centred on the TCP (the tool), with Coulomb friction mu = 0.5.
 # Frictionless variant: rtdic run configs/panda_table.yaml --set environment.friction=0
 #
-#  * plant.engine: mujoco (pip install "rtdic[mujoco]"): MuJoCo's dynamics and contact in the
-#    python loop (backend auto -> python), rtdic's RK4 at dt = 0.5 ms, torque held per period.
+#  * plant.engine: mujoco (pip install "rtdic[mujoco]"): MuJoCo's dynamics and contact, its C
+#    functions called from the compiled loop; rtdic's RK4 at dt = 0.5 ms (MuJoCo's own:
+#    --set plant.integrator=mujoco_implicitfast), torque held per period.
 #  * the table's top face is at the tool sphere's lowest point at q0 (the box's centre 1 cm +
 #    2 cm below the TCP); the reference goes 1.5 cm below the start, so 1.5 cm into the table.
 #  * contact: MuJoCo's default solref (0.02 s, damping ratio 1) and solimp; MuJoCo's soft

@@ -213,7 +213,11 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
                 "model's perturbation from the controllers' nominal one.", (
         Key("dt", ("number",), "integrator step; each control period is a whole number of "
             "steps", 0.0005, "s", positive=True),
-        Key("integrator", ("string",), "the integrator", "rk4", choices=INTEGRATORS),
+        Key("integrator", ("string",), "rtdic's own (`rk4`, `semi_implicit_euler`, "
+            "`euler`: every stage evaluated by the loop) or, with `engine: mujoco`, MuJoCo's "
+            "(`mujoco_rk4`, `mujoco_implicitfast`, `mujoco_euler`: one forward pass per plant "
+            "step, MuJoCo integrates; walls, disturbance and joint friction held over each step)",
+            "rk4", choices=INTEGRATORS),
         Key("force_noise_std", ("number",), "standard deviation of the measured-force noise "
             "per axis", 0.0, "N", nonneg=True),
         Key("seed", ("integer",), "seed of the noise generator", 0, minimum=0, maximum=MAX_SEED),
@@ -229,8 +233,8 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
         Key("backend", ("string",), "`auto` (compiled chain ABA where it applies, else "
             "Pinocchio), `compiled` or `python`", "auto", choices=BACKENDS),
         Key("engine", ("string",), "`pinocchio` (rtdic's plant) or `mujoco` (the optional "
-            "extra `rtdic[mujoco]`: MuJoCo's dynamics and geometric contact, in the python "
-            "loop, so `backend: auto` runs `python`)", "pinocchio", choices=ENGINES),
+            "extra `rtdic[mujoco]`: MuJoCo's dynamics and geometric contact; compiled, the "
+            "loop calls MuJoCo's C functions directly)", "pinocchio", choices=ENGINES),
         Key("joint_friction", ("string",), "`urdf`: the plant applies the URDF's joint "
             "`<dynamics damping friction>` (`τ_f = −d q̇ − F tanh(q̇/v_s)`); `none`: ignored "
             "(the controllers' nominal model never includes it)", "urdf",

@@ -45,6 +45,7 @@ SOURCE_MODULES = (
     "rtdic.sim.chain",
     "rtdic.sim.aba",
     "rtdic.sim.dynamics",
+    "rtdic.sim.mujoco_kernels",
     "rtdic.sim.engine",
     "rtdic.sim.interval",
     "rtdic.sim.ideal",
@@ -111,12 +112,11 @@ def _register_sources() -> None:
         for key, value in list(namespace.items()):
             if inspect.isfunction(value) and value.__module__ in modules:
                 target = getattr(modules[value.__module__], "COMPILED", {}).get(value.__name__)
-                if target is not None:
-                    mod_name, _, impl_name = target.rpartition(".")
-                    namespace[key] = _DISPATCHERS.get(
-                        (mod_name, impl_name),
-                        getattr(import_module(mod_name), impl_name),  # an overloaded function
-                    )
+                if isinstance(target, dict):  # one implementation per compiled engine type
+                    namespace[key] = _switch(value, {kind: _target(path)
+                                                     for kind, path in target.items()})
+                elif target is not None:
+                    namespace[key] = _target(target)
                 else:
                     namespace[key] = _DISPATCHERS[(value.__module__, value.__name__)]
     # every function compiled on its own is cached: a kernel compiled in one process finds
@@ -133,6 +133,55 @@ def _register_sources() -> None:
         config.CACHE_DIR = previous
     _install_announcer()
     _registered = True
+
+
+def _target(path: str) -> Any:
+    """The dispatcher of a source function by dotted path (or an overloaded function)."""
+    mod_name, _, impl_name = path.rpartition(".")
+    return _DISPATCHERS.get((mod_name, impl_name), getattr(import_module(mod_name), impl_name))
+
+
+_SWITCHES: dict[tuple[str, str], Any] = {}
+
+
+def _switch(fn: Callable[..., Any], impls: dict[str, Any]) -> Any:
+    """A stand-in for ``fn`` that numba compiles as ``impls[kind of its first argument]``.
+
+    The kind of a numba type: ``"int"`` for an integer, the class name of a named tuple,
+    ``"tuple"`` for another tuple. (The compiled engines of :mod:`rtdic.sim.engine`: the loop
+    is compiled once per engine type, each with its own implementation, no run-time branch.)
+    """
+    key = (fn.__module__, fn.__name__)
+    if key in _SWITCHES:
+        return _SWITCHES[key]
+    from numba import types as nt
+    from numba.extending import overload
+
+    params = list(inspect.signature(fn).parameters)
+    arglist = ", ".join(params)
+
+    def kind(t: Any) -> str:
+        if isinstance(t, nt.Integer):
+            return "int"
+        if isinstance(t, nt.BaseNamedTuple):
+            return str(t.instance_class.__name__)
+        return "tuple" if isinstance(t, nt.BaseTuple) else str(t)
+
+    def choose(first: Any) -> Any:
+        impl = impls.get(kind(first))
+        if impl is None:
+            return None
+        scope: dict[str, Any] = {"_impl": impl}
+        exec(f"def impl({arglist}):\n    return _impl({arglist})\n", scope)  # noqa: S102
+        return scope["impl"]
+
+    scope: dict[str, Any] = {"_choose": choose}
+    exec(f"def {fn.__name__}({arglist}):\n    raise NotImplementedError\n"  # noqa: S102
+         f"def typer({arglist}):\n    return _choose({params[0]})\n", scope)
+    stub = scope[fn.__name__]
+    overload(stub, inline="always", jit_options=dict(JIT_OPTIONS))(scope["typer"])
+    _SWITCHES[key] = stub
+    return stub
 
 
 class Kernel:

@@ -1,4 +1,4 @@
-"""The compiled side of :mod:`rtdic.jit.borrow`: intrinsics overloading ``borrowed``/``block``.
+"""The compiled side of :mod:`rtdic.jit.borrow` and :mod:`rtdic.jit.ccall`: intrinsics.
 
 Imported only when kernels are compiled. Uses numba internals (``make_array``,
 ``populate_array``): numba is pinned to a tested range in ``pyproject.toml``.
@@ -6,12 +6,14 @@ Imported only when kernels are compiled. Uses numba internals (``make_array``,
 
 from __future__ import annotations
 
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 
 from rtdic.jit.borrow import block, borrowed
+from rtdic.jit.ccall import call_md, call_md_i, call_md_jac, call_md_jacdot
 
 
 @intrinsic
@@ -65,3 +67,111 @@ def _borrowed_impl(arr):  # noqa: ANN001, ANN202
 @overload(block)
 def _block_impl(buf, offset, shape):  # noqa: ANN001, ANN202
     return lambda buf, offset, shape: _block(buf, offset, shape)
+
+
+# ------------------------------------------------------------- C calls by address (ccall)
+def _void_ptr(builder, value):  # noqa: ANN001, ANN202
+    return builder.inttoptr(value, ir.IntType(8).as_pointer())
+
+
+def _data_ptr(context, builder, arrtype, value):  # noqa: ANN001, ANN202
+    return builder.bitcast(make_array(arrtype)(context, builder, value=value).data,
+                           ir.IntType(8).as_pointer())
+
+
+def _c_call(builder, fn, args):  # noqa: ANN001, ANN202
+    fnty = ir.FunctionType(ir.VoidType(), [a.type for a in args])
+    builder.call(builder.inttoptr(fn, fnty.as_pointer()), args)
+
+
+@intrinsic
+def _call_md(typingctx, fn, m, d):  # noqa: ANN001, ANN202
+    if not all(isinstance(t, types.Integer) for t in (fn, m, d)):
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        f, mm, dd = (context.cast(builder, a, t, types.int64)
+                     for a, t in zip(args, signature.args, strict=True))
+        _c_call(builder, f, [_void_ptr(builder, mm), _void_ptr(builder, dd)])
+        return context.get_dummy_value()
+
+    return types.void(fn, m, d), codegen
+
+
+@intrinsic
+def _call_md_i(typingctx, fn, m, d, i):  # noqa: ANN001, ANN202
+    if not all(isinstance(t, types.Integer) for t in (fn, m, d, i)):
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        f, mm, dd = (context.cast(builder, a, t, types.int64)
+                     for a, t in zip(args[:3], signature.args[:3], strict=True))
+        n = context.cast(builder, args[3], signature.args[3], types.int32)
+        _c_call(builder, f, [_void_ptr(builder, mm), _void_ptr(builder, dd), n])
+        return context.get_dummy_value()
+
+    return types.void(fn, m, d, i), codegen
+
+
+@intrinsic
+def _call_md_jac(typingctx, fn, m, d, jac6, index):  # noqa: ANN001, ANN202
+    if not (isinstance(jac6, types.Array) and jac6.ndim == 2 and jac6.layout == "C"):
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        f, mm, dd = (context.cast(builder, a, t, types.int64)
+                     for a, t in zip(args[:3], signature.args[:3], strict=True))
+        arr = make_array(signature.args[3])(context, builder, value=args[3])
+        nv = builder.extract_value(arr.shape, 1)
+        jacp = arr.data
+        jacr = builder.gep(jacp, [builder.mul(nv, ir.Constant(nv.type, 3))])
+        idx = context.cast(builder, args[4], signature.args[4], types.int32)
+        i8p = ir.IntType(8).as_pointer()
+        _c_call(builder, f, [_void_ptr(builder, mm), _void_ptr(builder, dd),
+                             builder.bitcast(jacp, i8p), builder.bitcast(jacr, i8p), idx])
+        return context.get_dummy_value()
+
+    return types.void(fn, m, d, jac6, index), codegen
+
+
+@intrinsic
+def _call_md_jacdot(typingctx, fn, m, d, jac6, point, index):  # noqa: ANN001, ANN202
+    if not (isinstance(jac6, types.Array) and jac6.ndim == 2 and jac6.layout == "C"
+            and isinstance(point, types.Array) and point.layout == "C"):
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        f, mm, dd = (context.cast(builder, a, t, types.int64)
+                     for a, t in zip(args[:3], signature.args[:3], strict=True))
+        arr = make_array(signature.args[3])(context, builder, value=args[3])
+        nv = builder.extract_value(arr.shape, 1)
+        jacp = arr.data
+        jacr = builder.gep(jacp, [builder.mul(nv, ir.Constant(nv.type, 3))])
+        pt = _data_ptr(context, builder, signature.args[4], args[4])
+        idx = context.cast(builder, args[5], signature.args[5], types.int32)
+        i8p = ir.IntType(8).as_pointer()
+        _c_call(builder, f, [_void_ptr(builder, mm), _void_ptr(builder, dd),
+                             builder.bitcast(jacp, i8p), builder.bitcast(jacr, i8p), pt, idx])
+        return context.get_dummy_value()
+
+    return types.void(fn, m, d, jac6, point, index), codegen
+
+
+@overload(call_md)
+def _call_md_impl(fn, m, d):  # noqa: ANN001, ANN202
+    return lambda fn, m, d: _call_md(fn, m, d)
+
+
+@overload(call_md_i)
+def _call_md_i_impl(fn, m, d, i):  # noqa: ANN001, ANN202
+    return lambda fn, m, d, i: _call_md_i(fn, m, d, i)
+
+
+@overload(call_md_jac)
+def _call_md_jac_impl(fn, m, d, jac6, index):  # noqa: ANN001, ANN202
+    return lambda fn, m, d, jac6, index: _call_md_jac(fn, m, d, jac6, index)
+
+
+@overload(call_md_jacdot)
+def _call_md_jacdot_impl(fn, m, d, jac6, point, index):  # noqa: ANN001, ANN202
+    return lambda fn, m, d, jac6, point, index: _call_md_jacdot(fn, m, d, jac6, point, index)

@@ -35,6 +35,10 @@ class Twin:
 _PLANT = ("the compiled loop cannot call Pinocchio; the python loop uses Pinocchio, which "
           "handles every joint type")
 
+_MUJOCO = ("the compiled loop calls MuJoCo's C functions by address (rtdic.jit.ccall); the "
+           "python loop calls them through the mujoco package; compared on random states and "
+           "bitwise against mj_step in tests/sim/test_mujoco_engine.py")
+
 #: Every pair of implementations in rtdic.
 TWINS: tuple[Twin, ...] = (
     Twin("forward dynamics (ABA) with an end-effector wrench",
@@ -57,6 +61,14 @@ TWINS: tuple[Twin, ...] = (
          "tests/sim/test_mujoco_engine.py"),
     Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
          "rtdic.sim.dynamics.chain_integrate", _PLANT),
+    Twin("the engine's own integrator (none for Pinocchio and the chain ABA)",
+         "rtdic.sim.engine.PinocchioEngine.advance", "rtdic.sim.dynamics.chain_advance",
+         "the interface's advance exists for MuJoCo; the other engines refuse it (the plant "
+         "refuses plant.integrator mujoco_* for them)"),
+    *(Twin(f"the MuJoCo engine compiled: {name}", f"rtdic.sim.mujoco_engine.MujocoEngine.{name}",
+           f"rtdic.sim.mujoco_kernels.mujoco_{name}", _MUJOCO)
+      for name in ("kinematics", "forward_dynamics", "frame_acceleration", "frame_jacobian",
+                   "integrate", "contact_wrench", "advance")),
     Twin("a held argument", "rtdic.law.proposed.held", "rtdic.jit.borrow.borrowed",
          "compiled, the law's views of its buffers skip reference counting (an intrinsic, "
          "rtdic.jit.intrinsics); in Python both are the identity"),

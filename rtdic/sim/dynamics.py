@@ -30,7 +30,7 @@ from rtdic.sim.chain import (
 )
 
 __all__ = ["ALIGNED_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle", "ChainModel", "Work",
-           "chain_engine", "chain_forward_dynamics", "chain_frame_acceleration",
+           "chain_advance", "chain_engine", "chain_forward_dynamics", "chain_frame_acceleration",
            "chain_frame_jacobian", "chain_integrate", "chain_kinematics", "chain_sizes",
            "new_work", "open_chain", "pack_chain", "spatial_inertia"]
 
@@ -111,6 +111,12 @@ def chain_contact_wrench(h: ChainHandle, out: np.ndarray) -> None:
     """Zero: the chain ABA has no geometric contact (walls are external force laws)."""
     for k in range(out.shape[0]):
         out[k] = 0.0
+
+
+def chain_advance(h: ChainHandle, q: np.ndarray, v: np.ndarray) -> None:
+    """NaN: the chain ABA has no integrator of its own (the plant refuses ``mujoco_*``)."""
+    for k in range(q.shape[0]):
+        q[k] = np.nan
 
 
 def open_chain(engine: int, EW: np.ndarray, EI: np.ndarray) -> ChainHandle:

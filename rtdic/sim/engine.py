@@ -9,7 +9,8 @@ robot's dynamics only through the functions below, whose first argument is an *e
   with these methods, chosen in :mod:`rtdic.sim.plant`);
 * ``"compiled"`` backend: the kernels compile these functions as the chain ABA of
   :mod:`rtdic.sim.dynamics` (:data:`COMPILED` names the implementation of each; the engine is
-  a :class:`~rtdic.sim.dynamics.ChainEngine` opened from packed buffers).
+  a :class:`~rtdic.sim.dynamics.ChainEngine` opened from packed buffers; with ``plant.engine:
+  mujoco``, MuJoCo's C functions called from the kernels, :mod:`rtdic.sim.mujoco_kernels`).
 
 The two implementations are twins, registered in :mod:`rtdic.jit.twins` and compared on
 random states by ``tests/jit/test_twins.py``.
@@ -22,17 +23,20 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from rtdic.errors import RtdicError
 from rtdic.model.cartesian import jacobian6
 
-#: The compiled implementation (in :mod:`rtdic.sim.dynamics`) of each interface function.
+#: The compiled implementation of each interface function, per compiled engine: the chain ABA
+#: (:mod:`rtdic.sim.dynamics`, ``engine`` an integer) or MuJoCo's C functions
+#: (:mod:`rtdic.sim.mujoco_kernels`, ``engine`` a tuple); the kernels pick one by the type of
+#: the engine they are compiled for (:func:`rtdic.jit.compile.type_switch`).
 COMPILED = {
-    "open_engine": "rtdic.sim.dynamics.open_chain",
-    "kinematics": "rtdic.sim.dynamics.chain_kinematics",
-    "forward_dynamics": "rtdic.sim.dynamics.chain_forward_dynamics",
-    "frame_acceleration": "rtdic.sim.dynamics.chain_frame_acceleration",
-    "frame_jacobian": "rtdic.sim.dynamics.chain_frame_jacobian",
-    "integrate": "rtdic.sim.dynamics.chain_integrate",
-    "contact_wrench": "rtdic.sim.dynamics.chain_contact_wrench",
+    "open_engine": {"int": "rtdic.sim.dynamics.open_chain",
+                    "tuple": "rtdic.sim.mujoco_kernels.open_mujoco"},
+    **{name: {"ChainHandle": f"rtdic.sim.dynamics.chain_{name}",
+              "MujocoHandle": f"rtdic.sim.mujoco_kernels.mujoco_{name}"}
+       for name in ("kinematics", "forward_dynamics", "frame_acceleration", "frame_jacobian",
+                    "integrate", "contact_wrench", "advance")},
 }
 
 
@@ -74,6 +78,16 @@ def contact_wrench(eng: Any, out: np.ndarray) -> None:
     for an engine without geometric contact (Pinocchio's, the chain ABA's).
     """
     eng.contact_wrench(out)
+
+
+def advance(eng: Any, q: np.ndarray, v: np.ndarray) -> None:
+    """One step of the engine's own integrator (``plant.integrator: mujoco_*``), in place.
+
+    From the state and the applied forces of the last :func:`kinematics` and
+    :func:`forward_dynamics` calls, at ``(q, v)``: the new ``(q, v)`` one ``plant.dt`` later.
+    Only MuJoCo has an integrator of its own (the plant refuses the others such integrators).
+    """
+    eng.advance(q, v)
 
 
 class PinocchioEngine:
@@ -124,3 +138,12 @@ class PinocchioEngine:
     def contact_wrench(self, out: np.ndarray) -> None:
         """See :func:`contact_wrench`: zero (contact is an external force law here)."""
         out[:] = 0.0
+
+    def advance(self, q: np.ndarray, v: np.ndarray) -> None:
+        """See :func:`advance`: Pinocchio has no integrator of its own.
+
+        Raises:
+            RtdicError: always (:class:`~rtdic.sim.plant.PlantSettings` refuses the case).
+        """
+        raise RtdicError("the pinocchio engine has no integrator of its own; plant.integrator "
+                         "mujoco_* needs plant.engine: mujoco")

@@ -28,8 +28,10 @@ import numpy as np
 INLINE = ("friction_torque",)
 
 #: Largest ``dt·λ`` for which each integrator keeps ``v̇ = −λ v`` stable (RK4: the real-axis
-#: boundary of its stability region, 2.785; explicit and semi-implicit Euler: 2).
-STABILITY_LIMIT = {"rk4": 2.785, "semi_implicit_euler": 2.0, "euler": 2.0}
+#: boundary of its stability region, 2.785; explicit and semi-implicit Euler: 2). MuJoCo's own
+#: integrators get the friction held over each plant step (an explicit Euler term): 2.
+STABILITY_LIMIT = {"rk4": 2.785, "semi_implicit_euler": 2.0, "euler": 2.0, "mujoco_rk4": 2.0,
+                   "mujoco_implicitfast": 2.0, "mujoco_euler": 2.0}
 
 
 def friction_torque(damping: np.ndarray, coulomb: np.ndarray, velocity_scale: np.ndarray,

@@ -9,7 +9,10 @@ Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
    ``∫η dt``; logs row ``k``;
 3. integrates the remaining stages and plant steps with ``τ_k`` held (ZOH; RK4, semi-implicit
    or explicit Euler), the wall and the disturbance on the half-step grid ``t + j dt/2``, the
-   joints' friction (:mod:`rtdic.sim.friction`) at every stage's velocity;
+   joints' friction (:mod:`rtdic.sim.friction`) at every stage's velocity; or, with the
+   engine's own integrator (``mujoco_rk4``, ``mujoco_implicitfast``, ``mujoco_euler``), one
+   forward pass per plant step here (its wall, disturbance and friction then held over that
+   step) and the step by the engine (:func:`rtdic.sim.engine.advance`);
 4. stops on a NaN state or a joint faster than ``max_velocity``; else measures sample
    ``k + 1`` (:func:`measure`: task coordinates, errors, contact force, measured force with
    its pre-drawn noise, disturbance, wall location, null-space drift) into the log, whose rows
@@ -36,6 +39,7 @@ from rtdic.law.linalg import gram_solve
 from rtdic.law.rotation import task_coordinates, task_error
 from rtdic.sim.contact import SCENE, ContactParams, external_wrench, wall_force
 from rtdic.sim.engine import (
+    advance,
     contact_wrench,
     forward_dynamics,
     frame_acceleration,
@@ -58,8 +62,11 @@ OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
 #: Inlined by the compiled backend into :func:`interval` (see rtdic.jit.compile).
 INLINE = ("loop_views", "log_layout", "log_row", "log_sample", "stage_state", "integrate_step")
 
-#: Integrator codes.
-INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2}
+#: Integrator codes: rtdic's own (stages evaluated here), then the engine's own from
+#: :data:`NATIVE` on (MuJoCo's: one forward pass here per plant step, then MuJoCo integrates).
+INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2, "mujoco_rk4": 3,
+                    "mujoco_implicitfast": 4, "mujoco_euler": 5}
+NATIVE = 3
 
 #: Scalar entries at the head of ``iw``.
 INT_FIELDS = ("nv", "nq", "m", "npos", "orientation", "kind", "damped", "unilateral",
@@ -314,7 +321,7 @@ def interval(k: int, i: int, tau: np.ndarray, s: np.ndarray, has_s: bool, W: np.
         for j in range(nv):
             vn[j] = v[j]
     n_steps, n_stages = (1, 1) if last else (iw[I_NSUB], 4 if integrator == 0 else 1)
-    for step in range(n_steps):
+    for step in range(n_steps):  # (the engine's own integrators: one stage, then advance)
         for stage in range(n_stages):
             qs, vs, half = stage_state(eng, stage, dt, qn, vn, lv.q_stage, lv.v_stage,
                                        lv.a_stage, lv.dq)
@@ -366,8 +373,15 @@ def stage_state(eng: Any, stage: int, dt: float, q: np.ndarray, v: np.ndarray,
 
 def integrate_step(eng: Any, integrator: int, dt: float, q: np.ndarray, v: np.ndarray,
                    v_stage: np.ndarray, a: np.ndarray, dq: np.ndarray) -> None:
-    """Combine the stage accelerations ``a`` into the new ``(q, v)``, in place."""
+    """Combine the stage accelerations ``a`` into the new ``(q, v)``, in place.
+
+    For the engine's own integrators (codes from :data:`NATIVE`), the engine integrates from
+    the one stage just evaluated at ``(q, v)``, with its forces held over the step.
+    """
     nv = v.shape[0]
+    if integrator >= NATIVE:
+        advance(eng, q, v)
+        return
     if integrator == 0:  # RK4
         h6 = dt / 6.0
         v2, v3, v4 = v_stage[0], v_stage[1], v_stage[2]

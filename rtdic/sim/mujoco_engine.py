@@ -20,7 +20,10 @@ constraint is off.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
+import os
 import xml.etree.ElementTree as ET
 from types import ModuleType
 from typing import Any
@@ -30,12 +33,19 @@ import pinocchio as pin
 
 from rtdic.errors import BackendError, RtdicError, shown
 from rtdic.model.robot import Robot
+from rtdic.sim.mujoco_kernels import ARRAY_FIELDS, PTR_FIELDS
 from rtdic.sim.scene import Scene
 
 POINT_INERTIA = 1e-13
 """Diagonal inertia [kg·m²] given to zero inertia tensors: MuJoCo refuses a moving body without
 one (it must exceed mjMINVAL = 1e-15). The two-link arm's closed loops then differ from
 Pinocchio's by ≤ 1e-11 rad over 2 s (1e-9 kg·m² gave 1e-7 rad)."""
+
+#: ``plant.integrator`` values that are MuJoCo's own: (``mjtIntegrator``, the function that
+#: integrates after a forward pass, the Runge–Kutta order or 0).
+NATIVE_INTEGRATORS = {"mujoco_rk4": ("mjINT_RK4", "mj_RungeKutta", 4),
+                      "mujoco_implicitfast": ("mjINT_IMPLICITFAST", "mj_implicit", 0),
+                      "mujoco_euler": ("mjINT_EULER", "mj_Euler", 0)}
 
 SITE = "rtdic_ee"
 TOOL = "rtdic_tool"
@@ -53,6 +63,24 @@ def load_mujoco() -> ModuleType:
         raise BackendError('plant.engine: mujoco needs the MuJoCo package: pip install '
                            '"rtdic[mujoco]" (or pip install "mujoco>=3.1")') from e
     return mujoco
+
+
+@functools.cache
+def _library() -> ctypes.CDLL:
+    """MuJoCo's shared library, the one the ``mujoco`` package has loaded.
+
+    Raises:
+        BackendError: the package ships no ``libmujoco`` beside it.
+    """
+    mj = load_mujoco()
+    folder = os.path.dirname(str(mj.__file__))
+    names = sorted(n for n in os.listdir(folder) if n.startswith("libmujoco.so")
+                   or n.startswith("libmujoco.") and n.endswith(".dylib")
+                   or n == "mujoco.dll")
+    if not names:
+        raise BackendError(f"no MuJoCo shared library beside {mj.__file__} for the compiled "
+                           "loop; use plant.backend: python")
+    return ctypes.CDLL(os.path.join(folder, names[0]))
 
 
 def mujoco_urdf(robot: Robot) -> tuple[str, list[str]]:
@@ -140,7 +168,8 @@ class MujocoEngine:
         RtdicError: MuJoCo's joints differ from the plant's.
     """
 
-    def __init__(self, robot: Robot, scene: Scene | None = None):
+    def __init__(self, robot: Robot, scene: Scene | None = None, integrator: str = "rk4",
+                 dt: float = 0.0005):
         mj = load_mujoco()
         self.mj = mj
         xml, self.notes = mujoco_urdf(robot)
@@ -165,6 +194,13 @@ class MujocoEngine:
         m.dof_frictionloss[:] = 0.0
         m.jnt_stiffness[:] = 0.0
         m.dof_armature[:] = robot.model.armature
+        # a NaN state stays NaN (the loop stops on it) instead of MuJoCo's silent reset to q0
+        m.opt.disableflags |= mj.mjtDisableBit.mjDSBL_AUTORESET
+        m.opt.timestep = dt
+        self.integrator = integrator
+        native = NATIVE_INTEGRATORS.get(integrator)
+        if native is not None:
+            m.opt.integrator = getattr(mj.mjtIntegrator, native[0])
         self.model, self.data = m, mj.MjData(m)
         self.site = mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, SITE)
         self.body = int(m.site_bodyid[self.site])
@@ -234,6 +270,53 @@ class MujocoEngine:
         res = np.array(q, dtype=float)
         self.mj.mj_integratePos(self.model, res, np.asarray(dq, dtype=float), 1.0)
         out[:] = res
+
+    def advance(self, q: np.ndarray, v: np.ndarray) -> None:
+        """See :func:`rtdic.sim.engine.advance`: MuJoCo's integrator after the last forward pass.
+
+        Raises:
+            RtdicError: ``plant.integrator`` is rtdic's own (no MuJoCo integrator chosen).
+        """
+        native = NATIVE_INTEGRATORS.get(self.integrator)
+        if native is None:
+            raise RtdicError(f"plant.integrator {self.integrator} is rtdic's own, not MuJoCo's")
+        fn = getattr(self.mj, native[1])
+        if native[2]:
+            fn(self.model, self.data, native[2])
+        else:
+            fn(self.model, self.data)
+        q[:], v[:] = self.data.qpos, self.data.qvel
+
+    def compiled_engine(self) -> tuple[tuple[np.ndarray, tuple[np.ndarray, ...]], np.ndarray,
+                                       np.ndarray]:
+        """``(engine, EW, EI)`` of the compiled loop on this model and data.
+
+        The engine of :mod:`rtdic.sim.mujoco_kernels`: MuJoCo's function addresses (from the
+        library the ``mujoco`` package loaded), the model's and data's addresses, the site
+        and bodies, and views of the data's arrays. Valid while this engine lives.
+        """
+        lib = _library()
+        m, d = self.model, self.data
+        native = NATIVE_INTEGRATORS.get(self.integrator, ("", "mj_Euler", 0))
+
+        def fn(name: str) -> int:
+            return int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0)
+
+        table = {
+            "fwd_position": fn("mj_fwdPosition"), "fwd_velocity": fn("mj_fwdVelocity"),
+            "fwd_actuation": fn("mj_fwdActuation"), "fwd_acceleration": fn("mj_fwdAcceleration"),
+            "fwd_constraint": fn("mj_fwdConstraint"),
+            "rne_post_constraint": fn("mj_rnePostConstraint"), "jac_site": fn("mj_jacSite"),
+            "jac_dot": fn("mj_jacDot"), "integrator": fn(native[1]), "rk_order": native[2],
+            "model": int(m._address), "data": int(d._address), "site": self.site,
+            "body": self.body, "root": int(m.body_rootid[self.body]),
+        }
+        ptr = np.array([table[k] for k in PTR_FIELDS], dtype=np.int64)
+        arrays = tuple(np.ascontiguousarray(getattr(d, k)).reshape(-1) for k in ARRAY_FIELDS)
+        for k, a in zip(ARRAY_FIELDS, arrays, strict=True):
+            if not np.shares_memory(a, getattr(d, k)):
+                raise RtdicError(f"MuJoCo's mjData.{k} is not a contiguous view")
+        return (ptr, arrays), np.zeros(12 * m.nv), np.zeros(1, dtype=np.int64)
 
     def contact_wrench(self, out: np.ndarray) -> None:
         """See :func:`rtdic.sim.engine.contact_wrench`: ``[f; moment about the frame]`` (world).

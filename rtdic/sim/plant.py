@@ -30,15 +30,18 @@ from rtdic.sim.contact import ContactParams
 from rtdic.sim.engine import PinocchioEngine
 from rtdic.sim.environment import Disturbance, Environment, environment_params
 from rtdic.sim.friction import STABILITY_LIMIT, friction_stiffness
-from rtdic.sim.interval import INTEGRATOR_CODES
+from rtdic.sim.interval import INTEGRATOR_CODES, NATIVE
 from rtdic.sim.mujoco_engine import MujocoEngine
 from rtdic.sim.scene import Scene
 
 INTEGRATORS = tuple(INTEGRATOR_CODES)
+#: rtdic's own integrators (every engine); the others are MuJoCo's (``plant.engine: mujoco``).
+OWN_INTEGRATORS = tuple(k for k, code in INTEGRATOR_CODES.items() if code < NATIVE)
 
 ENGINES = ("pinocchio", "mujoco")
 """Plant engines: ``pinocchio`` (the chain ABA compiled, or Pinocchio's ``aba`` in the python
-loop) or ``mujoco`` (:mod:`rtdic.sim.mujoco_engine`, the python loop; optional extra)."""
+loop) or ``mujoco`` (:mod:`rtdic.sim.mujoco_engine`; compiled, its C functions called from the
+loop, :mod:`rtdic.sim.mujoco_kernels`; optional extra)."""
 
 JOINT_FRICTION = ("urdf", "none")
 """``urdf``: the plant applies the URDF's joint damping and Coulomb friction; ``none``: ignored."""
@@ -62,7 +65,12 @@ class PlantSettings:
 
     Attributes:
         dt: integrator step [s]; the control period must be a whole multiple of it.
-        integrator: ``"rk4"`` (default), ``"semi_implicit_euler"`` or ``"euler"``.
+        integrator: rtdic's own ``"rk4"`` (default), ``"semi_implicit_euler"`` or ``"euler"``
+            (every stage evaluated by the loop, the contact and friction laws included), or,
+            with ``engine="mujoco"``, MuJoCo's own ``"mujoco_rk4"``,
+            ``"mujoco_implicitfast"`` or ``"mujoco_euler"`` (the loop evaluates one forward
+            pass per plant step, MuJoCo integrates; rtdic's wall, disturbance and joint
+            friction are then held over each plant step).
         force_noise_std: standard deviation of the measured-force noise per axis [N].
         seed: seed of the noise generator, an integer from 0 to ``2**63 - 1``.
         max_velocity: a joint speed beyond which the run is declared diverged [rad/s].
@@ -75,9 +83,8 @@ class PlantSettings:
         friction_velocity: the Coulomb regularisation velocity ``v_s`` [rad/s | m/s], or
             ``None`` (auto): the smallest ``v_s ≥`` :data:`FRICTION_VELOCITY_MIN` whose
             stiffness ``κ`` stays within :data:`STIFFNESS_SAFETY` of the integrator's limit.
-        engine: ``"pinocchio"`` (default) or ``"mujoco"`` (:data:`ENGINES`; MuJoCo runs in the
-            python loop, so ``backend`` ``auto`` resolves to ``python`` and ``compiled`` is
-            an error).
+        engine: ``"pinocchio"`` (default) or ``"mujoco"`` (:data:`ENGINES`; compiled, the loop
+            calls MuJoCo's C functions, :mod:`rtdic.sim.mujoco_kernels`).
     """
 
     dt: float = 0.0005
@@ -98,6 +105,9 @@ class PlantSettings:
             raise ParameterError(f"plant.dt must be > 0 s, got {self.dt}")
         if self.integrator not in INTEGRATORS:
             raise ParameterError(f"unknown integrator {shown(self.integrator)}; use {INTEGRATORS}")
+        if self.integrator.startswith("mujoco_") and self.engine != "mujoco":
+            raise ParameterError(f"plant.integrator {self.integrator} is MuJoCo's own: it needs "
+                                 "plant.engine: mujoco")
         if self.force_noise_std < 0:
             raise ParameterError("plant.force_noise_std must be >= 0")
         seed = self.seed
@@ -274,10 +284,7 @@ class Plant:
         self.contact: ContactParams = environment_params(environment, robot.task)
         chain, obstacle = None, None
         scene = environment if isinstance(environment, Scene) else None
-        if settings.engine == "mujoco":
-            obstacle = ("plant.engine: mujoco runs in the python loop (the compiled chain ABA "
-                        "is rtdic's own engine)")
-        else:
+        if settings.engine != "mujoco":
             if scene is not None:
                 raise ParameterError("environment type scene (geometric contact) needs "
                                      "plant.engine: mujoco; the pinocchio engine simulates "
@@ -291,7 +298,8 @@ class Plant:
         #: The joint friction the plant applies (or ignores), see :func:`joint_friction`.
         self.friction: JointFriction = joint_friction(robot, settings)
         #: The python loop's engine object (:mod:`rtdic.sim.engine`'s interface).
-        self.engine: Any = (MujocoEngine(robot, scene) if settings.engine == "mujoco"
+        self.engine: Any = (MujocoEngine(robot, scene, settings.integrator, settings.dt)
+                            if settings.engine == "mujoco"
                             else PinocchioEngine(robot.model, robot.frame_id))
         notes = getattr(self.engine, "notes", [])
         why = ("requested" if settings.engine == "mujoco" else
@@ -302,9 +310,16 @@ class Plant:
             "reason": why + ("; " + "; ".join(notes) if notes else "")}
 
     def engine_buffers(self) -> tuple[object, np.ndarray, np.ndarray]:
-        """``(engine, EW, EI)`` for the loop: ``0`` and the chain's buffers, or Pinocchio."""
+        """``(engine, EW, EI)`` for the loop.
+
+        Compiled: ``0`` and the chain's buffers, or MuJoCo's compiled engine
+        (:meth:`~rtdic.sim.mujoco_engine.MujocoEngine.compiled_engine`); python: the engine
+        object.
+        """
         if self.chain is not None:
             frame = self.robot.model.frames[self.robot.frame_id]
             EW, EI = pack_chain(self.chain, np.asarray(frame.placement.rotation))
             return 0, EW, EI
+        if self.backend.used == "compiled":
+            return self.engine.compiled_engine()
         return self.engine, np.zeros(1), np.zeros(1, dtype=np.int64)

@@ -106,6 +106,16 @@ def test_integration_twin_agrees(robot):
         assert _close(b, a)
 
 
+def test_neither_pinocchio_nor_the_chain_has_its_own_integrator(robot):
+    """``advance`` refuses on Pinocchio and gives NaN on the chain ABA (the plant refuses both)."""
+    pe, ce = _engines(robot)
+    q, v = np.zeros(robot.nq), np.zeros(robot.nv)
+    with pytest.raises(rtdic.RtdicError, match="no integrator of its own"):
+        pe.advance(q, v)
+    dynamics.chain_advance(ce, q, v)
+    assert np.isnan(q).all()
+
+
 def test_contact_wrench_twin_agrees(robot):
     """Neither Pinocchio nor the chain ABA has geometric contact: both report a zero wrench."""
     pe, ce = _engines(robot)
@@ -136,6 +146,10 @@ def test_every_twin_resolves_and_is_tested():
     assert callable(test_mujoco_engine.test_engine_matches_pinocchio_on_random_states)
     tested.add("the plant engine on MuJoCo (kinematics, Jacobian, q̈ under a wrench, frame "
                "acceleration)")
+    assert callable(test_mujoco_engine.test_compiled_engine_is_the_twin_of_the_python_engine)
+    assert callable(test_mujoco_engine.test_native_integrators_step_as_mj_step)
+    tested |= {t.name for t in TWINS if t.name.startswith("the MuJoCo engine compiled: ")}
+    tested.add("the engine's own integrator (none for Pinocchio and the chain ABA)")
     for twin in TWINS:
         _resolve(twin.reference), _resolve(twin.implementation)
         assert twin.name in tested, f"twin {twin.name!r} has no equality test"
@@ -149,7 +163,8 @@ def test_every_compiled_interface_function_has_a_twin():
         for name, target in compiled_as.items():
             if name == "open_engine":  # opens the packed buffers: no algorithm
                 continue
-            assert target in listed, f"{module_name}.{name} compiles as {target}, not a twin"
+            for path in target.values() if isinstance(target, dict) else [target]:
+                assert path in listed, f"{module_name}.{name} compiles as {path}, not a twin"
 
 
 def test_a_held_argument_is_the_array_itself():

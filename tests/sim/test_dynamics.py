@@ -27,7 +27,7 @@ from rtdic.sim.dynamics import (
 )
 from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
 from rtdic.sim.loop import simulate
-from rtdic.sim.plant import INTEGRATORS, Plant, PlantSettings
+from rtdic.sim.plant import OWN_INTEGRATORS, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, TaskTrajectory
 
 ROOT = Path(__file__).parents[2]
@@ -200,7 +200,7 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("integrator", OWN_INTEGRATORS)
 @pytest.mark.parametrize(("name", "env_kind"), CASES)
 def test_compiled_plant_matches_pinocchio_plant(robots, name, env_kind, integrator):
     """100 intervals of 10 steps give the same (q, v, ẍ, F_e) on the chain ABA and Pinocchio."""

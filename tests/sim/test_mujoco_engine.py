@@ -1,5 +1,6 @@
 """The MuJoCo plant engine against rtdic's Pinocchio plant (issue 15)."""
 
+import functools
 import sys
 
 import numpy as np
@@ -7,8 +8,9 @@ import pytest
 
 from rtdic.errors import BackendError, ParameterError
 from rtdic.experiments import load_experiment
-from rtdic.sim import NoContact, Plant, PlantSettings
+from rtdic.sim import NoContact, Plant, PlantSettings, mujoco_kernels
 from rtdic.sim.environment import Disturbance
+from rtdic.sim.loop import advance
 from rtdic.sim.mujoco_engine import MujocoEngine, load_mujoco, mujoco_urdf
 from tests.conftest import CONFIGS
 
@@ -79,16 +81,105 @@ def test_urdf_friction_counted_once(two_link_robot):
     assert not eng.model.dof_damping.any() and not eng.model.dof_frictionloss.any()
 
 
-def test_engine_is_recorded_and_forces_the_python_loop(two_link_robot):
-    """Engine mujoco resolves backend auto to python (with the reason), compiled is an error."""
+def test_engine_is_recorded_and_runs_compiled(two_link_robot):
+    """Engine mujoco resolves backend auto to compiled (MuJoCo's C functions), python on request."""
     env, dist = NoContact(2), Disturbance("none", 2)
     plant = Plant(two_link_robot, PlantSettings(engine="mujoco"), env, dist)
-    assert plant.backend.used == "python" and "mujoco" in plant.backend.reason
-    assert plant.engine_info["used"] == "mujoco"
-    with pytest.raises(BackendError, match="mujoco runs in the python loop"):
-        Plant(two_link_robot, PlantSettings(engine="mujoco", backend="compiled"), env, dist)
+    assert plant.backend.used == "compiled" and plant.engine_info["used"] == "mujoco"
+    engine, EW, EI = plant.engine_buffers()
+    assert isinstance(engine, tuple) and EW.shape == (12 * two_link_robot.nv,)
+    plant = Plant(two_link_robot, PlantSettings(engine="mujoco", backend="python"), env, dist)
+    assert plant.engine_buffers()[0] is plant.engine
     with pytest.raises(ParameterError, match="unknown plant.engine"):
         PlantSettings(engine="bullet")
+    with pytest.raises(ParameterError, match="needs plant.engine: mujoco"):
+        PlantSettings(integrator="mujoco_implicitfast")
+
+
+def _table_engines():
+    """Two MuJoCo engines of the Panda table study (one per implementation), and q0."""
+    exp = load_experiment(CONFIGS / "panda_table.yaml", ["plant.backend=python"])
+    plant = exp.plant
+    twin = MujocoEngine(plant.robot, plant.environment)
+    return plant.engine, twin, exp.q0
+
+
+def test_compiled_engine_is_the_twin_of_the_python_engine():
+    """rtdic.sim.mujoco_kernels (plain Python, MuJoCo by address) equals MujocoEngine.
+
+    Kinematics, Jacobian, q̈ under a wrench (the contact solver included), frame acceleration,
+    the contact wrench and integration, on random states about the table study's q0, some
+    pressing into the table (≤ 1e-12 relative).
+    """
+    ref, impl, q0 = _table_engines()
+    engine, EW, EI = impl.compiled_engine()
+    h = mujoco_kernels.open_mujoco(engine, EW, EI)
+    rng = np.random.default_rng(3)
+    pressing = 0
+    for _ in range(20):
+        q, v = q0 + rng.normal(scale=0.05, size=7), rng.normal(scale=0.3, size=7)
+        tau, w = rng.normal(size=7) * 5 - 20 * np.eye(7)[1], rng.normal(size=6)
+        out = []
+        for kin, jac, fd, acc, cw, integ in (
+            (ref.kinematics, ref.frame_jacobian, ref.forward_dynamics, ref.frame_acceleration,
+             ref.contact_wrench, ref.integrate),
+            *[tuple(functools.partial(f, h) for f in (
+                mujoco_kernels.mujoco_kinematics, mujoco_kernels.mujoco_frame_jacobian,
+                mujoco_kernels.mujoco_forward_dynamics, mujoco_kernels.mujoco_frame_acceleration,
+                mujoco_kernels.mujoco_contact_wrench, mujoco_kernels.mujoco_integrate))],
+        ):
+            p, R, vel, qdd, a6, J, f6, qi = (np.zeros(3), np.zeros((3, 3)), np.zeros(6),
+                                             np.zeros(7), np.zeros(6), np.zeros((6, 7)),
+                                             np.zeros(6), np.zeros(7))
+            kin(q, v, p, R, vel)
+            jac(J)
+            fd(tau, w, qdd)
+            acc(qdd, a6)
+            cw(f6)
+            integ(q, 0.01 * v, qi)
+            out.append((p, R, vel, J, qdd, a6, f6, qi))
+        pressing += bool(np.linalg.norm(out[0][6]) > 1.0)
+        for x, y in zip(*out, strict=True):
+            assert np.linalg.norm(y - x) <= 1e-12 * max(1.0, np.linalg.norm(x)), (x, y)
+    assert pressing >= 3, "too few random states touch the table to test the contact wrench"
+
+
+@pytest.mark.parametrize("integrator", ["mujoco_rk4", "mujoco_implicitfast", "mujoco_euler"])
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_native_integrators_step_as_mj_step(integrator, backend):
+    """plant.integrator mujoco_*: the plant's steps are MuJoCo's mj_step with τ held (bitwise).
+
+    On the table (contact with friction), 40 plant steps of ``rtdic.sim.loop.advance`` from
+    q0 pressing down, against ``mj_step`` on a fresh MjData of the same model (rtdic's joint
+    friction off, which mj_step does not know; the solver's warm start reset in both).
+    """
+    exp = load_experiment(CONFIGS / "panda_table.yaml", [
+        f"plant.backend={backend}", f"plant.integrator={integrator}", "plant.joint_friction=none"])
+    plant = exp.plant
+    mujoco.mj_resetData(plant.engine.model, plant.engine.data)
+    tau = -20.0 * np.eye(7)[1] + 2.0 * np.eye(7)[3]
+    q, v = advance(plant, exp.q0, np.zeros(7), tau, 40)
+    m = plant.engine.model
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:], d.qfrc_applied[:] = exp.q0, 0.0, tau
+    mujoco.mj_step(m, d, nstep=40)
+    assert d.ncon > 0  # the tool presses on the table
+    assert np.array_equal(q, d.qpos) and np.array_equal(v, d.qvel), (q - d.qpos, v - d.qvel)
+
+
+def test_native_integrators_loop_agrees_on_both_backends():
+    """The table study on MuJoCo's implicitfast: python and compiled loops agree to 1e-9."""
+    logs = {}
+    for backend in ("python", "compiled"):
+        exp = load_experiment(CONFIGS / "panda_table.yaml", [
+            f"plant.backend={backend}", "plant.integrator=mujoco_implicitfast", "duration=0.3",
+            "metrics.steady_from=0.1"])
+        logs[backend] = exp.run(["tdic", "impedance"]).logs
+    for name in ("tdic", "impedance"):
+        a, b = logs["python"][name].arrays, logs["compiled"][name].arrays
+        assert np.abs(a["q"] - b["q"]).max() <= 1e-9
+        assert np.abs(a["F_e"] - b["F_e"]).max() <= 1e-9 * np.abs(a["F_e"]).max()
+    assert logs["compiled"]["tdic"].info["loop"].startswith("fused")
 
 
 def test_missing_mujoco_names_the_extra(monkeypatch):

@@ -84,9 +84,9 @@ def test_measured_force_is_the_engine_force_plus_the_noise(table_runs):
 
 
 def test_scene_is_recorded_as_run_on_mujoco(table_runs):
-    """The run log says the MuJoCo engine ran, in the python loop."""
+    """The run log says the MuJoCo engine ran, in the compiled loop (MuJoCo by address)."""
     info = table_runs[0.0].info["backend"]
-    assert info["engine"]["used"] == "mujoco" and info["plant"]["used"] == "python"
+    assert info["engine"]["used"] == "mujoco" and info["plant"]["used"] == "compiled"
 
 
 def test_scene_needs_the_mujoco_engine():
