@@ -16,6 +16,7 @@ import pinocchio as pin
 from rtdic.controllers.base import Controller, NullSpaceGains
 from rtdic.controllers.gains import Sampling, TargetImpedance
 from rtdic.controllers.signals import ImpedanceSignals
+from rtdic.controllers.tde import LawBuffers
 from rtdic.errors import ParameterError, SingularityError
 from rtdic.jit import Backend, choose_backend, kernel
 from rtdic.law import model_based as law
@@ -82,6 +83,12 @@ class ModelBasedImpedanceController(Controller):
         self._step_fn = _MODEL_BASED_STEP.dispatcher
         return self._step_fn(*args)
 
+    def law_buffers(self) -> LawBuffers:
+        """The law's buffers (a loop that runs the law itself, :mod:`rtdic.sim.fused`)."""
+        return LawBuffers(self._W, self._iw, np.zeros(0, dtype=np.int64),
+                          np.asarray(self._posture, float), self._redundant,
+                          None if self._pose_task else self._eye3)
+
     @property
     def signals(self) -> ImpedanceSignals:
         """The signals of the last step (views of the controller's buffer)."""
@@ -109,7 +116,7 @@ class ModelBasedImpedanceController(Controller):
         if self._redundant:
             self._posture_error(q, self._perr)
         condition = self._step_fn(
-            Minv, J6, Jdot6, nle, self._p_view, self._R_view, v, q, self._perr, f_e, x, xdot,
+            Minv, J6, Jdot6 @ v, nle, self._p_view, self._R_view, v, q, self._perr, f_e, x, xdot,
             xddot, R_d, self._W, self._iw, tau,
         )
         if condition < 0.0:  # a guard status, negated

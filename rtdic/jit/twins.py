@@ -69,6 +69,12 @@ TWINS: tuple[Twin, ...] = (
            f"rtdic.sim.mujoco_kernels.mujoco_{name}", _MUJOCO)
       for name in ("kinematics", "forward_dynamics", "frame_acceleration", "frame_jacobian",
                    "integrate", "contact_wrench", "advance")),
+    Twin("the nominal model's M⁻¹, C q̇ + g and J̇ q̇ (model-based law)",
+         "rtdic.controllers.impedance.ModelBasedImpedanceController._compute",
+         "rtdic.sim.dynamics.chain_model_terms",
+         "the fused model-based loop cannot call Pinocchio's computeMinverse, "
+         "nonLinearEffects and getFrameJacobianTimeVariation; the chain's CRBA and RNEA "
+         "(rtdic.sim.aba) compute them in the loop"),
     Twin("a held argument", "rtdic.law.proposed.held", "rtdic.jit.borrow.borrowed",
          "compiled, the law's views of its buffers skip reference counting (an intrinsic, "
          "rtdic.jit.intrinsics); in Python both are the identity"),

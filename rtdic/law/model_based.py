@@ -38,12 +38,17 @@ def impedance_acceleration(
 
 
 def model_based_step(
-    Minv_upper: np.ndarray, J6: np.ndarray, Jdot6: np.ndarray, nle: np.ndarray, p: np.ndarray,
+    Minv_upper: np.ndarray, J6: np.ndarray, jdv6: np.ndarray, nle: np.ndarray, p: np.ndarray,
     R: np.ndarray, v: np.ndarray, q: np.ndarray, posture_error: np.ndarray, f_e: np.ndarray,
     x_d: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray, R_d: np.ndarray, W: np.ndarray,
     iw: np.ndarray, tau: np.ndarray,
 ) -> float:
     """One sample of the model-based law; writes ``tau`` and the signals, returns the condition.
+
+    The nominal model enters as ``M⁻¹`` (upper triangle read), the frame Jacobian ``J6``, its
+    drift acceleration ``jdv6 = J̇ q̇`` (``LOCAL_WORLD_ALIGNED``, classical, 6,) and
+    ``nle = C q̇ + g``: from Pinocchio per sample, or from the chain in the fused loop
+    (:func:`rtdic.sim.dynamics.chain_model_terms`).
 
     ``W`` holds ``K_p, K_d, M_m⁻¹`` (m each), ``K_n, D_n`` (nv each), the signal rows
     (:data:`SIGNAL_ROWS`), ``cond_limit`` and the redundancy flag; ``iw`` holds ``m, nv, npos,
@@ -53,7 +58,7 @@ def model_based_step(
     nothing written in either case) or −2 (``BAD_RESULT``, the torques overflowed). The law
     keeps no state between samples.
     """
-    Minv_upper, J6, Jdot6, nle, p, R = held(Minv_upper), held(J6), held(Jdot6), held(nle), \
+    Minv_upper, J6, jdv6, nle, p, R = held(Minv_upper), held(J6), held(jdv6), held(nle), \
         held(p), held(R)
     v, q, posture_error, f_e = held(v), held(q), held(posture_error), held(f_e)
     x_d, xdot_d, xddot_d, R_d = held(x_d), held(xdot_d), held(xddot_d), held(R_d)
@@ -66,12 +71,12 @@ def model_based_step(
     o += 2 * nv
     sig = W[o:o + len(SIGNAL_ROWS) * m].reshape((len(SIGNAL_ROWS), m))
     cond_limit, redundant = W[W.shape[0] - 2], W[W.shape[0] - 1] > 0.0
-    if not (v.shape[0] == nv and nle.shape[0] == nv and f_e.shape[0] == m and x_d.shape[0] == m
-            and xdot_d.shape[0] == m and xddot_d.shape[0] == m and R_d.shape[0] == 3
-            and R_d.shape[1] == 3):
+    if not (v.shape[0] == nv and nle.shape[0] == nv and jdv6.shape[0] == 6 and f_e.shape[0] == m
+            and x_d.shape[0] == m and xdot_d.shape[0] == m and xddot_d.shape[0] == m
+            and R_d.shape[0] == 3 and R_d.shape[1] == 3):
         return -float(BAD_SHAPE)
     if not (bounded_vector(q) and bounded_vector(v) and bounded_matrix(Minv_upper)
-            and bounded_rows(J6, rows) and bounded_rows(Jdot6, rows) and bounded_vector(nle)
+            and bounded_rows(J6, rows) and bounded_vector(jdv6) and bounded_vector(nle)
             and bounded_vector(p) and bounded_matrix(R) and bounded_vector(f_e)
             and bounded_vector(x_d) and bounded_vector(xdot_d) and bounded_vector(xddot_d)
             and (not orientation or rotation_matrix(R_d))
@@ -85,12 +90,11 @@ def model_based_step(
     task_error(p, R, x_d, R_d, axes, orientation, sig[E])
     jdv = np.empty(m)
     for i in range(m):
-        acc, acc_d = 0.0, 0.0
+        acc = 0.0
         for j in range(nv):
             acc += J[i, j] * v[j]
-            acc_d += Jdot6[rows[i], j] * v[j]
         sig[XDOT, i] = acc
-        jdv[i] = acc_d
+        jdv[i] = jdv6[rows[i]]
         sig[E_DOT, i] = xdot_d[i] - acc
         sig[A, i] = impedance_acceleration(xddot_d[i], kd[i], sig[E_DOT, i], kp[i], sig[E, i],
                                            inv_mm[i], f_e[i])

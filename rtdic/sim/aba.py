@@ -3,9 +3,10 @@
 The passes of the compiled plant's forward dynamics for chains and trees of 1-DoF joints
 (:class:`~rtdic.sim.chain.ChainModel`): pass 1 (placements, velocities, bias terms), the
 end-effector state, an external wrench at the end effector, passes 2–3 (articulated inertias,
-accelerations) and the frame's classical acceleration. Explicit scalar loops throughout,
-indexing the per-joint arrays directly (``w.X[i, r, c]``) rather than through per-joint
-views, which numba would reference-count.
+accelerations) and the frame's classical acceleration; and, for the model-based controller's
+nominal model, the nonlinear effects (RNEA at ``q̈ = 0``) and the joint-space inertia (CRBA).
+Explicit scalar loops throughout, indexing the per-joint arrays directly (``w.X[i, r, c]``)
+rather than through per-joint views, which numba would reference-count.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import numpy as np
 from rtdic.sim.chain import ChainModel, Work
 
 #: Inlined by the compiled backend into the engine functions (see rtdic.jit.compile).
-INLINE = ("kinematics_pass", "ee_state", "apply_wrench", "dynamics_passes", "ee_acceleration")
+INLINE = ("kinematics_pass", "ee_state", "apply_wrench", "dynamics_passes", "ee_acceleration",
+          "bias_pass", "mass_matrix_pass")
 
 
 def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> None:
@@ -232,3 +234,87 @@ def ee_acceleration(mdl: ChainModel, w: Work, a: np.ndarray, out: np.ndarray) ->
     for r in range(3):
         out[r] = oR[j, r, 0] * ap0 + oR[j, r, 1] * ap1 + oR[j, r, 2] * ap2
         out[3 + r] = oR[j, r, 0] * a[3] + oR[j, r, 1] * a[4] + oR[j, r, 2] * a[5]
+
+
+def bias_pass(m: ChainModel, w: Work, nle: np.ndarray) -> None:
+    """RNEA at ``q̈ = 0`` after pass 1: ``nle = C(q, q̇) q̇ + g(q)`` (Pinocchio's nonLinearEffects).
+
+    Leaves in ``w.acc`` the spatial accelerations at ``q̈ = 0`` with the root's ``−g`` (as
+    :func:`dynamics_passes` does), from which :func:`ee_acceleration` gives ``J̇ q̇``; ``w.pA``
+    becomes the joint forces.
+    """
+    nj = m.parents.shape[0]
+    parents, idx_v, prismatic, axis, X, acc, pA = m.parents, m.idx_v, m.prismatic, m.axis, \
+        w.X, w.acc, w.pA
+    for r in range(6):
+        acc[0, r] = -m.gravity[r]
+    for i in range(1, nj):  # a_i = c_i + X_i a_parent; f_i = I_i a_i + v_i ×* I_i v_i
+        par = parents[i]
+        for r in range(6):
+            t = acc[i, r]
+            for c in range(0 if r < 3 else 3, 6):
+                t += X[i, r, c] * acc[par, c]
+            acc[i, r] = t
+        for r in range(6):
+            t = pA[i, r]
+            for c in range(6):
+                t += m.inertia[i, r, c] * acc[i, c]
+            pA[i, r] = t
+    for i in range(nj - 1, 0, -1):  # τ_k = Sᵀ f_i; f_parent += X_iᵀ f_i
+        par, k, off = parents[i], idx_v[i], 0 if prismatic[i] else 3
+        nle[k] = axis[i, 0] * pA[i, off] + axis[i, 1] * pA[i, off + 1] \
+            + axis[i, 2] * pA[i, off + 2]
+        if par == 0:
+            continue
+        for r in range(6):
+            t = pA[par, r]
+            for s in range(3 if r < 3 else 6):
+                t += X[i, s, r] * pA[i, s]
+            pA[par, r] = t
+
+
+def mass_matrix_pass(m: ChainModel, w: Work, M: np.ndarray) -> None:
+    """CRBA after pass 1: the joint-space inertia ``M(q)`` (armature included), full.
+
+    Composite inertias accumulate in ``w.Ia`` (pass 1 set it to the links' inertias).
+    """
+    nj = m.parents.shape[0]
+    parents, idx_v, prismatic, axis, armature, X, Ic = m.parents, m.idx_v, m.prismatic, m.axis, \
+        m.armature, w.X, w.Ia
+    F, G, t6 = w.vec[0], w.vec[1], w.mat[1]
+    for i in range(nj - 1, 0, -1):
+        par, k, off = parents[i], idx_v[i], 0 if prismatic[i] else 3
+        for r in range(6):  # F = Ic_i S_i
+            F[r] = Ic[i, r, off] * axis[i, 0] + Ic[i, r, off + 1] * axis[i, 1] \
+                + Ic[i, r, off + 2] * axis[i, 2]
+        M[k, k] = axis[i, 0] * F[off] + axis[i, 1] * F[off + 1] + axis[i, 2] * F[off + 2] \
+            + armature[k]
+        j = i
+        while parents[j] > 0:  # carry F up the support: F = X_jᵀ F, M[k, k_j] = S_jᵀ F
+            for r in range(6):
+                t = 0.0
+                for s in range(3 if r < 3 else 6):
+                    t += X[j, s, r] * F[s]
+                G[r] = t
+            for r in range(6):
+                F[r] = G[r]
+            j = parents[j]
+            kj, oj = idx_v[j], 0 if prismatic[j] else 3
+            e = axis[j, 0] * F[oj] + axis[j, 1] * F[oj + 1] + axis[j, 2] * F[oj + 2]
+            M[k, kj] = e
+            M[kj, k] = e
+        if par == 0:
+            continue
+        for r in range(6):  # Ic_parent += X_iᵀ Ic_i X_i
+            for c in range(6):
+                t = 0.0
+                for s in range(3 if c < 3 else 6):
+                    t += Ic[i, r, s] * X[i, s, c]
+                t6[r, c] = t
+        for r in range(6):
+            lo = 3 if r < 3 else 6
+            for c in range(6):
+                t = 0.0
+                for s in range(lo):
+                    t += X[i, s, r] * t6[s, c]
+                Ic[par, r, c] += t

@@ -14,7 +14,16 @@ from __future__ import annotations
 import numpy as np
 
 from rtdic.jit.borrow import borrowed
-from rtdic.sim.aba import apply_wrench, dynamics_passes, ee_acceleration, ee_state, kinematics_pass
+from rtdic.law.linalg import spd_inverse
+from rtdic.sim.aba import (
+    apply_wrench,
+    bias_pass,
+    dynamics_passes,
+    ee_acceleration,
+    ee_state,
+    kinematics_pass,
+    mass_matrix_pass,
+)
 from rtdic.sim.chain import (
     ALIGNED_JOINTS,
     UNALIGNED_JOINTS,
@@ -31,7 +40,8 @@ from rtdic.sim.chain import (
 
 __all__ = ["ALIGNED_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle", "ChainModel", "Work",
            "chain_advance", "chain_engine", "chain_forward_dynamics", "chain_frame_acceleration",
-           "chain_frame_jacobian", "chain_integrate", "chain_kinematics", "chain_sizes",
+           "chain_frame_jacobian", "chain_integrate", "chain_kinematics", "chain_model_terms",
+           "chain_sizes",
            "new_work", "open_chain", "pack_chain", "spatial_inertia"]
 
 
@@ -99,6 +109,22 @@ def chain_frame_jacobian(h: ChainHandle, J6: np.ndarray) -> None:
             J6[1, k] = a2 * d0 - a0 * d2
             J6[2, k] = a0 * d1 - a1 * d0
             J6[3, k], J6[4, k], J6[5, k] = a0, a1, a2
+
+
+def chain_model_terms(h: ChainHandle, M: np.ndarray, Minv: np.ndarray, nle: np.ndarray,
+                      jdv6: np.ndarray) -> bool:
+    """The nominal model's terms after :func:`chain_kinematics` at ``(q, q̇)``.
+
+    ``M⁻¹`` (full, symmetric; ``M`` the joint-space inertia, written), ``nle = C q̇ + g`` and
+    the frame's drift acceleration ``J̇ q̇`` (``LOCAL_WORLD_ALIGNED``, classical, 6,): what the
+    model-based law reads from Pinocchio's ``computeMinverse``, ``nonLinearEffects`` and
+    ``getFrameJacobianTimeVariation``. False when ``M`` is not positive definite.
+    """
+    ce = chain_engine(h.EW, h.EI)
+    mass_matrix_pass(ce.model, ce.work, M)
+    bias_pass(ce.model, ce.work, nle)
+    ee_acceleration(ce.model, ce.work, ce.a6, jdv6)
+    return spd_inverse(M, Minv)
 
 
 def chain_integrate(h: ChainHandle, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:

@@ -1,4 +1,4 @@
-"""A chunk of closed-loop samples of rtdic's own TDE controller in one compiled call.
+"""A chunk of closed-loop samples of rtdic's own controllers in one compiled call.
 
 The closed loop of :mod:`rtdic.sim.loop` calls ``controller.step`` from Python once per sample
 and then :func:`rtdic.sim.interval.interval`: two compiled calls, the Python driver and
@@ -10,8 +10,12 @@ in one call: per sample ``k`` it computes the frame's position, rotation and Jac
 :mod:`rtdic.sim.dynamics`, the registered twin of Pinocchio's; the plant's model is not used),
 the posture error of the null-space term, then the law :func:`rtdic.law.proposed.tde_step` on
 the logged measurement and reference of row ``k``, then :func:`~rtdic.sim.interval.interval`.
-Nothing else differs from the per-sample loop: the same law state, the same log, the same
-stopping rules. It stops at the first sample that the law refuses or at which the interval
+:func:`model_based_chunk` does the same for the model-based law
+(:func:`rtdic.law.model_based.model_based_step`), whose nominal ``M⁻¹``, ``C q̇ + g`` and
+``J̇ q̇`` come from the same chain (:func:`~rtdic.sim.dynamics.chain_model_terms`, the
+registered twin of Pinocchio's ``computeMinverse``, ``nonLinearEffects`` and Jacobian time
+variation). Nothing else differs from the per-sample loop: the same law state, the same log,
+the same stopping rules. It stops at the first sample that the law refuses or at which the interval
 stops, and says which (the Python driver then handles that sample as the per-sample loop does).
 """
 
@@ -23,8 +27,9 @@ import numpy as np
 
 from rtdic.jit.borrow import block, borrowed
 from rtdic.law.guard import OK as LAW_OK
+from rtdic.law.model_based import model_based_step
 from rtdic.law.proposed import S, tde_step, tde_views
-from rtdic.sim.dynamics import chain_frame_jacobian, chain_kinematics, open_chain
+from rtdic.sim.dynamics import chain_frame_jacobian, chain_kinematics, chain_model_terms, open_chain
 from rtdic.sim.interval import (
     BAD_TORQUE,
     F_FM,
@@ -101,6 +106,57 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
             out[1], out[2] = LAW_REFUSED, status
             return
         code = interval(k, i, tau, s, has_s, W, iw, LOG, G, RF, engine, EW, EI)
+        if code != OK:
+            out[0], out[1], out[2] = k if code != BAD_TORQUE else k - 1, STOPPED, code
+            return
+        out[0] = k
+
+
+def model_based_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray,
+                      LOG: np.ndarray, G: np.ndarray, RF: np.ndarray, engine: Any,
+                      EW: np.ndarray, EI: np.ndarray, CW: np.ndarray, CI: np.ndarray,
+                      LW: np.ndarray, Liw: np.ndarray, R_d: np.ndarray, posture: np.ndarray,
+                      redundant: bool, scratch: np.ndarray, out: np.ndarray) -> None:
+    """:func:`tde_chunk` for the model-based law (``LW``, ``Liw``: its ``W``, ``iw``).
+
+    ``scratch``: ``24 + 9 nv + 2 nv²`` floats (those of :func:`tde_chunk`, then ``M``,
+    ``M⁻¹``, ``nle``, ``J̇ q̇``). The law refuses a sample (``LAW_REFUSED``, the Python driver
+    then raises as :meth:`step` does) on a guard status, a condition number above the limit
+    or a nominal ``M`` that is not positive definite.
+    """
+    W, iw, LOG, G, RF = borrowed(W), borrowed(iw), borrowed(LOG), borrowed(G), borrowed(RF)
+    LW, Liw, R_d = borrowed(LW), borrowed(Liw), borrowed(R_d)
+    posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
+    ctrl = open_chain(k0 - k0, CW, CI)
+    log = log_layout(iw)
+    nv = posture.shape[0]
+    p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
+    J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
+    perr = block(scratch, 18 + 7 * nv, (nv,))
+    o = 18 + 8 * nv
+    M, Minv = block(scratch, o, (nv, nv)), block(scratch, o + nv * nv, (nv, nv))
+    nle, jdv6 = block(scratch, o + 2 * nv * nv, (nv,)), block(scratch, o + 2 * nv * nv + nv, (6,))
+    cond_limit = LW[LW.shape[0] - 2]
+    has_s = k0 < 0  # False, typed bool: the interval's own signature (the law has no surface)
+    out[0], out[1], out[2] = ks - 1, DONE, 0
+    for k in range(ks, min(k1, iw[I_NSAMPLES])):
+        i = k - k0
+        q, v = log_row(LOG, log, F_Q, k), log_row(LOG, log, F_V, k)
+        chain_kinematics(ctrl, q, v, p, R, vel)
+        chain_frame_jacobian(ctrl, J6)
+        if not chain_model_terms(ctrl, M, Minv, nle, jdv6):
+            out[1], out[2] = LAW_REFUSED, 0
+            return
+        if redundant:
+            for j in range(nv):
+                perr[j] = posture[j] - q[j]
+        condition = model_based_step(Minv, J6, jdv6, nle, p, R, v, q, perr,
+                                     log_row(LOG, log, F_FM, k), log_row(LOG, log, F_XD, k),
+                                     RF[i, 0], RF[i, 1], R_d, LW, Liw, tau)
+        if not (condition >= 0.0 and condition <= cond_limit):
+            out[1], out[2] = LAW_REFUSED, 0
+            return
+        code = interval(k, i, tau, perr, has_s, W, iw, LOG, G, RF, engine, EW, EI)
         if code != OK:
             out[0], out[1], out[2] = k if code != BAD_TORQUE else k - 1, STOPPED, code
             return

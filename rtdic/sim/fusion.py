@@ -7,21 +7,24 @@ from collections.abc import Callable
 import numpy as np
 
 from rtdic.controllers.base import Controller
+from rtdic.controllers.impedance import ModelBasedImpedanceController
 from rtdic.controllers.tde import TdeImpedanceController
 from rtdic.errors import RtdicError
 from rtdic.jit import kernel
 from rtdic.sim.chain import ChainModel, pack_chain
-from rtdic.sim.fused import tde_chunk
+from rtdic.sim.fused import model_based_chunk, tde_chunk
 from rtdic.sim.plant import Plant
 from rtdic.sim.trajectory import TaskTrajectory
 
 _TDE_CHUNK = kernel(tde_chunk)
+_MODEL_BASED_CHUNK = kernel(model_based_chunk)
 
 
 def fusable(plant: Plant, controller: Controller) -> bool:
     """Whether :func:`simulate` runs ``controller`` fused (:mod:`rtdic.sim.fused`).
 
-    True for rtdic's own compiled :class:`TdeImpedanceController` on a compiled plant.
+    True for rtdic's own compiled :class:`TdeImpedanceController` and
+    :class:`ModelBasedImpedanceController` on a compiled plant.
     """
     return _fusable_chain(plant, controller) is not None
 
@@ -29,10 +32,13 @@ def fusable(plant: Plant, controller: Controller) -> bool:
 def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
     """The controller's nominal chain when the run can be fused, else ``None``."""
     cls = type(controller)
-    if (plant.backend.used != "compiled" or not isinstance(controller, TdeImpedanceController)
-            or controller.backend.used != "compiled" or cls.step is not Controller.step
-            or cls._advance is not Controller._advance
-            or cls._compute is not TdeImpedanceController._compute):
+    if (plant.backend.used != "compiled" or controller.backend.used != "compiled"
+            or cls.step is not Controller.step or cls._advance is not Controller._advance):
+        return None
+    if not ((isinstance(controller, TdeImpedanceController)
+             and cls._compute is TdeImpedanceController._compute)
+            or (isinstance(controller, ModelBasedImpedanceController)
+                and cls._compute is ModelBasedImpedanceController._compute)):
         return None
     try:
         return ChainModel.from_robot(controller.robot)
@@ -42,10 +48,11 @@ def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
 
 def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
             iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
-            ) -> Callable[..., tuple[int, int, int, np.ndarray]] | None:
-    """The runner of :func:`rtdic.sim.fused.tde_chunk` for this loop, or ``None``."""
+            ) -> tuple[Callable[..., tuple[int, int, int, np.ndarray]], str] | None:
+    """The runner of this loop's fused chunk and the kernel's name, or ``None``."""
     chain = _fusable_chain(plant, controller)
-    if chain is None or not isinstance(controller, TdeImpedanceController):
+    if chain is None or not isinstance(controller, TdeImpedanceController
+                                       | ModelBasedImpedanceController):
         return None
     robot = controller.robot
     buf = controller.law_buffers()
@@ -54,15 +61,25 @@ def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: 
         return None  # a pose task without a reference rotation: step() says so
     CW, CI = pack_chain(chain, np.asarray(robot.model.frames[robot.frame_id].placement.rotation))
     nv = robot.nv
-    scratch, out = np.zeros(18 + 8 * nv), np.zeros(3, dtype=np.int64)
+    scratch, out = np.zeros(24 + 9 * nv + 2 * nv * nv), np.zeros(3, dtype=np.int64)
     tau = scratch[18 + 6 * nv : 18 + 7 * nv]
     R_d = np.ascontiguousarray(R_d, dtype=float)
-    chunk = _TDE_CHUNK.dispatcher
+    if isinstance(controller, TdeImpedanceController):
+        chunk = _TDE_CHUNK.dispatcher
 
-    def run(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,
-            ) -> tuple[int, int, int, np.ndarray]:
-        chunk(k0, ks, k1, W, iw, LOG, G, RF, engine, EW, EI, CW, CI, buf.W, buf.iw, buf.meta, R_d,
-              buf.posture, buf.redundant, scratch, out)
+        def run(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,
+                ) -> tuple[int, int, int, np.ndarray]:
+            chunk(k0, ks, k1, W, iw, LOG, G, RF, engine, EW, EI, CW, CI, buf.W, buf.iw,
+                  buf.meta, R_d, buf.posture, buf.redundant, scratch, out)
+            return int(out[0]), int(out[1]), int(out[2]), tau
+
+        return run, "rtdic.sim.fused.tde_chunk"
+    mb_chunk = _MODEL_BASED_CHUNK.dispatcher
+
+    def run_model_based(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,
+                        ) -> tuple[int, int, int, np.ndarray]:
+        mb_chunk(k0, ks, k1, W, iw, LOG, G, RF, engine, EW, EI, CW, CI, buf.W, buf.iw, R_d,
+                 buf.posture, buf.redundant, scratch, out)
         return int(out[0]), int(out[1]), int(out[2]), tau
 
-    return run
+    return run_model_based, "rtdic.sim.fused.model_based_chunk"

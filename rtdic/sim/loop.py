@@ -309,7 +309,8 @@ def _run(
     fixed_s = controller.signals.get("s") if isinstance(controller.signals, SignalRecord) else None
     inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, Reference]] = []
     inputs_k0 = -1
-    fused = fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI) if fuse else None
+    fusing = fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI) if fuse else None
+    fused, fused_name = fusing if fusing is not None else (None, "")
     was_fused = fused is not None
     k = 0
     try:
@@ -374,7 +375,7 @@ def _run(
     if diverged or interrupted or stopped:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
     kind = "per sample (controller.step)" if not was_fused else (
-        "fused chunks (rtdic.sim.fused.tde_chunk)" if fused is not None else
+        f"fused chunks ({fused_name})" if fused is not None else
         "fused chunks, then per sample from the sample the law refused")
     return arrays, diverged, reason, interrupted, stopped, kind
 

@@ -116,6 +116,29 @@ def test_neither_pinocchio_nor_the_chain_has_its_own_integrator(robot):
     assert np.isnan(q).all()
 
 
+def test_nominal_model_terms_twin_agrees(robot):
+    """``chain_model_terms``: M, M⁻¹, C q̇ + g and J̇ q̇ equal Pinocchio's on 20 random states."""
+    model, data = robot.model, robot.model.createData()
+    _, ce = _engines(robot)
+    rng = np.random.default_rng(13)
+    nv = robot.nv
+    for _ in range(20):
+        q, v = rng.uniform(-np.pi, np.pi, robot.nq), rng.normal(size=nv)
+        M, Minv, nle, jdv = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv), np.zeros(6)
+        dynamics.chain_kinematics(ce, q, v, np.zeros(3), np.zeros((3, 3)), np.zeros(6))
+        assert dynamics.chain_model_terms(ce, M, Minv, nle, jdv)
+        M_ref = pin.crba(model, data, q)
+        Minv_ref = pin.computeMinverse(model, data, q)
+        nle_ref = pin.nonLinearEffects(model, data, q, v)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacement(model, data, robot.frame_id)
+        jdv_ref = pin.getFrameJacobianTimeVariation(model, data, robot.frame_id,
+                                                    pin.LOCAL_WORLD_ALIGNED) @ v
+        assert _close(np.triu(M), np.triu(M_ref))
+        assert _close(np.triu(Minv), np.triu(Minv_ref))
+        assert _close(nle, nle_ref) and _close(jdv, jdv_ref)
+
+
 def test_contact_wrench_twin_agrees(robot):
     """Neither Pinocchio nor the chain ABA has geometric contact: both report a zero wrench."""
     pe, ce = _engines(robot)
@@ -140,7 +163,8 @@ def test_log3_twin_agrees_with_pinocchio_everywhere():
 def test_every_twin_resolves_and_is_tested():
     """Every registry entry names two importable objects and has a test above."""
     tested = set(CASES) | {"configuration integration", "log3", "a held argument",
-                           "engine contact wrench"}
+                           "engine contact wrench",
+                           "the nominal model's M⁻¹, C q̇ + g and J̇ q̇ (model-based law)"}
     from tests.sim import test_mujoco_engine  # its random-state comparison with Pinocchio
 
     assert callable(test_mujoco_engine.test_engine_matches_pinocchio_on_random_states)

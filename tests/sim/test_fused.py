@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 
-from rtdic.controllers import TdeImpedanceController
+from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.loop import simulate
 from tests.conftest import CONFIGS
 
 FUSED = "fused chunks (rtdic.sim.fused.tde_chunk)"
+FUSED_MB = "fused chunks (rtdic.sim.fused.model_based_chunk)"
 PER_SAMPLE = "per sample (controller.step)"
 
 
@@ -85,8 +86,8 @@ def test_fused_loop_stops_where_and_why_the_per_sample_loop_does(override, reaso
     assert _rel(fused.arrays["q"], per.arrays["q"]) < 1e-12
 
 
-def test_only_rtdic_compiled_tde_controllers_are_fused(tuned):
-    """Model-based, python-backend and subclassed controllers keep the per-sample loop."""
+def test_only_rtdic_compiled_controllers_are_fused(tuned):
+    """Python-backend and subclassed controllers keep the per-sample loop."""
     class Custom(TdeImpedanceController):
         def _compute(self, *args):  # noqa: ANN001, ANN202 - a user's own law
             return super()._compute(*args)
@@ -96,7 +97,34 @@ def test_only_rtdic_compiled_tde_controllers_are_fused(tuned):
                     name="custom")
     slow = TdeImpedanceController(base.robot, base.impedance, base.sampling, base.m_bar,
                                   base.gains, None, name="slow", backend="python")
-    for ctrl in (tuned.controllers["impedance"], custom, slow):
+    slow_mb = ModelBasedImpedanceController(base.robot, base.impedance, base.sampling,
+                                            name="slow-impedance", backend="python")
+    for ctrl in (custom, slow, slow_mb):
         log = simulate(tuned.plant, ctrl, tuned.trajectory, tuned.impedance, 0.05, tuned.q0,
                        tuned.v0)
         assert log.info["loop"] == PER_SAMPLE, ctrl.name
+
+
+@pytest.mark.parametrize(("config", "duration", "tol"), [
+    ("paper_contact_tuned.yaml", 2.0, 1e-12), ("panda_wall.yaml", 1.0, 1e-10)])
+def test_model_based_fused_equals_per_sample(config, duration, tol):
+    """The model-based law fused (the chain's M⁻¹, C q̇ + g, J̇ q̇) equals the per-sample loop.
+
+    Every logged field, relative to its scale (Pinocchio's and the chain's model terms differ
+    by round-off: the Panda's payload-blind law drifts to 5e-12 over 1 s).
+    """
+    exp = load_experiment(CONFIGS / config)
+    fused, per = _both(exp, "impedance", duration)
+    assert (fused.info["loop"], per.info["loop"]) == (FUSED_MB, PER_SAMPLE)
+    for key in fused.arrays:
+        assert _rel(fused.arrays[key], per.arrays[key]) < tol, key
+
+
+def test_model_based_fused_stops_at_the_singularity_as_per_sample():
+    """A condition limit the path crosses: both loops stop at the same sample, same reason."""
+    exp = load_experiment(CONFIGS / "paper_contact.yaml",
+                          ["trajectory.amplitude=[-0.65, -0.65]", "robot.cond_limit=10"])
+    fused, per = _both(exp, "impedance", 2.0)
+    assert fused.diverged and per.diverged and fused.reason == per.reason
+    assert "singular" in fused.reason
+    assert len(fused.arrays["t"]) == len(per.arrays["t"])
