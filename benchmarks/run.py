@@ -77,6 +77,8 @@ DT = 0.0005
 TARGETS = {
     "step_two_link_us": 10.0, "step_panda_us": 25.0, "rtf_paper": 100.0, "rtf_panda": 40.0,
     "plant_over_mujoco": 3.0, "input_checks_us": 1.0,
+    # issue 22: the whole studies with the model-based law fused, the MuJoCo engine compiled
+    "rtf_paper_issue22": 150.0, "rtf_panda_issue22": 60.0, "rtf_mujoco": 20.0,
 }
 
 
@@ -398,27 +400,40 @@ def closed_loop(config: Path, overrides: list[str], repeats: int,
 
 
 def engine_loops(repeats: int, duration: float) -> dict:
-    """The closed loop on the plant's python loop: Pinocchio's engine beside MuJoCo's (issue 15).
+    """The closed loop on each plant engine, compiled (issue 22), and the python loop for scale.
 
-    Both run the same interval source in plain Python (the MuJoCo engine cannot run in the
-    compiled loop); the controllers stay compiled. The table study has MuJoCo's geometric
-    contact (friction 0.5), which the Pinocchio engine cannot simulate.
+    ``pinocchio``: the chain ABA; ``mujoco``: MuJoCo's passes called from the compiled loop,
+    with rtdic's RK4 (every stage here) or MuJoCo's own integrators (one forward pass per plant
+    step, MuJoCo integrates). The table study has MuJoCo's geometric contact (friction 0.5),
+    which the Pinocchio engine cannot simulate.
     """
     short = [f"duration={duration}", f"metrics.steady_from={duration / 2}"]
-    out = {}
+    out: dict = {}
     for key, config, extra in (("paper_1khz", "paper_contact.yaml", AT_1KHZ),
                                ("panda_wall", "panda_wall.yaml", [])):
-        out[key] = {engine: closed_loop(CONFIGS / config, [*extra, *short, "plant.backend=python",
-                                                           f"plant.engine={engine}"], repeats)
-                    for engine in ("pinocchio", "mujoco")}
-    out["panda_table"] = {"mujoco": closed_loop(CONFIGS / "panda_table.yaml", short, repeats)}
+        out[key] = {
+            "pinocchio": closed_loop(CONFIGS / config, [*extra, *short], repeats),
+            "mujoco": closed_loop(CONFIGS / config, [*extra, *short, "plant.engine=mujoco"],
+                                  repeats),
+            "mujoco_implicitfast": closed_loop(CONFIGS / config, [
+                *extra, *short, "plant.engine=mujoco", "plant.integrator=mujoco_implicitfast"],
+                repeats),
+            "mujoco, python loop": closed_loop(CONFIGS / config, [
+                *extra, *short, "plant.engine=mujoco", "plant.backend=python"], 1),
+        }
+    table = CONFIGS / "panda_table.yaml"
+    out["panda_table"] = {
+        "mujoco": closed_loop(table, short, repeats),
+        **{f"mujoco_{i}": closed_loop(table, [*short, f"plant.integrator=mujoco_{i}"], repeats)
+           for i in ("rk4", "implicitfast", "euler")},
+        "mujoco, python loop": closed_loop(table, [*short, "plant.backend=python"], 1),
+    }
     return out
 
 
 def print_engine_loops(loops: dict) -> None:
     """The table of :func:`engine_loops`."""
-    print("\n| closed loop, python plant loop | engine | proposed | tdic | impedance | whole "
-          "study |")
+    print("\n| closed loop | plant | proposed | tdic | impedance | whole study |")
     print("|---|---|---|---|---|---|")
     for key, engines in loops.items():
         for engine, loop in engines.items():
@@ -516,6 +531,17 @@ def targets(res: dict) -> list[dict]:
         ("real-time factor, Panda study", loops["panda"]["study_rtf"], ">=",
          TARGETS["rtf_panda"]),
     ]
+    rows += [
+        ("real-time factor, paper study at 1 kHz (issue 22)", loops["paper_1khz"]["study_rtf"],
+         ">=", TARGETS["rtf_paper_issue22"]),
+        ("real-time factor, Panda study (issue 22)", loops["panda"]["study_rtf"], ">=",
+         TARGETS["rtf_panda_issue22"]),
+    ]
+    for key, plant in (("paper_1khz", "mujoco"), ("paper_1khz", "mujoco_implicitfast"),
+                       ("panda_table", "mujoco"), ("panda_table", "mujoco_implicitfast")):
+        if res.get("engine_loops"):
+            rows.append((f"real-time factor, {key} on {plant}",
+                         res["engine_loops"][key][plant]["study_rtf"], ">=", TARGETS["rtf_mujoco"]))
     for row in res["joint_scaling"]:
         rows.append((f"plant step / MuJoCo step, {row['robot']}",
                      row["rtdic_over_mujoco"],

@@ -5,8 +5,10 @@
 # Frictionless variant: rtdic run configs/panda_table.yaml --set environment.friction=0
 #
 #  * plant.engine: mujoco (pip install "rtdic[mujoco]"): MuJoCo's dynamics and contact, its C
-#    functions called from the compiled loop; rtdic's RK4 at dt = 0.5 ms (MuJoCo's own:
-#    --set plant.integrator=mujoco_implicitfast), torque held per period.
+#    functions called from the compiled loop, MuJoCo's own implicitfast integrator at
+#    dt = 0.5 ms (MuJoCo steps, one forward pass per step; rtdic's RK4 over MuJoCo's passes:
+#    --set plant.integrator=rk4, the same figures to 0.1 N, half the speed), torque held per
+#    period.
 #  * the table's top face is at the tool sphere's lowest point at q0 (the box's centre 1 cm +
 #    2 cm below the TCP); the reference goes 1.5 cm below the start, so 1.5 cm into the table.
 #  * contact: MuJoCo's default solref (0.02 s, damping ratio 1) and solimp; MuJoCo's soft
@@ -28,7 +30,7 @@ initial:
   v: auto
 plant:
   dt: 0.0005
-  integrator: rk4
+  integrator: mujoco_implicitfast
   engine: mujoco
   mass_scale: 1.1                 # every link 10 % heavier than the controllers' model
   payload: {mass: 0.75, link: panda_hand, xyz: [0.0, 0.0, 0.1]}   # at the TCP

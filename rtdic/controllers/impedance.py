@@ -24,7 +24,8 @@ from rtdic.law.guard import OK
 from rtdic.model.cartesian import jacobian6
 from rtdic.model.robot import Robot
 
-_MODEL_BASED_STEP = kernel(law.model_based_step)
+#: The law's kernel (public: the background warm-up compiles it with the fused loop's types).
+MODEL_BASED_STEP = kernel(law.model_based_step)
 
 
 class ModelBasedImpedanceController(Controller):
@@ -75,12 +76,12 @@ class ModelBasedImpedanceController(Controller):
         self._view_data, self._p_view, self._R_view = robot.data, placement.translation, \
             placement.rotation
         self._law_checks_shapes = self._backend.used == "compiled"
-        self._step_fn = (_MODEL_BASED_STEP.python if self._backend.used == "python"
+        self._step_fn = (MODEL_BASED_STEP.python if self._backend.used == "python"
                          else self._first_compiled_step)
 
     def _first_compiled_step(self, *args: object) -> float:
         """Swap in the compiled kernel (compiled or loaded now, not at construction)."""
-        self._step_fn = _MODEL_BASED_STEP.dispatcher
+        self._step_fn = MODEL_BASED_STEP.dispatcher
         return self._step_fn(*args)
 
     def law_buffers(self) -> LawBuffers:

@@ -191,10 +191,8 @@ def _scene(sec: Section, npos: int, origin: pin.SE3) -> Scene:
         raise ConfigError(sec.path, str(e)) from e
 
 
-def _plant(
-    sec: Section, robot: Robot, environment: Environment, disturbance: Disturbance
-) -> Plant:
-    settings = PlantSettings(
+def _plant_settings(sec: Section) -> PlantSettings:
+    return PlantSettings(
         dt=sec.number("dt"),
         integrator=sec.string("integrator"),
         force_noise_std=sec.number("force_noise_std"),
@@ -207,6 +205,15 @@ def _plant(
         friction_velocity=None if sec.raw("friction_velocity") == "auto"
         else sec.number("friction_velocity"),
     )
+
+
+def _plant(
+    sec: Section, robot: Robot, environment: Environment, disturbance: Disturbance
+) -> Plant:
+    try:
+        settings = _plant_settings(sec)
+    except ParameterError as e:
+        raise ConfigError(sec.path, str(e)) from e
     mass_scale = sec.number("mass_scale")
     pay = sec.section("payload")
     payload = pay.number("mass")

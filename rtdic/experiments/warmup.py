@@ -17,12 +17,17 @@ from multiprocessing.process import BaseProcess
 
 import numpy as np
 
+from rtdic.controllers.impedance import MODEL_BASED_STEP, ModelBasedImpedanceController
 from rtdic.controllers.tde import TDE_STEP, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
+from rtdic.jit import kernel
 from rtdic.jit.compile import QUIET_ENV, is_warm
 from rtdic.model.task_space import Reference
+from rtdic.sim.dynamics import ChainHandle, ChainModel, chain_model_terms, pack_chain
 from rtdic.sim.fusion import fusable
 from rtdic.sim.loop import IDEAL_CHUNK
+
+_MODEL_TERMS = kernel(chain_model_terms)
 
 
 def start(config: str | os.PathLike[str], overrides: Sequence[str],
@@ -65,6 +70,21 @@ def _compile_steps(config: str, overrides: list[str], names: list[str]) -> None:
                             np.zeros(nv), np.zeros(nv), np.zeros(m), np.zeros(m), np.zeros(m),
                             np.zeros(m), np.eye(3), buf.W.copy(), buf.iw.copy(),
                             buf.meta.copy(), np.zeros(nv))
+    # the model-based law fused: its law and the chain's model terms, with the fused types
+    mb = next((exp.controllers[n] for n in fused
+               if isinstance(exp.controllers[n], ModelBasedImpedanceController)), None)
+    if isinstance(mb, ModelBasedImpedanceController):
+        buf = mb.law_buffers()
+        nv = exp.robot.nv
+        chain = ChainModel.from_robot(mb.robot)
+        CW, CI = pack_chain(chain, np.eye(3))
+        _MODEL_TERMS.precompile(ChainHandle(CW, CI), np.zeros((nv, nv)), np.zeros((nv, nv)),
+                                np.zeros(nv), np.zeros(6))
+        MODEL_BASED_STEP.precompile(
+            np.zeros((nv, nv)), np.zeros((6, nv)), np.zeros(6), np.zeros(nv), np.zeros(3),
+            np.eye(3), np.zeros(nv), np.zeros(exp.robot.nq), np.zeros(nv), np.zeros(m),
+            np.zeros(m), np.zeros(m), np.zeros(m), np.eye(3), buf.W.copy(), buf.iw.copy(),
+            np.zeros(nv))
     # then the steps of the controllers that run per sample
     for name in names:
         if name in fused:

@@ -92,4 +92,8 @@ def test_scene_is_recorded_as_run_on_mujoco(table_runs):
 def test_scene_needs_the_mujoco_engine():
     """Environment type scene on the pinocchio engine is a clear configuration error."""
     with pytest.raises(ConfigError, match="needs plant.engine: mujoco"):
+        load_experiment(CONFIGS / "panda_table.yaml", ["plant.engine=pinocchio",
+                                                         "plant.integrator=rk4"])
+    with pytest.raises(ConfigError, match="^plant: plant.integrator mujoco_implicitfast is "
+                                          "MuJoCo's own: it needs plant.engine: mujoco"):
         load_experiment(CONFIGS / "panda_table.yaml", ["plant.engine=pinocchio"])
