@@ -393,7 +393,8 @@ def closed_loop(config: Path, overrides: list[str], repeats: int,
         samples = len(run.log.arrays["t"])
         out["controllers"][name] = {"wall_s": wall, "rtf": T / wall,
                                     "us_per_sample": wall / samples * 1e6,
-                                    "diverged": run.log.diverged}
+                                    "diverged": run.log.diverged,
+                                    "loop": run.log.info.get("loop", "")}
     out["study_wall_s"] = total
     out["study_rtf"] = len(exp.controllers) * T / total
     return out

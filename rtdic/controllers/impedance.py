@@ -116,8 +116,10 @@ class ModelBasedImpedanceController(Controller):
             J6, Jdot6 = jacobian6(J6), jacobian6(Jdot6)
         if self._redundant:
             self._posture_error(q, self._perr)
+        with np.errstate(over="ignore", invalid="ignore"):  # the law refuses what overflows
+            jdv6 = Jdot6 @ v
         condition = self._step_fn(
-            Minv, J6, Jdot6 @ v, nle, self._p_view, self._R_view, v, q, self._perr, f_e, x, xdot,
+            Minv, J6, jdv6, nle, self._p_view, self._R_view, v, q, self._perr, f_e, x, xdot,
             xddot, R_d, self._W, self._iw, tau,
         )
         if condition < 0.0:  # a guard status, negated

@@ -191,28 +191,20 @@ def _scene(sec: Section, npos: int, origin: pin.SE3) -> Scene:
         raise ConfigError(sec.path, str(e)) from e
 
 
-def _plant_settings(sec: Section) -> PlantSettings:
-    return PlantSettings(
-        dt=sec.number("dt"),
-        integrator=sec.string("integrator"),
-        force_noise_std=sec.number("force_noise_std"),
-        seed=sec.integer("seed"),
-        max_velocity=sec.number("max_velocity"),
-        max_torque=sec.number("max_torque"),
-        backend=sec.string("backend"),  # type: ignore[arg-type]
-        engine=sec.string("engine"),
-        joint_friction=sec.string("joint_friction"),
-        friction_velocity=None if sec.raw("friction_velocity") == "auto"
-        else sec.number("friction_velocity"),
-    )
-
-
 def _plant(
     sec: Section, robot: Robot, environment: Environment, disturbance: Disturbance
 ) -> Plant:
     try:
-        settings = _plant_settings(sec)
-    except ParameterError as e:
+        settings = PlantSettings(
+            dt=sec.number("dt"), integrator=sec.string("integrator"),
+            force_noise_std=sec.number("force_noise_std"), seed=sec.integer("seed"),
+            max_velocity=sec.number("max_velocity"), max_torque=sec.number("max_torque"),
+            backend=sec.string("backend"),  # type: ignore[arg-type]
+            engine=sec.string("engine"), joint_friction=sec.string("joint_friction"),
+            friction_velocity=None if sec.raw("friction_velocity") == "auto"
+            else sec.number("friction_velocity"),
+        )
+    except ParameterError as e:  # a combination the schema cannot see (integrator, engine)
         raise ConfigError(sec.path, str(e)) from e
     mass_scale = sec.number("mass_scale")
     pay = sec.section("payload")

@@ -9,10 +9,8 @@ Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
    ``∫η dt``; logs row ``k``;
 3. integrates the remaining stages and plant steps with ``τ_k`` held (ZOH; RK4, semi-implicit
    or explicit Euler), the wall and the disturbance on the half-step grid ``t + j dt/2``, the
-   joints' friction (:mod:`rtdic.sim.friction`) at every stage's velocity; or, with the
-   engine's own integrator (``mujoco_rk4``, ``mujoco_implicitfast``, ``mujoco_euler``), one
-   forward pass per plant step here (its wall, disturbance and friction then held over that
-   step) and the step by the engine (:func:`rtdic.sim.engine.advance`);
+   joints' friction (:mod:`rtdic.sim.friction`) at every stage's velocity; or (``mujoco_*``)
+   one stage per plant step here and the engine's own step (:func:`rtdic.sim.engine.advance`);
 4. stops on a NaN state or a joint faster than ``max_velocity``; else measures sample
    ``k + 1`` (:func:`measure`: task coordinates, errors, contact force, measured force with
    its pre-drawn noise, disturbance, wall location, null-space drift) into the log, whose rows
@@ -62,8 +60,7 @@ OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
 #: Inlined by the compiled backend into :func:`interval` (see rtdic.jit.compile).
 INLINE = ("loop_views", "log_layout", "log_row", "log_sample", "stage_state", "integrate_step")
 
-#: Integrator codes: rtdic's own (stages evaluated here), then the engine's own from
-#: :data:`NATIVE` on (MuJoCo's: one forward pass here per plant step, then MuJoCo integrates).
+#: Integrator codes: rtdic's own (stages evaluated here), the engine's own from :data:`NATIVE`.
 INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2, "mujoco_rk4": 3,
                     "mujoco_implicitfast": 4, "mujoco_euler": 5}
 NATIVE = 3
