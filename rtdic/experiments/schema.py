@@ -32,8 +32,8 @@ from rtdic.sim.plant import (
     JOINT_FRICTION,
     MAX_SEED,
 )
+from rtdic.sim.scene import FRICTION_MODELS, TOOL_SHAPES
 from rtdic.sim.scene import SHAPES as SCENE_SHAPES
-from rtdic.sim.scene import TOOL_SHAPES
 
 __all__ = ["KIND_TEXT", "REQUIRED", "SECTIONS", "Computed", "Key", "Required", "SectionSpec",
            "spec"]
@@ -189,6 +189,13 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "damping ratio)", [0.02, 1.0], positive=True, shape="2"),
         Key("solimp", ("vector",), "`scene`: MuJoCo's contact `solimp` (d0, dwidth, width "
             "[m], midpoint, power)", [0.9, 0.95, 0.001, 0.5, 2.0], positive=True, shape="5"),
+        Key("friction_model", ("string",), "`scene`: `coulomb` (MuJoCo's contact "
+            "frictionless, rtdic's Coulomb law `F_t = −μ F_n tanh(|v_t|/v_s)` at the centre of "
+            "pressure) or `mujoco` (MuJoCo's friction cone, which lifts a sliding tool: README, "
+            "'Real contact')", "coulomb", choices=FRICTION_MODELS),
+        Key("friction_velocity", ("number",), "`scene`, `coulomb`: `v_s` of the Coulomb law "
+            "(below it the friction is viscous, slope `μ F_n / v_s`)", 0.01, "m/s",
+            positive=True),
     )),
     SectionSpec("environment.bodies[]", "One fixed body of a `scene`.", (
         Key("name", ("string",), "the body's name", Computed("`body<i>`")),

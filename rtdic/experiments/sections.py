@@ -185,8 +185,8 @@ def _scene(sec: Section, npos: int, origin: pin.SE3) -> Scene:
     try:
         tool = Tool(t.string("shape"), t.number("radius"), t.number("length"))
         return Scene(npos, tuple(bodies), tool, sec.number("friction"),
-                     np.asarray(sec.vector("solref", 2)),
-                     np.asarray(sec.vector("solimp", 5)))
+                     np.asarray(sec.vector("solref", 2)), np.asarray(sec.vector("solimp", 5)),
+                     sec.string("friction_model"), sec.number("friction_velocity"))
     except RtdicError as e:
         raise ConfigError(sec.path, str(e)) from e
 

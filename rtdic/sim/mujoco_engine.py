@@ -33,7 +33,20 @@ import pinocchio as pin
 
 from rtdic.errors import BackendError, RtdicError, shown
 from rtdic.model.robot import Robot
-from rtdic.sim.mujoco_kernels import ARRAY_FIELDS, PTR_FIELDS
+from rtdic.sim.mujoco_kernels import (
+    ARRAY_FIELDS,
+    FR_FN,
+    FR_HALF,
+    FR_MU,
+    FR_RADIUS,
+    FR_VS,
+    FR_W,
+    FRICTION_FIELDS,
+    PTR_FIELDS,
+    engine_floats,
+    friction_wrench,
+    pressure_centre,
+)
 from rtdic.sim.scene import Scene
 
 POINT_INERTIA = 1e-13
@@ -211,13 +224,30 @@ class MujocoEngine:
         self._f6 = np.zeros(6)
         self.notes.append("MuJoCo joint damping, friction loss and limits off; armature as "
                           "Pinocchio's" + ("" if scene is not None else "; constraints off"))
+        self._coulomb_friction(scene)
+
+    def _coulomb_friction(self, scene: Scene | None) -> None:
+        """The contact friction block (:data:`~rtdic.sim.mujoco_kernels.FRICTION_FIELDS`)."""
+        self._friction = np.zeros(len(FRICTION_FIELDS))
+        self._normal, self._vel = np.zeros(6), np.zeros(6)
+        if scene is not None and scene.friction_model == "coulomb" and scene.friction > 0.0:
+            self._friction[[FR_MU, FR_VS, FR_RADIUS, FR_HALF]] = (
+                scene.friction, scene.friction_velocity, scene.tool.radius,
+                0.5 * scene.tool.length)
+            self.notes.append(f"scene friction: rtdic's Coulomb law at the centre of pressure "
+                              f"(mu = {scene.friction:g}, v_s = {scene.friction_velocity:g} "
+                              "m/s), MuJoCo's contact frictionless")
+
+    def reset_contact(self) -> None:
+        """Forget the contact state of the last forward pass (a new run starts)."""
+        self._friction[FR_FN:] = 0.0
 
     @staticmethod
     def _add_scene(spec: Any, body: Any, pos: np.ndarray, quat: np.ndarray, scene: Scene) -> None:
         """The tool geom on the frame's body and the scene's bodies as world geoms."""
         mj = load_mujoco()
         mu = float(scene.friction)
-        condim = 1 if mu == 0.0 else 3
+        condim = 1 if mu == 0.0 or scene.friction_model == "coulomb" else 3
         common = {"friction": [mu, 0.0, 0.0], "condim": condim, "solref": scene.solref,
                   "solimp": scene.solimp, "contype": 1, "conaffinity": 1}
         tool = scene.tool
@@ -248,11 +278,20 @@ class MujocoEngine:
     def forward_dynamics(self, tau: np.ndarray, wrench: np.ndarray, qdd: np.ndarray) -> None:
         """See :func:`rtdic.sim.engine.forward_dynamics` (MuJoCo's contact forces included)."""
         mj, m, d = self.mj, self.model, self.data
-        d.qfrc_applied[:] = tau + self._jac.T @ wrench
+        fr = self._friction
+        fw = fr[FR_W:FR_W + 6]
+        fw[:] = 0.0
+        coulomb = fr[FR_MU] > 0.0
+        if coulomb:
+            friction_wrench(fr, self._jac @ d.qvel, fw)
+        d.qfrc_applied[:] = tau + self._jac.T @ (wrench + fw)
         mj.mj_fwdActuation(m, d)
         mj.mj_fwdAcceleration(m, d)
         mj.mj_fwdConstraint(m, d)
         qdd[:] = d.qacc
+        if coulomb:  # the contact state that the next pass's friction uses
+            self._contact_sum(self._normal)
+            pressure_centre(self._normal, d.site_xmat[self.site].reshape(3, 3), fr)
 
     def frame_acceleration(self, qdd: np.ndarray, out: np.ndarray) -> None:
         """See :func:`rtdic.sim.engine.frame_acceleration` (``J q̈ + J̇ q̇``)."""
@@ -316,7 +355,9 @@ class MujocoEngine:
         for k, a in zip(ARRAY_FIELDS, arrays, strict=True):
             if not np.shares_memory(a, getattr(d, k)):
                 raise RtdicError(f"MuJoCo's mjData.{k} is not a contiguous view")
-        return (ptr, arrays), np.zeros(12 * m.nv), np.zeros(1, dtype=np.int64)
+        EW = np.zeros(engine_floats(m.nv))
+        EW[12 * m.nv:12 * m.nv + FR_FN] = self._friction[:FR_FN]  # the law's parameters
+        return (ptr, arrays), EW, np.zeros(1, dtype=np.int64)
 
     def contact_wrench(self, out: np.ndarray) -> None:
         """See :func:`rtdic.sim.engine.contact_wrench`: ``[f; moment about the frame]`` (world).
@@ -324,6 +365,11 @@ class MujocoEngine:
         The sum over MuJoCo's contacts of the tool geom (``mj_contactForce``, rotated out of
         each contact frame) at the last :meth:`forward_dynamics` call.
         """
+        self._contact_sum(out)
+        out += self._friction[FR_W:FR_W + 6]
+
+    def _contact_sum(self, out: np.ndarray) -> None:
+        """MuJoCo's contact wrench on the tool: the sum over its contacts (see above)."""
         out[:] = 0.0
         d, f6 = self.data, self._f6
         p = d.site_xpos[self.site]

@@ -16,6 +16,7 @@ scratch. Joints are hinges and slides (``nq == nv``), which :class:`MujocoEngine
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -35,8 +36,66 @@ PTR_FIELDS = ("fwd_position", "fwd_velocity", "fwd_actuation", "fwd_acceleration
 ARRAY_FIELDS = ("qpos", "qvel", "qacc", "qfrc_applied", "site_xpos", "site_xmat", "cfrc_ext",
                 "subtree_com")
 
+#: The contact friction block (:func:`friction_wrench`, :func:`pressure_centre`), after the
+#: Jacobian scratch in ``EW``: the law's parameters, the contact state of the last forward
+#: pass (normal force, normal, centre of pressure from the frame point) and the friction
+#: wrench applied in it.
+FRICTION_FIELDS = ("mu", "v_s", "radius", "half_length", "F_n", "n_x", "n_y", "n_z", "r_x",
+                   "r_y", "r_z", "f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
+FR_MU, FR_VS, FR_RADIUS, FR_HALF, FR_FN = range(5)
+FR_N, FR_R, FR_W = 5, 8, 11  # the normal (3), the centre of pressure (3), the wrench (6)
+
 #: Inlined into the callers (see rtdic.jit.compile).
 INLINE = ("mujoco_integrate",)
+
+
+def pressure_centre(normal: np.ndarray, R: np.ndarray, fr: np.ndarray) -> None:
+    """The contact state of ``fr`` from the tool's frictionless contact wrench ``normal``.
+
+    ``normal = [f; M]`` (world, moment about the frame point ``p``) is a pure normal force
+    ``F_n n`` through the centre of pressure ``p + r``: ``F_n = |f|``, ``n = f / F_n``, the
+    part of ``r`` normal to ``n`` is ``n × M / F_n``, and along ``n`` the point lies on the
+    tool's surface (the sphere's or the capsule's, axis ``R[:, 2]``, centred on ``p``).
+    """
+    f0, f1, f2 = normal[0], normal[1], normal[2]
+    F = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    fr[FR_FN] = F
+    if not F > 0.0:
+        return
+    n0, n1, n2 = f0 / F, f1 / F, f2 / F
+    m0, m1, m2 = normal[3], normal[4], normal[5]
+    p0, p1, p2 = (n1 * m2 - n2 * m1) / F, (n2 * m0 - n0 * m2) / F, (n0 * m1 - n1 * m0) / F
+    un = R[0, 2] * n0 + R[1, 2] * n1 + R[2, 2] * n2
+    u0, u1, u2 = R[0, 2] - un * n0, R[1, 2] - un * n1, R[2, 2] - un * n2
+    uu, half = u0 * u0 + u1 * u1 + u2 * u2, fr[FR_HALF]
+    s = -half if un > 0.0 else half  # an end down (a sphere: half = 0)
+    if uu > 1e-12:
+        s = min(max((p0 * u0 + p1 * u1 + p2 * u2) / uu, -half), half)
+    along = s * un - fr[FR_RADIUS]
+    fr[FR_N], fr[FR_N + 1], fr[FR_N + 2] = n0, n1, n2
+    fr[FR_R], fr[FR_R + 1], fr[FR_R + 2] = p0 + along * n0, p1 + along * n1, p2 + along * n2
+
+
+def friction_wrench(fr: np.ndarray, vel: np.ndarray, out: np.ndarray) -> None:
+    """Coulomb friction at the centre of pressure: ``out = [F_t; r × F_t]`` (world, at ``p``).
+
+    ``F_t = −μ F_n tanh(|v_t|/v_s) v_t/|v_t|`` with ``v_t`` the tangential part of the tool's
+    velocity at ``p + r`` (``vel = [v; ω]`` of the frame; the scene is fixed), from the contact
+    state of the last forward pass (``fr``, :func:`pressure_centre`).
+    """
+    r0, r1, r2 = fr[FR_R], fr[FR_R + 1], fr[FR_R + 2]
+    n0, n1, n2 = fr[FR_N], fr[FR_N + 1], fr[FR_N + 2]
+    c0 = vel[0] + vel[4] * r2 - vel[5] * r1
+    c1 = vel[1] + vel[5] * r0 - vel[3] * r2
+    c2 = vel[2] + vel[3] * r1 - vel[4] * r0
+    cn = c0 * n0 + c1 * n1 + c2 * n2
+    t0, t1, t2 = c0 - cn * n0, c1 - cn * n1, c2 - cn * n2
+    speed, vs = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2), fr[FR_VS]
+    x = speed / vs
+    gain = fr[FR_MU] * fr[FR_FN] * (math.tanh(x) / speed if x > 1e-8 else 1.0 / vs)
+    g0, g1, g2 = -gain * t0, -gain * t1, -gain * t2
+    out[0], out[1], out[2] = g0, g1, g2
+    out[3], out[4], out[5] = r1 * g2 - r2 * g1, r2 * g0 - r0 * g2, r0 * g1 - r1 * g0
 
 
 class MujocoHandle(NamedTuple):
@@ -53,17 +112,28 @@ class MujocoHandle(NamedTuple):
     subtree_com: np.ndarray  # (3 nbody,)
     jac: np.ndarray  # the site's Jacobian [jacp; jacr] (6, nv) at the last kinematics
     jdot: np.ndarray  # its time derivative (6, nv)
+    friction: np.ndarray  # the contact friction block (FRICTION_FIELDS)
+    normal: np.ndarray  # scratch: the frictionless contact wrench (6,)
+    vel: np.ndarray  # scratch: the frame velocity (6,)
 
 
 def open_mujoco(engine: tuple[np.ndarray, tuple[np.ndarray, ...]], EW: np.ndarray,
                 EI: np.ndarray) -> MujocoHandle:
-    """The compiled ``open_engine`` of a MuJoCo plant (``EW``: ``12 nv`` floats of scratch)."""
+    """The compiled ``open_engine`` of a MuJoCo plant (``EW``: :func:`engine_floats` floats)."""
     ptr, arrays = engine
     nv = arrays[1].shape[0]
+    nf = len(FRICTION_FIELDS)
     return MujocoHandle(borrowed(ptr), borrowed(arrays[0]), borrowed(arrays[1]),
                         borrowed(arrays[2]), borrowed(arrays[3]), borrowed(arrays[4]),
                         borrowed(arrays[5]), borrowed(arrays[6]), borrowed(arrays[7]),
-                        block(EW, 0, (6, nv)), block(EW, 6 * nv, (6, nv)))
+                        block(EW, 0, (6, nv)), block(EW, 6 * nv, (6, nv)),
+                        block(EW, 12 * nv, (nf,)), block(EW, 12 * nv + nf, (6,)),
+                        block(EW, 12 * nv + nf + 6, (6,)))
+
+
+def engine_floats(nv: int) -> int:
+    """Length of the compiled engine's ``EW``: Jacobians, the friction block, two 6-vectors."""
+    return 12 * nv + len(FRICTION_FIELDS) + 12
 
 
 def mujoco_kinematics(h: MujocoHandle, q: np.ndarray, v: np.ndarray, p: np.ndarray,
@@ -93,16 +163,31 @@ def mujoco_forward_dynamics(h: MujocoHandle, tau: np.ndarray, wrench: np.ndarray
     """``q̈`` (MuJoCo's constraint forces included) under ``qfrc_applied = τ + Jᵀ wrench``."""
     m, d = h.ptr[P_MODEL], h.ptr[P_DATA]
     nv = h.qvel.shape[0]
+    fr = h.friction
+    coulomb = fr[FR_MU] > 0.0
+    for r in range(6):
+        fr[FR_W + r] = 0.0
+    if coulomb:
+        for r in range(6):
+            acc = 0.0
+            for j in range(nv):
+                acc += h.jac[r, j] * h.qvel[j]
+            h.vel[r] = acc
+        friction_wrench(fr, h.vel, block(fr, FR_W, (6,)))
     for j in range(nv):
         acc = tau[j]
         for r in range(6):
-            acc += h.jac[r, j] * wrench[r]
+            acc += h.jac[r, j] * (wrench[r] + fr[FR_W + r])
         h.qfrc_applied[j] = acc
     call_md(h.ptr[FN_FWD_ACTUATION], m, d)
     call_md(h.ptr[FN_FWD_ACCELERATION], m, d)
     call_md(h.ptr[FN_FWD_CONSTRAINT], m, d)
     for j in range(nv):
         qdd[j] = h.qacc[j]
+    if coulomb:  # the contact state that the next pass's friction uses
+        _normal_wrench(h, h.normal)
+        s = h.ptr[P_SITE]
+        pressure_centre(h.normal, block(h.site_xmat, 9 * s, (3, 3)), fr)
 
 
 def mujoco_frame_acceleration(h: MujocoHandle, qdd: np.ndarray, out: np.ndarray) -> None:
@@ -131,7 +216,18 @@ def mujoco_integrate(h: MujocoHandle, q: np.ndarray, dq: np.ndarray, out: np.nda
 
 
 def mujoco_contact_wrench(h: MujocoHandle, out: np.ndarray) -> None:
-    """The contact wrench on the tool's body, ``[f; moment about the site]`` (world axes).
+    """The contact wrench on the tool, ``[f; moment about the site]`` (world axes).
+
+    MuJoCo's constraint wrench on the tool's body (:func:`_normal_wrench`) plus, with the
+    Coulomb friction model, the friction wrench applied in the last forward pass.
+    """
+    _normal_wrench(h, out)
+    for r in range(6):
+        out[r] += h.friction[FR_W + r]
+
+
+def _normal_wrench(h: MujocoHandle, out: np.ndarray) -> None:
+    """MuJoCo's contact wrench on the tool's body, ``[f; moment about the site]`` (world).
 
     ``mj_rnePostConstraint``'s ``cfrc_ext`` of the body, ``[torque; force]`` about its tree's
     subtree centre of mass, moved to the site. The tool is the only geom of its body (the

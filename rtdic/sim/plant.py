@@ -322,4 +322,6 @@ class Plant:
             return 0, EW, EI
         if self.backend.used == "compiled":
             return self.engine.compiled_engine()
+        if hasattr(self.engine, "reset_contact"):  # a run starts without a contact state
+            self.engine.reset_contact()
         return self.engine, np.zeros(1), np.zeros(1, dtype=np.int64)

@@ -67,6 +67,10 @@ class SceneBody:
         object.__setattr__(self, "rotation", R.copy())
 
 
+#: How a scene's friction is simulated (:attr:`Scene.friction_model`).
+FRICTION_MODELS = ("coulomb", "mujoco")
+
+
 @dataclass(frozen=True)
 class Tool:
     """The tool's collision shape, centred on the end-effector frame.
@@ -101,6 +105,14 @@ class Scene:
         friction: Coulomb friction coefficient ``μ`` (≥ 0; 0: frictionless).
         solref: MuJoCo's ``(timeconst [s], dampratio)`` of the contact.
         solimp: MuJoCo's ``(d0, dwidth, width [m], midpoint, power)``.
+        friction_model: ``"coulomb"`` (default: MuJoCo's contact frictionless, rtdic's
+            Coulomb law ``F_t = −μ F_n tanh(|v_t|/v_s) v̂_t`` at the centre of pressure, with
+            the normal force of the engine's last forward pass) or ``"mujoco"`` (MuJoCo's own
+            soft friction cone, whose normal force rises above the normal constraint's when
+            sliding faster than ``≈ μ g · timeconst / 2``, and makes the contact hop:
+            README, "Real contact").
+        friction_velocity: ``v_s`` of the Coulomb law [m/s] (below it the friction is viscous,
+            slope ``μ F_n / v_s``: a tool pushed below ``μ F_n`` creeps).
     """
 
     dim: int
@@ -109,6 +121,8 @@ class Scene:
     friction: float = 0.0
     solref: np.ndarray = field(default_factory=lambda: np.array([0.02, 1.0]))
     solimp: np.ndarray = field(default_factory=lambda: np.array([0.9, 0.95, 0.001, 0.5, 2.0]))
+    friction_model: str = "coulomb"
+    friction_velocity: float = 0.01
     #: A scene has no wall path (the loop's ``x_e`` log stays zero).
     location: ClassVar[None] = None
 
@@ -120,6 +134,12 @@ class Scene:
             raise ParameterError(f"scene body names must be unique, got {names}")
         if not (np.isfinite(self.friction) and self.friction >= 0):
             raise ParameterError(f"scene friction must be >= 0, got {self.friction}")
+        if self.friction_model not in FRICTION_MODELS:
+            raise ParameterError(f"unknown scene friction_model {shown(self.friction_model)}; use "
+                                 f"{FRICTION_MODELS}")
+        if not (np.isfinite(self.friction_velocity) and self.friction_velocity > 0):
+            raise ParameterError(f"scene friction_velocity must be > 0 m/s, got "
+                                 f"{self.friction_velocity}")
         self.solref = as_vector(self.solref, 2, "solref")
         self.solimp = as_vector(self.solimp, 5, "solimp")
         if not (self.solref[0] > 0 and self.solref[1] > 0):

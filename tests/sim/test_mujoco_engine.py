@@ -12,6 +12,7 @@ from rtdic.sim import NoContact, Plant, PlantSettings, mujoco_kernels
 from rtdic.sim.environment import Disturbance
 from rtdic.sim.loop import advance
 from rtdic.sim.mujoco_engine import MujocoEngine, load_mujoco, mujoco_urdf
+from rtdic.sim.mujoco_kernels import engine_floats
 from tests.conftest import CONFIGS
 
 mujoco = pytest.importorskip("mujoco")
@@ -87,7 +88,7 @@ def test_engine_is_recorded_and_runs_compiled(two_link_robot):
     plant = Plant(two_link_robot, PlantSettings(engine="mujoco"), env, dist)
     assert plant.backend.used == "compiled" and plant.engine_info["used"] == "mujoco"
     engine, EW, EI = plant.engine_buffers()
-    assert isinstance(engine, tuple) and EW.shape == (12 * two_link_robot.nv,)
+    assert isinstance(engine, tuple) and EW.shape == (engine_floats(two_link_robot.nv),)
     plant = Plant(two_link_robot, PlantSettings(engine="mujoco", backend="python"), env, dist)
     assert plant.engine_buffers()[0] is plant.engine
     with pytest.raises(ParameterError, match="unknown plant.engine"):
@@ -151,10 +152,12 @@ def test_native_integrators_step_as_mj_step(integrator, backend):
 
     On the table (contact with friction), 40 plant steps of ``rtdic.sim.loop.advance`` from
     q0 pressing down, against ``mj_step`` on a fresh MjData of the same model (rtdic's joint
-    friction off, which mj_step does not know; the solver's warm start reset in both).
+    friction off and MuJoCo's own friction cone, which mj_step knows; the solver's warm start
+    reset in both).
     """
     exp = load_experiment(CONFIGS / "panda_table.yaml", [
-        f"plant.backend={backend}", f"plant.integrator={integrator}", "plant.joint_friction=none"])
+        f"plant.backend={backend}", f"plant.integrator={integrator}", "plant.joint_friction=none",
+        "environment.friction_model=mujoco"])
     plant = exp.plant
     mujoco.mj_resetData(plant.engine.model, plant.engine.data)
     tau = -20.0 * np.eye(7)[1] + 2.0 * np.eye(7)[3]

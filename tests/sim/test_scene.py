@@ -25,29 +25,41 @@ def table_runs():
     return out
 
 
-def _table_engine(panda_robot, q0, depth, mu=0.5):
+def _table_engine(panda_robot, q0, depth, mu=0.5, model="coulomb"):
     """The Panda's engine with a table whose top is ``depth`` [m] into the tool at ``q0``."""
     p0 = panda_robot.placement(q0).translation
     table = SceneBody("table", "box", np.array([0.3, 0.3, 0.02]),
                       p0 + np.array([0.0, 0.0, -0.01 - 0.02 + depth]), np.eye(3))
-    return MujocoEngine(panda_robot, Scene(3, (table,), Tool("sphere", 0.01), mu))
+    return MujocoEngine(panda_robot, Scene(3, (table,), Tool("sphere", 0.01), mu,
+                                           friction_model=model))
 
 
-def test_contact_wrench_is_the_constraint_force_on_the_joints(panda_robot):
-    """``Jᵀ`` of the reported tool wrench equals MuJoCo's joint-space constraint force."""
+@pytest.mark.parametrize("model", ["mujoco", "coulomb"])
+def test_contact_wrench_is_the_contact_force_on_the_joints(panda_robot, model):
+    """``Jᵀ`` of the reported tool wrench is the contact's joint-space force.
+
+    MuJoCo's friction cone: its constraint force; rtdic's Coulomb law: the (frictionless)
+    constraint force plus the friction applied with the torque (``qfrc_applied − τ``).
+    """
     q0, rng = panda_robot.q_neutral, np.random.default_rng(2)
-    eng = _table_engine(panda_robot, q0, depth=0.002)
+    eng = _table_engine(panda_robot, q0, depth=0.002, model=model)
     p, R, vel, qdd = np.zeros(3), np.zeros((3, 3)), np.zeros(6), np.zeros(7)
     w, J = np.zeros(6), np.zeros((6, 7))
+    applied = []
     for _ in range(5):
         v = rng.normal(scale=0.05, size=7)
         eng.kinematics(q0, v, p, R, vel)
         tau = pin.computeGeneralizedGravity(panda_robot.model, panda_robot.data, q0)
-        eng.forward_dynamics(tau + rng.normal(size=7), np.zeros(6), qdd)
+        tau = tau + rng.normal(size=7)
+        eng.forward_dynamics(tau, np.zeros(6), qdd)
         eng.contact_wrench(w)
         eng.frame_jacobian(J)
         assert w[2] > 0.0  # the table pushes the tool up
-        assert np.allclose(J.T @ w, eng.data.qfrc_constraint, rtol=1e-9, atol=1e-9)
+        friction = eng.data.qfrc_applied - tau
+        applied.append(np.abs(friction).max())
+        assert np.allclose(J.T @ w, eng.data.qfrc_constraint + friction, rtol=1e-9, atol=1e-9)
+    # the Coulomb law acts from the second pass on (the first has no contact state yet)
+    assert (max(applied) > 1e-3) == (model == "coulomb") and applied[0] == 0.0
 
 
 def test_no_contact_off_the_table(panda_robot):
@@ -61,11 +73,18 @@ def test_no_contact_off_the_table(panda_robot):
 
 
 def test_friction_force_stays_in_the_cone(table_runs):
-    """With μ = 0.5 the tangential force never exceeds μ F_n, and the table only pushes."""
-    F = table_runs[0.5].arrays["F_e"]
+    """With μ = 0.5 the tangential force stays at μ F_n while sliding; the table only pushes.
+
+    rtdic's Coulomb law uses the normal force of the previous forward pass: within the impact
+    (t < 0.05 s) ``|F_t|`` may exceed ``μ F_n`` by 1.4 %, after it stays below.
+    """
+    log = table_runs[0.5].arrays
+    F, t = log["F_e"], log["t"]
     assert F[:, 2].min() >= 0.0 and F[:, 2].max() > 5.0
-    assert np.all(np.linalg.norm(F[:, :2], axis=1) <= 0.5 * F[:, 2] * (1 + 1e-6) + 1e-9)
-    assert np.linalg.norm(F[:, :2], axis=1).max() > 1.0  # the circle drags friction along
+    ratio = np.linalg.norm(F[:, :2], axis=1) / (0.5 * np.maximum(F[:, 2], 1e-300))
+    touching = F[:, 2] > 0.0
+    assert ratio[touching].max() <= 1.02 and ratio[touching & (t >= 0.05)].max() <= 1.0
+    assert np.median(ratio[touching & (t >= 0.2)]) > 0.95  # sliding: F_t = μ F_n tanh(v/v_s)
 
 
 def test_frictionless_table_pushes_along_its_normal(table_runs):
