@@ -4,6 +4,13 @@
 axes (no contact moment) ``ë = −K_d ė − K_p e``: the trajectory a perfect impedance controller
 would give, integrated by RK4 on the plant's grid, to compare the robot against. It does not
 depend on the robot, so it is computed a chunk of samples at a time.
+
+A scene (geometric contact, ``SCENE``) has no force law to evaluate at the ideal state: its
+ideal response is the target impedance driven by the contact wrench the plant measured,
+``ë = −K_d ė − K_p e − M_m⁻¹ F_e[k]`` on every task row (``F_e`` of sample ``k`` held over
+the period), computed after the chunk's samples ran: the response a perfect impedance
+controller would give under the same contact force, so ``x − x_ideal`` measures how far the
+robot is from the target impedance, as against a wall.
 """
 
 from __future__ import annotations
@@ -12,9 +19,10 @@ import numpy as np
 
 from rtdic.jit.borrow import borrowed
 from rtdic.law.impedance import target_error_acceleration
-from rtdic.sim.contact import ContactParams, wall_force
+from rtdic.sim.contact import SCENE, ContactParams, wall_force
 from rtdic.sim.interval import (
     F_EID,
+    F_FE,
     F_XD,
     F_XID,
     I_HAS_WALL,
@@ -31,9 +39,16 @@ INLINE = ("ideal_acceleration",)
 
 def ideal_acceleration(kp: np.ndarray, kd: np.ndarray, inv_mm: np.ndarray, c: ContactParams,
                        wall: bool, G: np.ndarray, i: int, j: int, e: np.ndarray, ed: np.ndarray,
-                       scratch: np.ndarray, out: np.ndarray) -> None:
-    """``ë`` of the ideal response at grid point ``j`` of row ``i`` (eq. 10 with the wall)."""
+                       scratch: np.ndarray, fe: np.ndarray, out: np.ndarray) -> None:
+    """``ë`` of the ideal response at grid point ``j`` of row ``i`` (eq. 10 with the wall).
+
+    For a scene, the measured contact wrench ``fe`` of the sample instead of a wall.
+    """
     target_error_acceleration(e, ed, kp, kd, out)
+    if c.kind == SCENE:
+        for r in range(out.shape[0]):
+            out[r] -= inv_mm[r] * fe[r]
+        return
     if not wall:
         return
     p = c.axes.shape[0]
@@ -60,7 +75,7 @@ def ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray
     for k in range(k0, k1):
         i = k - k0
         eid, xid = log_row(LOG, lv.log, F_EID, k), log_row(LOG, lv.log, F_XID, k)
-        xd = log_row(LOG, lv.log, F_XD, k)
+        xd, fe = log_row(LOG, lv.log, F_XD, k), log_row(LOG, lv.log, F_FE, k)
         for r in range(m):
             eid[r] = e[r]
             xid[r] = xd[r] - e[r]
@@ -83,7 +98,8 @@ def ideal_chunk(k0: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray
                         ue[r] = e[r] + dt * (ed[r] + 0.5 * dt * a2[r])
                         ued[r] = ed[r] + dt * a3[r]
                 ideal_acceleration(lv.kp, lv.kd, lv.inv_mm, lv.contact, wall, G, i,
-                                   2 * step + (stage + 1) // 2, ue, ued, lv.scratch, tmp[stage])
+                                   2 * step + (stage + 1) // 2, ue, ued, lv.scratch, fe,
+                                   tmp[stage])
             for r in range(m):
                 e[r] = e[r] + dt * ed[r] + dt * dt / 6.0 * (a1[r] + a2[r] + a3[r])
                 ed[r] = ed[r] + dt / 6.0 * (a1[r] + 2 * a2[r] + 2 * a3[r] + a4[r])

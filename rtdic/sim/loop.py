@@ -37,6 +37,7 @@ from rtdic.errors import (
 from rtdic.jit import kernel
 from rtdic.model.task_space import Reference
 from rtdic.sim.chunks import ChunkInputs
+from rtdic.sim.contact import SCENE
 from rtdic.sim.fused import DONE, STOPPED
 from rtdic.sim.fusion import fusion
 from rtdic.sim.ideal import ideal_chunk
@@ -112,7 +113,6 @@ REDUNDANT_LOG_FIELDS = {
     "nullspace_drift": "‖(I − J⁺J) (q ⊖ q0)‖, the null-space part of the joint displacement "
     "from the initial configuration [rad], J⁺ = Jᵀ(JJᵀ)⁻¹ (N,)",
 }
-
 
 
 def simulate(
@@ -251,16 +251,17 @@ def ideal_response(plant: Plant, trajectory: TaskTrajectory, impedance: TargetIm
     """``e_ideal, x_ideal`` ``(n_samples, m)``: the ideal response of :func:`simulate` alone.
 
     The same kernel and chunks, from the error ``(e0, ė0)`` at ``t = 0``, against the plant's
-    wall (for a loop outside the simulation, ``rtdic drive``, whose robot is real).
+    wall (for a loop outside the simulation, ``rtdic drive``, whose robot is real; for a scene,
+    whose force is not known ahead, the free response: ``F_e`` zero).
     """
     m = plant.robot.task.dim
     n_sub = round(T / plant.settings.dt)
-    shapes = {"x_d": (m,), "x_ideal": (m,), "e_ideal": (m,), "F_e_measured": (m,)}
+    shapes = {"x_d": (m,), "x_ideal": (m,), "e_ideal": (m,), "F_e_measured": (m,), "F_e": (m,)}
     LOG, arrays, log_off, log_w = _log_buffers(shapes, n_samples)
+    arrays["F_e"][:] = 0.0
     W, iw = _pack(plant, impedance, trajectory.rotation, np.zeros(plant.robot.nq), T, n_samples,
                   n_sub, log_off, log_w)
-    lv = loop_views(W, iw)
-    lv.e_id[:], lv.ed_id[:] = e0, e_dot0
+    loop_views(W, iw).e_id[:], loop_views(W, iw).ed_id[:] = e0, e_dot0
     chunks = ChunkInputs(plant, trajectory, T, n_sub, n_samples, arrays["x_d"],
                          arrays["F_e_measured"])
     run = IDEAL_CHUNK.dispatcher if plant.backend.used == "compiled" else IDEAL_CHUNK.python
@@ -300,7 +301,9 @@ def _run(
     run_interval(-1, 0, dummy, dummy, False, W, iw, LOG, G, RF, engine, EW, EI)  # sample 0
     lv = loop_views(W, iw)
     lv.e_id[:], lv.ed_id[:] = arrays["e"][0], arrays["e_dot"][0]
-    run_ideal(k0, k1, W, iw, LOG, G)
+    ahead = plant.contact.kind != SCENE  # a scene's ideal follows the samples (sim.ideal)
+    if ahead:
+        run_ideal(k0, k1, W, iw, LOG, G)
     rotation, vshape, sshape = trajectory.rotation, (nv,), (m,)
     step, every = controller.step, max(1, n_samples // 100)
     diverged, reason, k_done, interrupted, stopped = False, "", -1, False, False
@@ -316,9 +319,12 @@ def _run(
     try:
         while k < n_samples:
             if k == k1:
+                if not ahead:
+                    run_ideal(k0, k1, W, iw, LOG, G)
                 k0, k1 = k1, min(k1 + chunk, n_samples)
                 G, RF = chunks.make(k0, k1)
-                run_ideal(k0, k1, W, iw, LOG, G)
+                if ahead:
+                    run_ideal(k0, k1, W, iw, LOG, G)
             if fused is not None:  # compiled, up to the next progress report or chunk end
                 ke = min(k1, k + (-k) % every + 1)
                 end, how, code, tau = fused(k0, k, ke, G, RF)
@@ -372,6 +378,8 @@ def _run(
     except KeyboardInterrupt:  # Ctrl-C: keep every complete sample
         interrupted = True
         reason = f"interrupted at t = {(k_done + 1) * T:.4f} s (Ctrl-C or SIGTERM)"
+    if not ahead and k0 <= k_done:  # the last (or the stopped) chunk's ideal response
+        run_ideal(k0, min(k_done + 1, k1), W, iw, LOG, G)
     if diverged or interrupted or stopped:
         arrays = {key: a[: k_done + 1] for key, a in arrays.items()}
     kind = "per sample (controller.step)" if not was_fused else (
@@ -392,8 +400,7 @@ def advance(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n: int,
     """
     robot, task, dt = plant.robot, plant.robot.task, plant.settings.dt
     m, p = task.dim, task.n_position
-    q = np.array(q, dtype=float)
-    v, tau = np.array(v, dtype=float), np.ascontiguousarray(tau, dtype=float)
+    q, v, tau = np.array(q, float), np.array(v, float), np.ascontiguousarray(tau, float)
     robot.check_state(q, v)
     no_log = np.full(len(FIELDS), -1, dtype=np.int64)
     W, iw = _pack(plant, TargetImpedance.create(1.0, 1.0, 1.0, m), None, q, dt, 1, int(n),

@@ -119,3 +119,23 @@ def test_table_contact_with_friction_holds(config):
                 assert np.median(F_t / steady) > 0.95 * MU  # sliding: the friction is μ F_n
             else:
                 assert in_contact < 0.95, (name, in_contact)
+
+
+def test_scene_ideal_response_is_the_impedance_under_the_measured_force():
+    """On the table (μ = 0), ``x_ideal``: the target impedance driven by the measured force.
+
+    The hand-computed equilibrium ``e_z = −F_n / K_m`` (eq. 8 at rest) to 1e-6 m; the TDE law
+    follows the ideal to 20 µm, the payload-blind model-based law is centimetres off it.
+    """
+    exp = load_experiment(CONFIGS / "panda_table.yaml", [
+        "environment.friction=0", "duration=2.5", "metrics.steady_from=1.5"])
+    logs = exp.run(["tdic", "impedance"]).logs
+    K_m = float(exp.impedance.K_m[2])
+    dev = {}
+    for name, log in logs.items():
+        a = log.arrays
+        assert a["e_ideal"][-1, 2] == pytest.approx(-a["F_e"][-1, 2] / K_m, abs=1e-6)
+        assert np.allclose(a["x_ideal"], a["x_d"] - a["e_ideal"], atol=1e-12)
+        w = a["t"] >= 1.5
+        dev[name] = np.sqrt(np.mean((a["e"][w, :3] - a["e_ideal"][w, :3]) ** 2, axis=0))
+    assert dev["tdic"].max() < 2e-5 and dev["impedance"][2] > 5e-3
