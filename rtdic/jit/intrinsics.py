@@ -84,6 +84,18 @@ def _c_call(builder, fn, args):  # noqa: ANN001, ANN202
     builder.call(builder.inttoptr(fn, fnty.as_pointer()), args)
 
 
+def _model_data_jac(context, builder, signature, args):  # noqa: ANN001, ANN202
+    """``fn`` and the C arguments ``m, d, jac6[:3], jac6[3:]`` of a Jacobian call."""
+    f, mm, dd = (context.cast(builder, a, t, types.int64)
+                 for a, t in zip(args[:3], signature.args[:3], strict=True))
+    arr = make_array(signature.args[3])(context, builder, value=args[3])
+    nv = builder.extract_value(arr.shape, 1)
+    jacr = builder.gep(arr.data, [builder.mul(nv, ir.Constant(nv.type, 3))])
+    i8p = ir.IntType(8).as_pointer()
+    return (f, _void_ptr(builder, mm), _void_ptr(builder, dd), builder.bitcast(arr.data, i8p),
+            builder.bitcast(jacr, i8p))
+
+
 @intrinsic
 def _call_md(typingctx, fn, m, d):  # noqa: ANN001, ANN202
     if not all(isinstance(t, types.Integer) for t in (fn, m, d)):
@@ -119,16 +131,9 @@ def _call_md_jac(typingctx, fn, m, d, jac6, index):  # noqa: ANN001, ANN202
         return None
 
     def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
-        f, mm, dd = (context.cast(builder, a, t, types.int64)
-                     for a, t in zip(args[:3], signature.args[:3], strict=True))
-        arr = make_array(signature.args[3])(context, builder, value=args[3])
-        nv = builder.extract_value(arr.shape, 1)
-        jacp = arr.data
-        jacr = builder.gep(jacp, [builder.mul(nv, ir.Constant(nv.type, 3))])
+        head = _model_data_jac(context, builder, signature, args)
         idx = context.cast(builder, args[4], signature.args[4], types.int32)
-        i8p = ir.IntType(8).as_pointer()
-        _c_call(builder, f, [_void_ptr(builder, mm), _void_ptr(builder, dd),
-                             builder.bitcast(jacp, i8p), builder.bitcast(jacr, i8p), idx])
+        _c_call(builder, head[0], [*head[1:], idx])
         return context.get_dummy_value()
 
     return types.void(fn, m, d, jac6, index), codegen
@@ -141,17 +146,10 @@ def _call_md_jacdot(typingctx, fn, m, d, jac6, point, index):  # noqa: ANN001, A
         return None
 
     def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
-        f, mm, dd = (context.cast(builder, a, t, types.int64)
-                     for a, t in zip(args[:3], signature.args[:3], strict=True))
-        arr = make_array(signature.args[3])(context, builder, value=args[3])
-        nv = builder.extract_value(arr.shape, 1)
-        jacp = arr.data
-        jacr = builder.gep(jacp, [builder.mul(nv, ir.Constant(nv.type, 3))])
+        head = _model_data_jac(context, builder, signature, args)
         pt = _data_ptr(context, builder, signature.args[4], args[4])
         idx = context.cast(builder, args[5], signature.args[5], types.int32)
-        i8p = ir.IntType(8).as_pointer()
-        _c_call(builder, f, [_void_ptr(builder, mm), _void_ptr(builder, dd),
-                             builder.bitcast(jacp, i8p), builder.bitcast(jacr, i8p), pt, idx])
+        _c_call(builder, head[0], [*head[1:], pt, idx])
         return context.get_dummy_value()
 
     return types.void(fn, m, d, jac6, point, index), codegen

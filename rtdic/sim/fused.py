@@ -48,6 +48,21 @@ from rtdic.sim.interval import (
 DONE, LAW_REFUSED, STOPPED = 0, 1, 2
 
 
+#: Inlined by the compiled backend into the chunks (see rtdic.jit.compile).
+INLINE = ("controller_frame",)
+
+
+def controller_frame(ctrl: Any, q: np.ndarray, v: np.ndarray, posture: np.ndarray,
+                     redundant: bool, p: np.ndarray, R: np.ndarray, vel: np.ndarray,
+                     J6: np.ndarray, perr: np.ndarray) -> None:
+    """The frame on the controller's chain at ``(q, v)``: pose, velocity, J, posture error."""
+    chain_kinematics(ctrl, q, v, p, R, vel)
+    chain_frame_jacobian(ctrl, J6)
+    if redundant:
+        for j in range(posture.shape[0]):
+            perr[j] = posture[j] - q[j]
+
+
 def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray,
               G: np.ndarray, RF: np.ndarray, engine: Any, EW: np.ndarray, EI: np.ndarray,
               CW: np.ndarray, CI: np.ndarray, LW: np.ndarray, Liw: np.ndarray, meta: np.ndarray,
@@ -94,11 +109,7 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
     for k in range(ks, min(k1, iw[I_NSAMPLES])):
         i = k - k0
         q, v = log_row(LOG, log, F_Q, k), log_row(LOG, log, F_V, k)
-        chain_kinematics(ctrl, q, v, p, R, vel)
-        chain_frame_jacobian(ctrl, J6)
-        if redundant:
-            for j in range(nv):
-                perr[j] = posture[j] - q[j]
+        controller_frame(ctrl, q, v, posture, redundant, p, R, vel, J6, perr)
         status = tde_step(J6, p, R, q, v, perr, log_row(LOG, log, F_FM, k),
                           log_row(LOG, log, F_XD, k), RF[i, 0], RF[i, 1], R_d, LW, Liw, meta,
                           tau)
@@ -142,14 +153,10 @@ def model_based_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray,
     for k in range(ks, min(k1, iw[I_NSAMPLES])):
         i = k - k0
         q, v = log_row(LOG, log, F_Q, k), log_row(LOG, log, F_V, k)
-        chain_kinematics(ctrl, q, v, p, R, vel)
-        chain_frame_jacobian(ctrl, J6)
+        controller_frame(ctrl, q, v, posture, redundant, p, R, vel, J6, perr)
         if not chain_model_terms(ctrl, M, Minv, nle, jdv6):
             out[1], out[2] = LAW_REFUSED, 0
             return
-        if redundant:
-            for j in range(nv):
-                perr[j] = posture[j] - q[j]
         condition = model_based_step(Minv, J6, jdv6, nle, p, R, v, q, perr,
                                      log_row(LOG, log, F_FM, k), log_row(LOG, log, F_XD, k),
                                      RF[i, 0], RF[i, 1], R_d, LW, Liw, tau)
