@@ -50,7 +50,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
     from rtdic.experiments.experiment import load_experiment
     from rtdic.experiments.results import Results
     from rtdic.experiments.runfolder import prepare_output
-    from rtdic.robot_io.serve import RobotOptions, new_token, open_socket, serve
+    from rtdic.robot_io.serve import RobotOptions, new_token, open_socket, serve, warm_up
 
     exp = load_experiment(args.config, args.set or ())
     out = Path(args.out) if args.out else None
@@ -73,6 +73,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
          f"{options.clock}, period {options.period * 1e3:g} ms, joints "
          f"{','.join(exp.plant.robot.joint_names)}")
     _say(f"token {token}" + (f" (also in {args.token_file})" if args.token_file else ""))
+    warm_up(exp.plant, exp.trajectory, exp.impedance, options.period, exp.q0, exp.v0)
     _say("ready")
     try:
         served = serve(exp.plant, exp.trajectory, exp.impedance, exp.duration, exp.q0, exp.v0,

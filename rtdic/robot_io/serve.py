@@ -72,6 +72,17 @@ def open_socket(host: str, port: int, allow_remote: bool,
     return bind_udp(host, port)
 
 
+def warm_up(plant: Plant, trajectory: TaskTrajectory, impedance: TargetImpedance, T: float,
+            q0: np.ndarray, v0: np.ndarray) -> None:
+    """Two cycles with a silent controller: the plant's kernels compiled or loaded.
+
+    Loading takes 0.1-1 s in a new process, a first compilation (a cold cache, e.g. the MuJoCo
+    engine's kernels) tens of seconds: done before the robot says it is ready and before a
+    client waits on its clock. Repeating it in the same process costs milliseconds.
+    """
+    simulate(plant, _Silent(plant.robot, T), trajectory, impedance, T, q0, v0, fuse=False)
+
+
 def serve(
     plant: Plant, trajectory: TaskTrajectory, impedance: TargetImpedance, duration: float,
     q0: np.ndarray, v0: np.ndarray, sock: Any, token: str, options: RobotOptions,
@@ -88,9 +99,7 @@ def serve(
     if not (math.isfinite(T) and T > 0 and 0 < options.window < 1):
         raise RobotIOError("the robot's period must be > 0 and its window in (0, 1)")
     samples = int(math.floor(duration / T + 1e-9)) + 1
-    # two cycles with a silent controller first: the plant's compiled kernels are loaded
-    # (0.1-1 s in a new process) before a client waits on the robot's clock
-    simulate(plant, _Silent(plant.robot, T), trajectory, impedance, T, q0, v0, fuse=False)
+    warm_up(plant, trajectory, impedance, T, q0, v0)
     peer, session, drops = handshake(sock, token, plant.robot, options, samples, say)
     say(f"session with {peer[0]}:{peer[1]} ({options.clock}, period {T * 1e3:g} ms, "
         f"{samples} cycles, plant step {dt * 1e3:g} ms)")
