@@ -43,6 +43,7 @@ from rtdic.sim.mujoco_kernels import (
     FR_W,
     FRICTION_FIELDS,
     PTR_FIELDS,
+    body_wrench,
     engine_floats,
     friction_wrench,
     pressure_centre,
@@ -280,11 +281,12 @@ class MujocoEngine:
         mj, m, d = self.mj, self.model, self.data
         fr = self._friction
         fw = fr[FR_W:FR_W + 6]
-        fw[:] = 0.0
         coulomb = fr[FR_MU] > 0.0
-        if coulomb:
+        if coulomb:  # on the tool's body, at its centre of mass (see mujoco_forward_dynamics)
             friction_wrench(fr, self._jac @ d.qvel, fw)
-        d.qfrc_applied[:] = tau + self._jac.T @ (wrench + fw)
+            body_wrench(fw, d.site_xpos[self.site], d.xipos[self.body],
+                        d.xfrc_applied[self.body])
+        d.qfrc_applied[:] = tau + self._jac.T @ wrench
         mj.mj_fwdActuation(m, d)
         mj.mj_fwdAcceleration(m, d)
         mj.mj_fwdConstraint(m, d)

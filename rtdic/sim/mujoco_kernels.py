@@ -34,7 +34,7 @@ PTR_FIELDS = ("fwd_position", "fwd_velocity", "fwd_actuation", "fwd_acceleration
 
 #: The ``mjData`` arrays a compiled MuJoCo engine reads and writes (flattened views).
 ARRAY_FIELDS = ("qpos", "qvel", "qacc", "qfrc_applied", "site_xpos", "site_xmat", "cfrc_ext",
-                "subtree_com")
+                "subtree_com", "xfrc_applied", "xipos")
 
 #: The contact friction block (:func:`friction_wrench`, :func:`pressure_centre`), after the
 #: Jacobian scratch in ``EW``: the law's parameters, the contact state of the last forward
@@ -98,6 +98,15 @@ def friction_wrench(fr: np.ndarray, vel: np.ndarray, out: np.ndarray) -> None:
     out[3], out[4], out[5] = r1 * g2 - r2 * g1, r2 * g0 - r0 * g2, r0 * g1 - r1 * g0
 
 
+def body_wrench(w: np.ndarray, p: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
+    """``out = [f; torque about c]`` (MuJoCo's ``xfrc_applied``) of ``w = [f; moment about p]``."""
+    d0, d1, d2 = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    out[0], out[1], out[2] = w[0], w[1], w[2]
+    out[3] = w[3] + d1 * w[2] - d2 * w[1]
+    out[4] = w[4] + d2 * w[0] - d0 * w[2]
+    out[5] = w[5] + d0 * w[1] - d1 * w[0]
+
+
 class MujocoHandle(NamedTuple):
     """A compiled MuJoCo engine: the table, ``mjData``'s arrays and the Jacobian scratch."""
 
@@ -110,6 +119,8 @@ class MujocoHandle(NamedTuple):
     site_xmat: np.ndarray  # (9 nsite,)
     cfrc_ext: np.ndarray  # (6 nbody,) [torque; force] about the root's subtree com
     subtree_com: np.ndarray  # (3 nbody,)
+    xfrc_applied: np.ndarray  # (6 nbody,) [force; torque] at each body's centre of mass
+    xipos: np.ndarray  # (3 nbody,) the bodies' centres of mass
     jac: np.ndarray  # the site's Jacobian [jacp; jacr] (6, nv) at the last kinematics
     jdot: np.ndarray  # its time derivative (6, nv)
     friction: np.ndarray  # the contact friction block (FRICTION_FIELDS)
@@ -126,6 +137,7 @@ def open_mujoco(engine: tuple[np.ndarray, tuple[np.ndarray, ...]], EW: np.ndarra
     return MujocoHandle(borrowed(ptr), borrowed(arrays[0]), borrowed(arrays[1]),
                         borrowed(arrays[2]), borrowed(arrays[3]), borrowed(arrays[4]),
                         borrowed(arrays[5]), borrowed(arrays[6]), borrowed(arrays[7]),
+                        borrowed(arrays[8]), borrowed(arrays[9]),
                         block(EW, 0, (6, nv)), block(EW, 6 * nv, (6, nv)),
                         block(EW, 12 * nv, (nf,)), block(EW, 12 * nv + nf, (6,)),
                         block(EW, 12 * nv + nf + 6, (6,)))
@@ -160,13 +172,15 @@ def mujoco_kinematics(h: MujocoHandle, q: np.ndarray, v: np.ndarray, p: np.ndarr
 
 def mujoco_forward_dynamics(h: MujocoHandle, tau: np.ndarray, wrench: np.ndarray,
                             qdd: np.ndarray) -> None:
-    """``q̈`` (MuJoCo's constraint forces included) under ``qfrc_applied = τ + Jᵀ wrench``."""
+    """``q̈`` (MuJoCo's constraint forces included) under ``qfrc_applied = τ + Jᵀ wrench``.
+
+    With the Coulomb model, the friction acts on the tool's body (``xfrc_applied``, at its
+    centre of mass), where MuJoCo's body-force bookkeeping (``cfrc_ext``, ``cfrc_int``) sees it.
+    """
     m, d = h.ptr[P_MODEL], h.ptr[P_DATA]
     nv = h.qvel.shape[0]
     fr = h.friction
     coulomb = fr[FR_MU] > 0.0
-    for r in range(6):
-        fr[FR_W + r] = 0.0
     if coulomb:
         for r in range(6):
             acc = 0.0
@@ -174,18 +188,23 @@ def mujoco_forward_dynamics(h: MujocoHandle, tau: np.ndarray, wrench: np.ndarray
                 acc += h.jac[r, j] * h.qvel[j]
             h.vel[r] = acc
         friction_wrench(fr, h.vel, block(fr, FR_W, (6,)))
+        b, s = h.ptr[P_BODY], h.ptr[P_SITE]
+        body_wrench(block(fr, FR_W, (6,)), block(h.site_xpos, 3 * s, (3,)),
+                    block(h.xipos, 3 * b, (3,)), block(h.xfrc_applied, 6 * b, (6,)))
     for j in range(nv):
         acc = tau[j]
         for r in range(6):
-            acc += h.jac[r, j] * (wrench[r] + fr[FR_W + r])
+            acc += h.jac[r, j] * wrench[r]
         h.qfrc_applied[j] = acc
     call_md(h.ptr[FN_FWD_ACTUATION], m, d)
     call_md(h.ptr[FN_FWD_ACCELERATION], m, d)
     call_md(h.ptr[FN_FWD_CONSTRAINT], m, d)
     for j in range(nv):
         qdd[j] = h.qacc[j]
-    if coulomb:  # the contact state that the next pass's friction uses
-        _normal_wrench(h, h.normal)
+    if coulomb:  # the contact state that the next pass's friction uses (normal force alone)
+        _body_contact_wrench(h, h.normal)
+        for r in range(6):
+            h.normal[r] -= fr[FR_W + r]
         s = h.ptr[P_SITE]
         pressure_centre(h.normal, block(h.site_xmat, 9 * s, (3, 3)), fr)
 
@@ -218,20 +237,18 @@ def mujoco_integrate(h: MujocoHandle, q: np.ndarray, dq: np.ndarray, out: np.nda
 def mujoco_contact_wrench(h: MujocoHandle, out: np.ndarray) -> None:
     """The contact wrench on the tool, ``[f; moment about the site]`` (world axes).
 
-    MuJoCo's constraint wrench on the tool's body (:func:`_normal_wrench`) plus, with the
-    Coulomb friction model, the friction wrench applied in the last forward pass.
+    MuJoCo's constraint wrench on the tool's body and, with the Coulomb model, the friction
+    applied to it in the last forward pass (:func:`_body_contact_wrench`).
     """
-    _normal_wrench(h, out)
-    for r in range(6):
-        out[r] += h.friction[FR_W + r]
+    _body_contact_wrench(h, out)
 
 
-def _normal_wrench(h: MujocoHandle, out: np.ndarray) -> None:
-    """MuJoCo's contact wrench on the tool's body, ``[f; moment about the site]`` (world).
+def _body_contact_wrench(h: MujocoHandle, out: np.ndarray) -> None:
+    """The external wrench on the tool's body, ``[f; moment about the site]`` (world).
 
-    ``mj_rnePostConstraint``'s ``cfrc_ext`` of the body, ``[torque; force]`` about its tree's
-    subtree centre of mass, moved to the site. The tool is the only geom of its body (the
-    robot's own geoms are stripped), so this is the sum over the tool's contacts.
+    ``mj_rnePostConstraint``'s ``cfrc_ext`` of the body (its contacts and ``xfrc_applied``),
+    ``[torque; force]`` about its tree's subtree centre of mass, moved to the site. The tool
+    is the only geom of its body (the robot's own geoms are stripped).
     """
     call_md(h.ptr[FN_RNE_POST], h.ptr[P_MODEL], h.ptr[P_DATA])
     b, c, s = h.ptr[P_BODY], h.ptr[P_ROOT], h.ptr[P_SITE]

@@ -39,7 +39,7 @@ def test_contact_wrench_is_the_contact_force_on_the_joints(panda_robot, model):
     """``Jᵀ`` of the reported tool wrench is the contact's joint-space force.
 
     MuJoCo's friction cone: its constraint force; rtdic's Coulomb law: the (frictionless)
-    constraint force plus the friction applied with the torque (``qfrc_applied − τ``).
+    constraint force plus the friction applied to the tool's body (``xfrc_applied``).
     """
     q0, rng = panda_robot.q_neutral, np.random.default_rng(2)
     eng = _table_engine(panda_robot, q0, depth=0.002, model=model)
@@ -55,7 +55,10 @@ def test_contact_wrench_is_the_contact_force_on_the_joints(panda_robot, model):
         eng.contact_wrench(w)
         eng.frame_jacobian(J)
         assert w[2] > 0.0  # the table pushes the tool up
-        friction = eng.data.qfrc_applied - tau
+        d, b = eng.data, eng.body
+        friction = np.zeros(7)
+        mujoco.mj_applyFT(eng.model, d, d.xfrc_applied[b, :3].copy(),
+                          d.xfrc_applied[b, 3:].copy(), d.xipos[b].copy(), b, friction)
         applied.append(np.abs(friction).max())
         assert np.allclose(J.T @ w, eng.data.qfrc_constraint + friction, rtol=1e-9, atol=1e-9)
     # the Coulomb law acts from the second pass on (the first has no contact state yet)
