@@ -32,7 +32,7 @@ from rtdic.sim.plant import (
     JOINT_FRICTION,
     MAX_SEED,
 )
-from rtdic.sim.scene import FRICTION_MODELS, TOOL_SHAPES
+from rtdic.sim.scene import FRICTION_MODELS, SENSORS, TOOL_SHAPES
 from rtdic.sim.scene import SHAPES as SCENE_SHAPES
 
 __all__ = ["KIND_TEXT", "REQUIRED", "SECTIONS", "Computed", "Key", "Required", "SectionSpec",
@@ -196,6 +196,22 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
         Key("friction_velocity", ("number",), "`scene`, `coulomb`: `v_s` of the Coulomb law "
             "(below it the friction is viscous, slope `μ F_n / v_s`)", 0.01, "m/s",
             positive=True),
+        Key("sensor", ("section",), "`scene`: what the measured force reads (see "
+            "`environment.sensor`)", {}, section="environment.sensor"),
+    )),
+    SectionSpec("environment.sensor", "A `scene`'s force measurement: the contact wrench, or "
+                "a wrist force-torque sensor.", (
+        Key("type", ("string",), "`contact` (the contact wrench on the tool) or `wrist` (the "
+            "wrench between the link `frame` and its parent, the tool's weight and inertia "
+            "included)", "contact", choices=SENSORS),
+        Key("frame", ("string",), "`wrist`: the sensor's URDF link, fixed to the end-effector "
+            "frame's joint", Computed("the link carrying the end-effector frame")),
+        Key("compensation", ("boolean",), "`wrist`: remove the tool's weight (`tool_mass` at "
+            "`tool_com`) from the reading", False),
+        Key("tool_mass", ("number",), "`wrist`: the mass below the sensor", 0.0, "kg",
+            nonneg=True),
+        Key("tool_com", ("vector",), "`wrist`: its centre of mass in the sensor frame", 0.0,
+            "m", shape="3"),
     )),
     SectionSpec("environment.bodies[]", "One fixed body of a `scene`.", (
         Key("name", ("string",), "the body's name", Computed("`body<i>`")),

@@ -36,7 +36,7 @@ from rtdic.model.robot import Robot
 from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, Environment, NoContact, PlaneWall, SpringWall
 from rtdic.sim.plant import Plant, PlantSettings
-from rtdic.sim.scene import Scene, SceneBody, Tool
+from rtdic.sim.scene import Scene, SceneBody, Sensor, Tool
 from rtdic.sim.trajectory import Constant, Cosine, PathFunction, TaskTrajectory
 from rtdic.validation import as_spd_matrix
 
@@ -172,8 +172,7 @@ def _scene(sec: Section, npos: int, origin: pin.SE3) -> Scene:
         if not isinstance(item, dict):
             raise ConfigError(where, "must be a mapping (shape, size, position, rpy)")
         b = Section(item, where, "environment.bodies[]")
-        position = np.asarray(b.vector("position", 3)) + (
-            origin.translation if b.boolean("relative") else 0.0)
+        position = np.asarray(b.vector("position", 3)) + origin.translation * b.boolean("relative")
         try:
             bodies.append(SceneBody(
                 b.string("name", f"body{i}"), b.string("shape"),
@@ -181,12 +180,14 @@ def _scene(sec: Section, npos: int, origin: pin.SE3) -> Scene:
                 pin.rpy.rpyToMatrix(np.asarray(b.vector("rpy", 3), float))))
         except RtdicError as e:
             raise ConfigError(where, str(e)) from e
-    t = sec.section("tool")
+    t, f = sec.section("tool"), sec.section("sensor")
     try:
         tool = Tool(t.string("shape"), t.number("radius"), t.number("length"))
+        sensor = Sensor(f.string("type"), f.string("frame", ""), f.boolean("compensation"),
+                        f.number("tool_mass"), np.asarray(f.vector("tool_com", 3)))
         return Scene(npos, tuple(bodies), tool, sec.number("friction"),
                      np.asarray(sec.vector("solref", 2)), np.asarray(sec.vector("solimp", 5)),
-                     sec.string("friction_model"), sec.number("friction_velocity"))
+                     sec.string("friction_model"), sec.number("friction_velocity"), sensor)
     except RtdicError as e:
         raise ConfigError(sec.path, str(e)) from e
 

@@ -61,6 +61,10 @@ TWINS: tuple[Twin, ...] = (
          "tests/sim/test_mujoco_engine.py"),
     Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
          "rtdic.sim.dynamics.chain_integrate", _PLANT),
+    Twin("the engine's force measurement (none for Pinocchio and the chain ABA)",
+         "rtdic.sim.engine.PinocchioEngine.measured_wrench",
+         "rtdic.sim.dynamics.chain_measured_wrench",
+         "neither has geometric contact or a sensor: both read zero"),
     Twin("the engine's own integrator (none for Pinocchio and the chain ABA)",
          "rtdic.sim.engine.PinocchioEngine.advance", "rtdic.sim.dynamics.chain_advance",
          "the interface's advance exists for MuJoCo; the other engines refuse it (the plant "
@@ -68,7 +72,7 @@ TWINS: tuple[Twin, ...] = (
     *(Twin(f"the MuJoCo engine compiled: {name}", f"rtdic.sim.mujoco_engine.MujocoEngine.{name}",
            f"rtdic.sim.mujoco_kernels.mujoco_{name}", _MUJOCO)
       for name in ("kinematics", "forward_dynamics", "frame_acceleration", "frame_jacobian",
-                   "integrate", "contact_wrench", "advance")),
+                   "integrate", "contact_wrench", "measured_wrench", "advance")),
     Twin("the nominal model's M⁻¹, C q̇ + g and J̇ q̇ (model-based law)",
          "rtdic.controllers.impedance.ModelBasedImpedanceController._compute",
          "rtdic.sim.dynamics.chain_model_terms",

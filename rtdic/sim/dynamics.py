@@ -40,7 +40,8 @@ from rtdic.sim.chain import (
 
 __all__ = ["ALIGNED_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle", "ChainModel", "Work",
            "chain_advance", "chain_engine", "chain_forward_dynamics", "chain_frame_acceleration",
-           "chain_frame_jacobian", "chain_integrate", "chain_kinematics", "chain_model_terms",
+           "chain_frame_jacobian", "chain_integrate", "chain_kinematics", "chain_measured_wrench",
+           "chain_model_terms",
            "chain_sizes",
            "new_work", "open_chain", "pack_chain", "spatial_inertia"]
 
@@ -135,6 +136,12 @@ def chain_integrate(h: ChainHandle, q: np.ndarray, dq: np.ndarray, out: np.ndarr
 
 def chain_contact_wrench(h: ChainHandle, out: np.ndarray) -> None:
     """Zero: the chain ABA has no geometric contact (walls are external force laws)."""
+    for k in range(out.shape[0]):
+        out[k] = 0.0
+
+
+def chain_measured_wrench(h: ChainHandle, out: np.ndarray) -> None:
+    """Zero: no geometric contact, no sensor (walls are external force laws)."""
     for k in range(out.shape[0]):
         out[k] = 0.0
 

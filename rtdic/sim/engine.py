@@ -36,7 +36,7 @@ COMPILED = {
     **{name: {"ChainHandle": f"rtdic.sim.dynamics.chain_{name}",
               "MujocoHandle": f"rtdic.sim.mujoco_kernels.mujoco_{name}"}
        for name in ("kinematics", "forward_dynamics", "frame_acceleration", "frame_jacobian",
-                    "integrate", "contact_wrench", "advance")},
+                    "integrate", "contact_wrench", "measured_wrench", "advance")},
 }
 
 
@@ -78,6 +78,15 @@ def contact_wrench(eng: Any, out: np.ndarray) -> None:
     for an engine without geometric contact (Pinocchio's, the chain ABA's).
     """
     eng.contact_wrench(out)
+
+
+def measured_wrench(eng: Any, out: np.ndarray) -> None:
+    """What the engine's force measurement reads (world axes, moment about the frame point).
+
+    The contact wrench (:func:`contact_wrench`) or, with a wrist sensor (MuJoCo), the sensor's
+    reading at the same instant, the tool's weight and inertia included (compensated or not).
+    """
+    eng.measured_wrench(out)
 
 
 def advance(eng: Any, q: np.ndarray, v: np.ndarray) -> None:
@@ -137,6 +146,10 @@ class PinocchioEngine:
 
     def contact_wrench(self, out: np.ndarray) -> None:
         """See :func:`contact_wrench`: zero (contact is an external force law here)."""
+        out[:] = 0.0
+
+    def measured_wrench(self, out: np.ndarray) -> None:
+        """See :func:`measured_wrench`: zero (no geometric contact, no sensor)."""
         out[:] = 0.0
 
     def advance(self, q: np.ndarray, v: np.ndarray) -> None:

@@ -44,6 +44,7 @@ from rtdic.sim.engine import (
     frame_jacobian,
     integrate,
     kinematics,
+    measured_wrench,
     open_engine,
 )
 from rtdic.sim.friction import friction_torque
@@ -181,9 +182,10 @@ def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.nda
         sc[0, r], sc[1, r] = lv.p[axes[r]], lv.vel[axes[r]]
     if lv.contact.kind == SCENE:  # the engine's contact wrench on the tool, all task rows
         scene_wrench(eng, W, iw, k, i, LOG, G, q, v, lv.acc6)
-        for r in range(m):  # measured: noise (pre-filled) on the force rows, + F_e
+        measured_wrench(eng, lv.wrench)  # the contact's, or a wrist sensor's reading
+        for r in range(m):  # measured: noise (pre-filled) on the force rows, + the reading
             fe[r] = lv.acc6[lv.rows[r]]
-            fm[r] = fm[r] + fe[r] if r < p else fe[r]
+            fm[r] = fm[r] + lv.wrench[lv.rows[r]] if r < p else lv.wrench[lv.rows[r]]
     else:
         wall_force(lv.contact, sc[0, :p], sc[1, :p], xe[:p], xe_dot[:p], sc[2, :p])
         for r in range(m):  # the measured force: noise (pre-filled) + F_e, no measured moment

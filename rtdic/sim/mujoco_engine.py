@@ -21,17 +21,11 @@ constraint is off.
 from __future__ import annotations
 
 import ctypes
-import functools
-import math
-import os
-import xml.etree.ElementTree as ET
-from types import ModuleType
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from rtdic.errors import BackendError, RtdicError, shown
+from rtdic.errors import RtdicError
 from rtdic.model.robot import Robot
 from rtdic.sim.mujoco_kernels import (
     ARRAY_FIELDS,
@@ -43,17 +37,24 @@ from rtdic.sim.mujoco_kernels import (
     FR_W,
     FRICTION_FIELDS,
     PTR_FIELDS,
+    SENSOR_FIELDS,
     body_wrench,
     engine_floats,
     friction_wrench,
     pressure_centre,
+    wrist_wrench,
+)
+from rtdic.sim.mujoco_model import (
+    POINT_INERTIA,
+    load_mujoco,
+    mujoco_library,
+    mujoco_quat,
+    mujoco_urdf,
+    sensor_placement,
 )
 from rtdic.sim.scene import Scene
 
-POINT_INERTIA = 1e-13
-"""Diagonal inertia [kg·m²] given to zero inertia tensors: MuJoCo refuses a moving body without
-one (it must exceed mjMINVAL = 1e-15). The two-link arm's closed loops then differ from
-Pinocchio's by ≤ 1e-11 rad over 2 s (1e-9 kg·m² gave 1e-7 rad)."""
+__all__ = ["NATIVE_INTEGRATORS", "POINT_INERTIA", "MujocoEngine", "load_mujoco", "mujoco_urdf"]
 
 #: ``plant.integrator`` values that are MuJoCo's own: (``mjtIntegrator``, the function that
 #: integrates after a forward pass, the Runge–Kutta order or 0).
@@ -62,112 +63,8 @@ NATIVE_INTEGRATORS = {"mujoco_rk4": ("mjINT_RK4", "mj_RungeKutta", 4),
                       "mujoco_euler": ("mjINT_EULER", "mj_Euler", 0)}
 
 SITE = "rtdic_ee"
+SENSOR_SITE = "rtdic_sensor"
 TOOL = "rtdic_tool"
-
-
-def load_mujoco() -> ModuleType:
-    """The ``mujoco`` module, or an error that names the extra to install.
-
-    Raises:
-        BackendError: MuJoCo is not installed.
-    """
-    try:
-        import mujoco  # the optional extra: imported only when a MuJoCo plant is built
-    except ImportError as e:
-        raise BackendError('plant.engine: mujoco needs the MuJoCo package: pip install '
-                           '"rtdic[mujoco]" (or pip install "mujoco>=3.1")') from e
-    return mujoco
-
-
-@functools.cache
-def _library() -> ctypes.CDLL:
-    """MuJoCo's shared library, the one the ``mujoco`` package has loaded.
-
-    Raises:
-        BackendError: the package ships no ``libmujoco`` beside it.
-    """
-    mj = load_mujoco()
-    folder = os.path.dirname(str(mj.__file__))
-    names = sorted(n for n in os.listdir(folder) if n.startswith("libmujoco.so")
-                   or n.startswith("libmujoco.") and n.endswith(".dylib")
-                   or n == "mujoco.dll")
-    if not names:
-        raise BackendError(f"no MuJoCo shared library beside {mj.__file__} for the compiled "
-                           "loop; use plant.backend: python")
-    return ctypes.CDLL(os.path.join(folder, names[0]))
-
-
-def mujoco_urdf(robot: Robot) -> tuple[str, list[str]]:
-    """The robot's URDF text for MuJoCo's compiler, and notes of what was changed.
-
-    Raises:
-        RtdicError: the robot has no URDF source.
-    """
-    src = robot.source
-    if src is None:
-        raise RtdicError(f"{robot.name}: a MuJoCo plant needs the robot's URDF source")
-    root = ET.fromstring(src.urdf_xml)
-    notes: list[str] = []
-    stripped = 0
-    for link in root.iter("link"):
-        for tag in ("visual", "collision"):
-            for el in link.findall(tag):
-                link.remove(el)
-                stripped += 1
-    if stripped:
-        notes.append(f"{stripped} visual/collision elements stripped")
-    points = 0
-    for inertia in root.iter("inertia"):
-        diag = [float(inertia.get(k, "0")) for k in ("ixx", "iyy", "izz")]
-        if min(diag) <= 0.0:
-            for k, d in zip(("ixx", "iyy", "izz"), diag, strict=True):
-                inertia.set(k, repr(max(d, POINT_INERTIA)))
-            points += 1
-    if points:
-        notes.append(f"{points} zero inertia tensors given {POINT_INERTIA:g} kg m^2 diagonals")
-    if src.locked_joints:
-        full = pin.buildModelFromXML(src.urdf_xml)
-        q_ref = src.q_reference if src.q_reference is not None else pin.neutral(full)
-        for joint in root.iter("joint"):
-            name = joint.get("name")
-            if name in src.locked_joints:
-                jid = full.getJointId(name)
-                _weld(joint, q_ref[full.idx_qs[jid]:full.idx_qs[jid] + full.nqs[jid]])
-        notes.append(f"locked joints {list(src.locked_joints)} made fixed at their locked value")
-    return ET.tostring(root, encoding="unicode"), notes
-
-
-def _weld(joint: ET.Element, value: np.ndarray) -> None:
-    """Make a URDF joint fixed at ``value`` (its Pinocchio configuration)."""
-    origin = joint.find("origin")
-    if origin is None:
-        origin = ET.SubElement(joint, "origin")
-    xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
-    R = pin.rpy.rpyToMatrix(*[float(s) for s in origin.get("rpy", "0 0 0").split()])
-    axis_el = joint.find("axis")
-    axis = np.array([1.0, 0.0, 0.0]) if axis_el is None else np.array(
-        [float(s) for s in axis_el.get("xyz", "1 0 0").split()])
-    axis = axis / np.linalg.norm(axis)
-    kind = joint.get("type")
-    if kind == "prismatic":
-        xyz = xyz + R @ (axis * value[0])
-    elif kind in ("revolute", "continuous"):
-        angle = value[0] if value.size == 1 else math.atan2(value[1], value[0])
-        R = R @ pin.exp3(axis * angle)
-    else:
-        raise RtdicError(f"cannot weld a locked {kind} joint {shown(joint.get('name'))} for MuJoCo")
-    origin.set("xyz", " ".join(repr(float(c)) for c in xyz))
-    origin.set("rpy", " ".join(repr(float(c)) for c in pin.rpy.matrixToRpy(R)))
-    joint.set("type", "fixed")
-    for tag in ("axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"):
-        for el in joint.findall(tag):
-            joint.remove(el)
-
-
-def _quat(R: np.ndarray) -> np.ndarray:
-    """MuJoCo's ``(w, x, y, z)`` of a rotation matrix."""
-    x, y, z, w = pin.Quaternion(np.asarray(R, float)).coeffs()
-    return np.array([w, x, y, z])
 
 
 class MujocoEngine:
@@ -191,7 +88,16 @@ class MujocoEngine:
         frame = robot.model.frames[robot.frame_id]
         parent = robot.model.names[frame.parentJoint]
         body = spec.worldbody if frame.parentJoint == 0 else spec.joint(parent).parent
-        pos, quat = np.array(frame.placement.translation), _quat(frame.placement.rotation)
+        placement = frame.placement
+        self.sensor_frame = ""
+        if scene is not None and scene.sensor.type == "wrist":  # the tool below the sensor
+            spec.compiler.fusestatic = False
+            self.sensor_frame, placement = sensor_placement(robot, scene.sensor.frame)
+            body = spec.body(self.sensor_frame)
+            body.add_site(name=SENSOR_SITE, pos=[0.0, 0.0, 0.0], quat=[1.0, 0.0, 0.0, 0.0])
+            for kind in (mj.mjtSensor.mjSENS_FORCE, mj.mjtSensor.mjSENS_TORQUE):  # (a check)
+                spec.add_sensor(type=kind, objtype=mj.mjtObj.mjOBJ_SITE, objname=SENSOR_SITE)
+        pos, quat = np.array(placement.translation), mujoco_quat(placement.rotation)
         body.add_site(name=SITE, pos=pos, quat=quat)
         if scene is not None:
             self._add_scene(spec, body, pos, quat, scene)
@@ -226,6 +132,18 @@ class MujocoEngine:
         self.notes.append("MuJoCo joint damping, friction loss and limits off; armature as "
                           "Pinocchio's" + ("" if scene is not None else "; constraints off"))
         self._coulomb_friction(scene)
+        self._sensor = np.zeros(len(SENSOR_FIELDS))
+        self.sensor_site = -1
+        if self.sensor_frame and scene is not None:
+            self.sensor_site = mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, SENSOR_SITE)
+            sensor = scene.sensor
+            mass = sensor.tool_mass if sensor.compensation else 0.0
+            self._sensor[:] = [1.0, mass, *sensor.tool_com, *m.opt.gravity]
+            self.notes.append(f"wrist force-torque sensor at {self.sensor_frame} (the tool below "
+                              "it, the TCP site and the tool shape on its body; static bodies "
+                              "kept apart), " + (f"compensated for {mass:g} kg at "
+                                                 f"{list(sensor.tool_com)} m" if mass else
+                                                 "uncompensated"))
 
     def _coulomb_friction(self, scene: Scene | None) -> None:
         """The contact friction block (:data:`~rtdic.sim.mujoco_kernels.FRICTION_FIELDS`)."""
@@ -238,6 +156,17 @@ class MujocoEngine:
             self.notes.append(f"scene friction: rtdic's Coulomb law at the centre of pressure "
                               f"(mu = {scene.friction:g}, v_s = {scene.friction_velocity:g} "
                               "m/s), MuJoCo's contact frictionless")
+
+    def measured_wrench(self, out: np.ndarray) -> None:
+        """See :func:`rtdic.sim.engine.measured_wrench` (:func:`wrist_wrench` with a sensor)."""
+        if not self._sensor[0]:
+            self.contact_wrench(out)
+            return
+        mj, m, d = self.mj, self.model, self.data
+        mj.mj_rnePostConstraint(m, d)
+        ss, root = self.sensor_site, int(m.body_rootid[self.body])
+        wrist_wrench(d.cfrc_int[self.body], d.subtree_com[root], d.site_xpos[ss],
+                     d.site_xmat[ss].reshape(3, 3), d.site_xpos[self.site], self._sensor, out)
 
     def reset_contact(self) -> None:
         """Forget the contact state of the last forward pass (a new run starts)."""
@@ -261,7 +190,7 @@ class MujocoEngine:
             else:
                 kind, size = mj.mjtGeom.mjGEOM_PLANE, np.array([0.0, 0.0, 1.0])
             spec.worldbody.add_geom(name=f"scene_{b.name}", type=kind, size=size,
-                                    pos=b.position, quat=_quat(b.rotation), **common)
+                                    pos=b.position, quat=mujoco_quat(b.rotation), **common)
         spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
 
     def kinematics(self, q: np.ndarray, v: np.ndarray, p: np.ndarray, R: np.ndarray,
@@ -336,7 +265,7 @@ class MujocoEngine:
         library the ``mujoco`` package loaded), the model's and data's addresses, the site
         and bodies, and views of the data's arrays. Valid while this engine lives.
         """
-        lib = _library()
+        lib = mujoco_library()
         m, d = self.model, self.data
         native = NATIVE_INTEGRATORS.get(self.integrator, ("", "mj_Euler", 0))
 
@@ -351,6 +280,7 @@ class MujocoEngine:
             "jac_dot": fn("mj_jacDot"), "integrator": fn(native[1]), "rk_order": native[2],
             "model": int(m._address), "data": int(d._address), "site": self.site,
             "body": self.body, "root": int(m.body_rootid[self.body]),
+            "sensor_site": self.sensor_site,
         }
         ptr = np.array([table[k] for k in PTR_FIELDS], dtype=np.int64)
         arrays = tuple(np.ascontiguousarray(getattr(d, k)).reshape(-1) for k in ARRAY_FIELDS)
@@ -359,6 +289,7 @@ class MujocoEngine:
                 raise RtdicError(f"MuJoCo's mjData.{k} is not a contiguous view")
         EW = np.zeros(engine_floats(m.nv))
         EW[12 * m.nv:12 * m.nv + FR_FN] = self._friction[:FR_FN]  # the law's parameters
+        EW[EW.size - len(SENSOR_FIELDS):] = self._sensor
         return (ptr, arrays), EW, np.zeros(1, dtype=np.int64)
 
     def contact_wrench(self, out: np.ndarray) -> None:

@@ -27,14 +27,14 @@ from rtdic.jit.ccall import call_md, call_md_i, call_md_jac, call_md_jacdot
 #: The int64 table of a compiled MuJoCo engine: MuJoCo functions' addresses, then objects.
 PTR_FIELDS = ("fwd_position", "fwd_velocity", "fwd_actuation", "fwd_acceleration",
               "fwd_constraint", "rne_post_constraint", "jac_site", "jac_dot", "integrator",
-              "rk_order", "model", "data", "site", "body", "root")
+              "rk_order", "model", "data", "site", "body", "root", "sensor_site")
 (FN_FWD_POSITION, FN_FWD_VELOCITY, FN_FWD_ACTUATION, FN_FWD_ACCELERATION, FN_FWD_CONSTRAINT,
  FN_RNE_POST, FN_JAC_SITE, FN_JAC_DOT, FN_INTEGRATOR, P_RK_ORDER, P_MODEL, P_DATA, P_SITE,
- P_BODY, P_ROOT) = range(len(PTR_FIELDS))
+ P_BODY, P_ROOT, P_SENSOR_SITE) = range(len(PTR_FIELDS))
 
 #: The ``mjData`` arrays a compiled MuJoCo engine reads and writes (flattened views).
 ARRAY_FIELDS = ("qpos", "qvel", "qacc", "qfrc_applied", "site_xpos", "site_xmat", "cfrc_ext",
-                "subtree_com", "xfrc_applied", "xipos")
+                "subtree_com", "xfrc_applied", "xipos", "cfrc_int")
 
 #: The contact friction block (:func:`friction_wrench`, :func:`pressure_centre`), after the
 #: Jacobian scratch in ``EW``: the law's parameters, the contact state of the last forward
@@ -44,6 +44,10 @@ FRICTION_FIELDS = ("mu", "v_s", "radius", "half_length", "F_n", "n_x", "n_y", "n
                    "r_y", "r_z", "f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
 FR_MU, FR_VS, FR_RADIUS, FR_HALF, FR_FN = range(5)
 FR_N, FR_R, FR_W = 5, 8, 11  # the normal (3), the centre of pressure (3), the wrench (6)
+
+#: The wrist sensor block after the friction block and two 6-vectors in ``EW``: on (1/0),
+#: the compensated tool's mass [kg] and centre of mass (sensor frame), gravity (world).
+SENSOR_FIELDS = ("wrist", "tool_mass", "com_x", "com_y", "com_z", "g_x", "g_y", "g_z")
 
 #: Inlined into the callers (see rtdic.jit.compile).
 INLINE = ("mujoco_integrate",)
@@ -98,6 +102,35 @@ def friction_wrench(fr: np.ndarray, vel: np.ndarray, out: np.ndarray) -> None:
     out[3], out[4], out[5] = r1 * g2 - r2 * g1, r2 * g0 - r0 * g2, r0 * g1 - r1 * g0
 
 
+def wrist_wrench(cint: np.ndarray, croot: np.ndarray, ps: np.ndarray, Rs: np.ndarray,
+                 p: np.ndarray, sb: np.ndarray, out: np.ndarray) -> None:
+    """A wrist sensor's reading, as the wrench at the frame point ``p``: ``[f; moment about p]``.
+
+    ``cint``: MuJoCo's ``cfrc_int`` of the sensor's body, ``[torque about croot; force]`` that
+    its parent exerts on its subtree. The sensor reads what the subtree exerts on the robot,
+    ``f = −force`` with its moment about the sensor point ``ps``; the compensation removes the
+    tool's weight ``m g`` at ``ps + Rs c`` (``sb``: :data:`SENSOR_FIELDS`). In static
+    equilibrium the compensated reading is the contact wrench on the tool.
+    """
+    F0, F1, F2 = cint[3], cint[4], cint[5]
+    d0, d1, d2 = croot[0] - ps[0], croot[1] - ps[1], croot[2] - ps[2]
+    f0, f1, f2 = -F0, -F1, -F2
+    m0 = -(cint[0] + d1 * F2 - d2 * F1)
+    m1 = -(cint[1] + d2 * F0 - d0 * F2)
+    m2 = -(cint[2] + d0 * F1 - d1 * F0)
+    w0, w1, w2 = sb[1] * sb[5], sb[1] * sb[6], sb[1] * sb[7]  # the compensated weight m g
+    c0 = Rs[0, 0] * sb[2] + Rs[0, 1] * sb[3] + Rs[0, 2] * sb[4]
+    c1 = Rs[1, 0] * sb[2] + Rs[1, 1] * sb[3] + Rs[1, 2] * sb[4]
+    c2 = Rs[2, 0] * sb[2] + Rs[2, 1] * sb[3] + Rs[2, 2] * sb[4]
+    f0, f1, f2 = f0 - w0, f1 - w1, f2 - w2
+    m0, m1, m2 = m0 - (c1 * w2 - c2 * w1), m1 - (c2 * w0 - c0 * w2), m2 - (c0 * w1 - c1 * w0)
+    e0, e1, e2 = ps[0] - p[0], ps[1] - p[1], ps[2] - p[2]
+    out[0], out[1], out[2] = f0, f1, f2
+    out[3] = m0 + e1 * f2 - e2 * f1
+    out[4] = m1 + e2 * f0 - e0 * f2
+    out[5] = m2 + e0 * f1 - e1 * f0
+
+
 def body_wrench(w: np.ndarray, p: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
     """``out = [f; torque about c]`` (MuJoCo's ``xfrc_applied``) of ``w = [f; moment about p]``."""
     d0, d1, d2 = p[0] - c[0], p[1] - c[1], p[2] - c[2]
@@ -121,11 +154,13 @@ class MujocoHandle(NamedTuple):
     subtree_com: np.ndarray  # (3 nbody,)
     xfrc_applied: np.ndarray  # (6 nbody,) [force; torque] at each body's centre of mass
     xipos: np.ndarray  # (3 nbody,) the bodies' centres of mass
+    cfrc_int: np.ndarray  # (6 nbody,) [torque; force] of each body's parent on its subtree
     jac: np.ndarray  # the site's Jacobian [jacp; jacr] (6, nv) at the last kinematics
     jdot: np.ndarray  # its time derivative (6, nv)
     friction: np.ndarray  # the contact friction block (FRICTION_FIELDS)
     normal: np.ndarray  # scratch: the frictionless contact wrench (6,)
     vel: np.ndarray  # scratch: the frame velocity (6,)
+    sensor: np.ndarray  # the wrist sensor block (SENSOR_FIELDS)
 
 
 def open_mujoco(engine: tuple[np.ndarray, tuple[np.ndarray, ...]], EW: np.ndarray,
@@ -137,15 +172,16 @@ def open_mujoco(engine: tuple[np.ndarray, tuple[np.ndarray, ...]], EW: np.ndarra
     return MujocoHandle(borrowed(ptr), borrowed(arrays[0]), borrowed(arrays[1]),
                         borrowed(arrays[2]), borrowed(arrays[3]), borrowed(arrays[4]),
                         borrowed(arrays[5]), borrowed(arrays[6]), borrowed(arrays[7]),
-                        borrowed(arrays[8]), borrowed(arrays[9]),
+                        borrowed(arrays[8]), borrowed(arrays[9]), borrowed(arrays[10]),
                         block(EW, 0, (6, nv)), block(EW, 6 * nv, (6, nv)),
                         block(EW, 12 * nv, (nf,)), block(EW, 12 * nv + nf, (6,)),
-                        block(EW, 12 * nv + nf + 6, (6,)))
+                        block(EW, 12 * nv + nf + 6, (6,)),
+                        block(EW, 12 * nv + nf + 12, (len(SENSOR_FIELDS),)))
 
 
 def engine_floats(nv: int) -> int:
     """Length of the compiled engine's ``EW``: Jacobians, the friction block, two 6-vectors."""
-    return 12 * nv + len(FRICTION_FIELDS) + 12
+    return 12 * nv + len(FRICTION_FIELDS) + 12 + len(SENSOR_FIELDS)
 
 
 def mujoco_kinematics(h: MujocoHandle, q: np.ndarray, v: np.ndarray, p: np.ndarray,
@@ -241,6 +277,18 @@ def mujoco_contact_wrench(h: MujocoHandle, out: np.ndarray) -> None:
     applied to it in the last forward pass (:func:`_body_contact_wrench`).
     """
     _body_contact_wrench(h, out)
+
+
+def mujoco_measured_wrench(h: MujocoHandle, out: np.ndarray) -> None:
+    """What the force measurement reads: the contact wrench, or the wrist sensor's reading."""
+    if h.sensor[0] == 0.0:
+        _body_contact_wrench(h, out)
+        return
+    call_md(h.ptr[FN_RNE_POST], h.ptr[P_MODEL], h.ptr[P_DATA])
+    b, ss, s, c = h.ptr[P_BODY], h.ptr[P_SENSOR_SITE], h.ptr[P_SITE], h.ptr[P_ROOT]
+    wrist_wrench(block(h.cfrc_int, 6 * b, (6,)), block(h.subtree_com, 3 * c, (3,)),
+                 block(h.site_xpos, 3 * ss, (3,)), block(h.site_xmat, 9 * ss, (3, 3)),
+                 block(h.site_xpos, 3 * s, (3,)), h.sensor, out)
 
 
 def _body_contact_wrench(h: MujocoHandle, out: np.ndarray) -> None:

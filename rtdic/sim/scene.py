@@ -70,6 +70,39 @@ class SceneBody:
 #: How a scene's friction is simulated (:attr:`Scene.friction_model`).
 FRICTION_MODELS = ("coulomb", "mujoco")
 
+#: What the controller's force measurement reads in a scene (:class:`Sensor`).
+SENSORS = ("contact", "wrist")
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The scene's force measurement: the contact wrench, or a wrist force-torque sensor.
+
+    Attributes:
+        type: ``"contact"`` (the contact wrench on the tool, as if measured at the tool) or
+            ``"wrist"`` (the wrench between the link ``frame`` and its parent, as a force-torque
+            sensor there reads it: the tool's weight and inertia included).
+        frame: the sensor's URDF link, fixed to the end-effector frame's joint; ``""``: the
+            link that carries the end-effector frame (for the Panda's TCP: ``panda_hand``).
+        compensation: remove the tool's weight (``tool_mass`` at ``tool_com``) from the
+            reading.
+        tool_mass: the mass below the sensor [kg] (compensation).
+        tool_com: its centre of mass in the sensor frame [m] (compensation).
+    """
+
+    type: str = "contact"
+    frame: str = ""
+    compensation: bool = False
+    tool_mass: float = 0.0
+    tool_com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        if self.type not in SENSORS:
+            raise ParameterError(f"unknown sensor type {shown(self.type)}; use {SENSORS}")
+        if not (np.isfinite(self.tool_mass) and self.tool_mass >= 0):
+            raise ParameterError(f"sensor tool_mass must be >= 0 kg, got {self.tool_mass}")
+        object.__setattr__(self, "tool_com", as_vector(self.tool_com, 3, "tool_com"))
+
 
 @dataclass(frozen=True)
 class Tool:
@@ -113,6 +146,7 @@ class Scene:
             README, "Real contact").
         friction_velocity: ``v_s`` of the Coulomb law [m/s] (below it the friction is viscous,
             slope ``μ F_n / v_s``: a tool pushed below ``μ F_n`` creeps).
+        sensor: what the controller's measured force reads (:class:`Sensor`).
     """
 
     dim: int
@@ -123,6 +157,7 @@ class Scene:
     solimp: np.ndarray = field(default_factory=lambda: np.array([0.9, 0.95, 0.001, 0.5, 2.0]))
     friction_model: str = "coulomb"
     friction_velocity: float = 0.01
+    sensor: Sensor = field(default_factory=Sensor)
     #: A scene has no wall path (the loop's ``x_e`` log stays zero).
     location: ClassVar[None] = None
 

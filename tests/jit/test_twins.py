@@ -142,10 +142,12 @@ def test_nominal_model_terms_twin_agrees(robot):
 def test_contact_wrench_twin_agrees(robot):
     """Neither Pinocchio nor the chain ABA has geometric contact: both report a zero wrench."""
     pe, ce = _engines(robot)
-    a, b = np.ones(6), np.ones(6)
+    a, b, c, d = np.ones(6), np.ones(6), np.ones(6), np.ones(6)
     pe.contact_wrench(a)
     dynamics.chain_contact_wrench(ce, b)
-    assert not a.any() and not b.any()
+    pe.measured_wrench(c)
+    dynamics.chain_measured_wrench(ce, d)
+    assert not a.any() and not b.any() and not c.any() and not d.any()
 
 
 def test_log3_twin_agrees_with_pinocchio_everywhere():
@@ -174,6 +176,7 @@ def test_every_twin_resolves_and_is_tested():
     assert callable(test_mujoco_engine.test_native_integrators_step_as_mj_step)
     tested |= {t.name for t in TWINS if t.name.startswith("the MuJoCo engine compiled: ")}
     tested.add("the engine's own integrator (none for Pinocchio and the chain ABA)")
+    tested.add("the engine's force measurement (none for Pinocchio and the chain ABA)")
     for twin in TWINS:
         _resolve(twin.reference), _resolve(twin.implementation)
         assert twin.name in tested, f"twin {twin.name!r} has no equality test"
