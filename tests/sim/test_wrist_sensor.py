@@ -133,3 +133,21 @@ def test_sensor_frame_must_be_a_link_fixed_to_the_tool():
         _wrist(sensor="{type: wrist, frame: nowhere}")
     with pytest.raises((ConfigError, RtdicError), match="must be fixed to the end-effector"):
         _wrist(sensor="{type: wrist, frame: panda_link3}")
+
+
+def test_compensated_wrist_equals_the_contact_wrench_at_rest_on_the_table():
+    """Static contact (the reference held still, frictionless): equal to 1e-6 N and N·m.
+
+    The arm settles on the table; at t ≥ 2.9 s the tool's inertia is gone from the reading
+    (measured: 1.4e-9 N), and the compensated wrist reading is the contact wrench.
+    """
+    mass, com = _tool_below_of_the_study()
+    sensor = (f"{{type: wrist, compensation: true, tool_mass: {float(mass)!r}, "
+              f"tool_com: [{float(com[0])!r}, {float(com[1])!r}, {float(com[2])!r}]}}")
+    exp = load_experiment(CONFIGS / "panda_table.yaml", [
+        "environment.friction=0", "duration=3.0", "metrics.steady_from=1.0",
+        "trajectory.amplitude=[0, 0, 0]", f"environment.sensor={sensor}"])
+    a = exp.run(["tdic"]).logs["tdic"].arrays
+    w = a["t"] >= 2.9
+    assert a["F_e"][w, 2].min() > 10.0
+    assert np.abs(a["F_e_measured"][w] - a["F_e"][w]).max() <= 1e-6
