@@ -17,7 +17,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rtdic.viz.motion import Replay, load_replays
-from rtdic.viz.scene import REFERENCE_COLOR, animation, draw_scene, replay_styles, robot_path
+from rtdic.viz.scene import (
+    REFERENCE_COLOR,
+    Clone,
+    animation,
+    draw_scene,
+    replay_styles,
+    robot_path,
+)
 from rtdic.viz.server import _start_server, close_visualizer
 
 #: Id of the overlay's root element in the page.
@@ -37,6 +44,28 @@ _OVERLAY_CSS = """
 
 _OVERLAY_JS = """
 (function () {
+  // mesh parts shared with the first robot: each source part, when meshcat sets it (the
+  // page's commands arrive asynchronously), is cloned to the other robots in their colours
+  var clones = %(clones)s, made = 0, bySource = {};
+  clones.forEach(function (c) { (bySource[c[0]] = bySource[c[0]] || []).push(c); });
+  function parts(path) { return path.split("/").filter(function (x) { return x.length > 0; }); }
+  var setObject = viewer.set_object.bind(viewer);
+  viewer.set_object = function (path, object) {
+    setObject(path, object);
+    var key = "/" + path.filter(function (x) { return x !== "<object>"; }).join("/");
+    (bySource[key] || []).forEach(function (c) {
+      if (!object.isMesh) { return; }
+      var copy = object.clone();
+      copy.material = object.material.clone();
+      copy.material.color.setHex(c[2]);
+      copy.material.opacity = c[3];
+      copy.material.transparent = c[3] < 1;
+      setObject(parts(c[1]), copy);
+      made += 1;
+      document.getElementById("%(overlay)s").setAttribute("data-shared",
+                                                         made + "/" + clones.length);
+    });
+  };
   var duration = %(duration)s;
   var clock = document.getElementById("%(clock)s");
   function tick() {
@@ -58,6 +87,7 @@ _OVERLAY_JS = """
 def write_html_replay(
     run_dir: str | os.PathLike[str], html_path: str | os.PathLike[str],
     controller: str | Sequence[str] | None = None, *, loop: bool = False,
+    share_meshes: bool = True,
 ) -> Path:
     """Write one self-contained HTML file that replays a run in a browser, offline.
 
@@ -70,6 +100,8 @@ def write_html_replay(
         controller: which controller, or which controllers (default: every one of the run).
         loop: repeat the animation forever; by default it plays once and holds the last
             frame (meshcat's Animations menu plays it again).
+        share_meshes: embed each mesh once (the other robots' copies are made by the
+            page's script, in their colours); ``False`` embeds one copy per robot.
 
     Returns:
         The path written.
@@ -82,7 +114,7 @@ def write_html_replay(
     replays = load_replays(run_dir, names)
     vis = _start_server()
     try:
-        draw_scene(vis, replays)
+        clones = draw_scene(vis, replays, share_meshes=share_meshes)
         vis.set_animation(animation(vis, replays), play=True,
                           repetitions=float("inf") if loop else 1)
         page = vis.static_html()
@@ -90,12 +122,16 @@ def write_html_replay(
         close_visualizer(vis)
     out = Path(html_path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(with_overlay(page, replays), encoding="utf-8")
+    out.write_text(with_overlay(page, replays, clones), encoding="utf-8")
     return out
 
 
-def overlay(replays: Sequence[Replay]) -> str:
-    """The HTML of the legend and clock for ``replays`` (style, elements and script)."""
+def overlay(replays: Sequence[Replay], clones: Sequence[Clone] = ()) -> str:
+    """The HTML of the legend and clock for ``replays`` (style, elements and script).
+
+    ``clones``: mesh parts the script makes from the first robot's (:func:`draw_scene`'s
+    ``share_meshes``), each with its own colour: every mesh is embedded in the page once.
+    """
     styles = replay_styles(replays)
     rows = []
     for r in replays:
@@ -112,14 +148,14 @@ def overlay(replays: Sequence[Replay]) -> str:
                     "</span>wall</label>")
     duration = max(float(r.times[-1]) for r in replays)
     script = _OVERLAY_JS % {"duration": json.dumps(duration), "clock": CLOCK_ID,
-                            "overlay": OVERLAY_ID}
+                            "overlay": OVERLAY_ID, "clones": json.dumps([list(c) for c in clones])}
     return (f"<style>{_OVERLAY_CSS}</style>\n<div id=\"{OVERLAY_ID}\"><div id=\"{CLOCK_ID}\">"
             f"t = 0.00 s</div>{''.join(rows)}</div>\n<script>{script}</script>\n")
 
 
-def with_overlay(page: str, replays: Sequence[Replay]) -> str:
+def with_overlay(page: str, replays: Sequence[Replay], clones: Sequence[Clone] = ()) -> str:
     """Meshcat's static page with :func:`overlay` added at the end of its body."""
     cut = page.rfind("</body>")
     if cut < 0:
-        return page + overlay(replays)
-    return page[:cut] + overlay(replays) + page[cut:]
+        return page + overlay(replays, clones)
+    return page[:cut] + overlay(replays, clones) + page[cut:]

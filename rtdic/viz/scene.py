@@ -44,6 +44,11 @@ REFERENCE_COLOR = "#222222"
 _WALL_COLOR = 0x9E9E9E
 
 
+#: A mesh part drawn by cloning another one in the page: (source path, target path, colour,
+#: opacity), meshcat paths.
+Clone = tuple[str, str, int, float]
+
+
 def robot_path(controller: str) -> str:
     """The meshcat path of one controller's robot and end-effector path."""
     return f"{ROOT}/robots/{controller}"
@@ -171,17 +176,26 @@ def _mesh_parts(obj: pin.GeometryObject) -> list[tuple[np.ndarray, np.ndarray, A
 
 
 def _draw_visual(vis: Any, mc: SimpleNamespace, loader: Any, obj: pin.GeometryObject,
-                 path: str, tint: tuple[float, float, float], opacity: float) -> bool:
-    """Draw one visual geometry at its node below ``path``; ``False`` when it cannot be drawn."""
+                 path: str, tint: tuple[float, float, float], opacity: float,
+                 share: tuple[str, list[Clone]] | None = None) -> bool:
+    """Draw one visual geometry at its node below ``path``; ``False`` when it cannot be drawn.
+
+    ``share = (source path, clones)``: a mesh's triangles are not sent again; each part is
+    recorded as a :data:`Clone` of the same part below the source path (the page clones it).
+    """
     node = vis[f"{path}/{obj.name}"]
     if obj.meshPath and Path(obj.meshPath).is_file():
         parts = _mesh_parts(obj)
         if parts is not None:
             for i, (vertices, faces, rgba) in enumerate(parts):
+                material = _material(mc, rgba, tint, opacity)
+                if share is not None:
+                    source = vis[f"{share[0]}/{obj.name}/part_{i}"].path.lower()
+                    share[1].append((source, node[f"part_{i}"].path.lower(),
+                                     int(material.color), float(opacity)))
+                    continue
                 node[f"part_{i}"].set_object(
-                    mc.geometry.TriangularMeshGeometry(vertices, faces),
-                    _material(mc, rgba, tint, opacity)
-                )
+                    mc.geometry.TriangularMeshGeometry(vertices, faces), material)
             return True
         shape = loader.loadMeshFromFile(obj)
     else:
@@ -228,13 +242,20 @@ def _nodes(replays: Sequence[Replay]) -> list[tuple[str, Replay]]:
     return out
 
 
-def draw_scene(vis: Any, replays: Replay | Sequence[Replay]) -> None:
+def draw_scene(vis: Any, replays: Replay | Sequence[Replay], share_meshes: bool = False,
+               ) -> list[Clone]:
     """Put the robots, the paths, the wall and the camera of the replays in a meshcat scene.
 
     Args:
         vis: a ``meshcat.Visualizer``.
         replays: from :func:`~rtdic.viz.motion.load_replays` (or one replay), of the same
             run; objects are placed at their first frame.
+        share_meshes: send each mesh's triangles once, with the first robot; the others'
+            mesh parts are returned as :data:`Clone` s for the page to make (the offline
+            replay, :mod:`rtdic.viz.html`, whose script does it).
+
+    Returns:
+        The clones to make (none unless ``share_meshes``).
     """
     mc = _meshcat()
     g = mc.geometry
@@ -244,15 +265,18 @@ def draw_scene(vis: Any, replays: Replay | Sequence[Replay]) -> None:
     opacity = 1.0 if len(runs) == 1 else OVERLAY_OPACITY
     first = runs[0]
     loader = mc.PinocchioVisualizer(first.robot.model, None, first.visual_model)
+    clones: list[Clone] = []
     for r in runs:
         style = styles[r.controller]
         tint = hex_to_rgb(style.shade)
+        share = (visuals_path(first.controller), clones) if share_meshes and r is not first \
+            and r.visual_model is first.visual_model else None
         failed = []
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             for obj in r.visual_model.geometryObjects:
                 if not _draw_visual(vis, mc, loader, obj, visuals_path(r.controller), tint,
-                                    opacity):
+                                    opacity, share):
                     failed.append(obj.name)
         if failed:
             notes = "; ".join(str(w.message).splitlines()[0] for w in caught)
@@ -271,6 +295,7 @@ def draw_scene(vis: Any, replays: Replay | Sequence[Replay]) -> None:
         )
     show_frame(vis, runs, 0)
     set_camera(vis, _camera_position(runs))
+    return clones
 
 
 def _camera_position(replays: Sequence[Replay]) -> np.ndarray:

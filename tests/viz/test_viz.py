@@ -9,6 +9,7 @@ seen from the same camera. Every meshcat server and browser started here is stop
 import base64
 import contextlib
 import io
+import json
 import os
 import re
 import shutil
@@ -587,3 +588,49 @@ def test_no_server_or_browser_left_running():
     assert not _alive("chromium")
     assert not _alive(f"--user-data-dir={tempfile.gettempdir()}/{PROFILE_PREFIX}",
                       descendants_only=False)
+
+
+@pytest.fixture(scope="module")
+def panda_table_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The 4-controller Panda table study (MuJoCo contact), 1 s."""
+    out = tmp_path_factory.mktemp("panda_table") / "run"
+    exp = rtdic.load_experiment(ROOT / "configs" / "panda_table.yaml", ["duration=1.0",
+                                                                         "metrics.steady_from=0.5"])
+    exp.run().save(out, figures=False)
+    return out
+
+
+def test_replay_embeds_each_mesh_once(panda_table_run: Path):
+    """Four Panda robots: the meshes' triangles are in the page once (≤ 12 MB, was 34.6 MB).
+
+    The other robots' parts are clones the page makes, each in its robot's colour.
+    """
+    html = viz.write_html_replay(panda_table_run, panda_table_run.parent / "shared.html")
+    text = html.read_text()
+    assert html.stat().st_size <= 12e6
+    parts = [c["path"] for c in _commands(text) if c["type"] == "set_object"
+             and "/part_" in c["path"]]
+    assert parts and all(p.startswith("/meshcat/rtdic/robots/proposed/") for p in parts)
+    clones = json.loads(re.search(r"var clones = (\[.*?\]), made", text).group(1))
+    assert len(clones) == 3 * len(parts)
+    assert {c[0] for c in clones} == set(parts)
+    for part in parts:  # each part's three copies in three robots' colours
+        assert len({c[2] for c in clones if c[0] == part}) == 3, part
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(CHROMIUM is None, reason="needs the chromium executable (headless browser)")
+def test_browser_draws_shared_meshes_as_the_copies_would(panda_table_run: Path):
+    """Headless Chromium: the page with shared meshes looks like the one with four copies."""
+    shared = viz.write_html_replay(panda_table_run, panda_table_run.parent / "s.html")
+    copies = viz.write_html_replay(panda_table_run, panda_table_run.parent / "c.html",
+                                   share_meshes=False)
+    shots = []
+    for page in (shared, copies):
+        png = page.with_suffix(".png")
+        _screenshot(page, png)
+        shots.append(_image(png))
+    differ = np.abs(shots[0] - shots[1]).max(axis=2) > 20
+    robot = np.abs(shots[1] - np.median(shots[1], axis=1, keepdims=True)).max(axis=2) > 20
+    print(f"differ {differ.mean():.3%} of the pixels; the scene covers {robot.mean():.1%}")
+    assert robot.mean() > 0.05 and differ.mean() < 0.01
