@@ -140,10 +140,10 @@ def chain_contact_wrench(h: ChainHandle, out: np.ndarray) -> None:
         out[k] = 0.0
 
 
-def chain_measured_wrench(h: ChainHandle, out: np.ndarray) -> None:
-    """Zero: no geometric contact, no sensor (walls are external force laws)."""
+def chain_measured_wrench(h: ChainHandle, contact: np.ndarray, out: np.ndarray) -> None:
+    """``contact``: no sensor (and no geometric contact: walls are external force laws)."""
     for k in range(out.shape[0]):
-        out[k] = 0.0
+        out[k] = contact[k]
 
 
 def chain_advance(h: ChainHandle, q: np.ndarray, v: np.ndarray) -> None:

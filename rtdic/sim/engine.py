@@ -80,13 +80,14 @@ def contact_wrench(eng: Any, out: np.ndarray) -> None:
     eng.contact_wrench(out)
 
 
-def measured_wrench(eng: Any, out: np.ndarray) -> None:
+def measured_wrench(eng: Any, contact: np.ndarray, out: np.ndarray) -> None:
     """What the engine's force measurement reads (world axes, moment about the frame point).
 
-    The contact wrench (:func:`contact_wrench`) or, with a wrist sensor (MuJoCo), the sensor's
-    reading at the same instant, the tool's weight and inertia included (compensated or not).
+    ``contact``: the contact wrench just read (:func:`contact_wrench`), which is the reading
+    unless the engine has a wrist sensor (MuJoCo): then the sensor's reading at the same
+    instant, the tool's weight and inertia included (compensated or not).
     """
-    eng.measured_wrench(out)
+    eng.measured_wrench(contact, out)
 
 
 def advance(eng: Any, q: np.ndarray, v: np.ndarray) -> None:
@@ -148,9 +149,9 @@ class PinocchioEngine:
         """See :func:`contact_wrench`: zero (contact is an external force law here)."""
         out[:] = 0.0
 
-    def measured_wrench(self, out: np.ndarray) -> None:
-        """See :func:`measured_wrench`: zero (no geometric contact, no sensor)."""
-        out[:] = 0.0
+    def measured_wrench(self, contact: np.ndarray, out: np.ndarray) -> None:
+        """See :func:`measured_wrench`: ``contact`` (no sensor)."""
+        out[:] = contact
 
     def advance(self, q: np.ndarray, v: np.ndarray) -> None:
         """See :func:`advance`: Pinocchio has no integrator of its own.

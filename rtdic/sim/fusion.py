@@ -46,19 +46,22 @@ def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
         return None
 
 
+Runner = Callable[..., tuple[int, int, int, np.ndarray]]
+
+
 def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: np.ndarray,
             iw: np.ndarray, LOG: np.ndarray, engine: object, EW: np.ndarray, EI: np.ndarray,
-            ) -> tuple[Callable[..., tuple[int, int, int, np.ndarray]], str] | None:
-    """The runner of this loop's fused chunk and the kernel's name, or ``None``."""
-    chain = _fusable_chain(plant, controller)
+            fuse: bool = True) -> tuple[Runner | None, str]:
+    """The runner of this loop's fused chunk and the kernel's name, or ``(None, "")``."""
+    chain = _fusable_chain(plant, controller) if fuse else None
     if chain is None or not isinstance(controller, TdeImpedanceController
                                        | ModelBasedImpedanceController):
-        return None
+        return None, ""
     robot = controller.robot
     buf = controller.law_buffers()
     R_d = buf.R_d_fixed if buf.R_d_fixed is not None else trajectory.rotation
     if R_d is None:
-        return None  # a pose task without a reference rotation: step() says so
+        return None, ""  # a pose task without a reference rotation: step() says so
     CW, CI = pack_chain(chain, np.asarray(robot.model.frames[robot.frame_id].placement.rotation))
     nv = robot.nv
     scratch, out = np.zeros(24 + 9 * nv + 2 * nv * nv), np.zeros(3, dtype=np.int64)

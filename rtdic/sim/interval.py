@@ -182,7 +182,7 @@ def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.nda
         sc[0, r], sc[1, r] = lv.p[axes[r]], lv.vel[axes[r]]
     if lv.contact.kind == SCENE:  # the engine's contact wrench on the tool, all task rows
         scene_wrench(eng, W, iw, k, i, LOG, G, q, v, lv.acc6)
-        measured_wrench(eng, lv.wrench)  # the contact's, or a wrist sensor's reading
+        measured_wrench(eng, lv.acc6, lv.wrench)  # the contact's, or a wrist sensor's reading
         for r in range(m):  # measured: noise (pre-filled) on the force rows, + the reading
             fe[r] = lv.acc6[lv.rows[r]]
             fm[r] = fm[r] + lv.wrench[lv.rows[r]] if r < p else lv.wrench[lv.rows[r]]

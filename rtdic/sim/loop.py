@@ -261,7 +261,8 @@ def ideal_response(plant: Plant, trajectory: TaskTrajectory, impedance: TargetIm
     arrays["F_e"][:] = 0.0
     W, iw = _pack(plant, impedance, trajectory.rotation, np.zeros(plant.robot.nq), T, n_samples,
                   n_sub, log_off, log_w)
-    loop_views(W, iw).e_id[:], loop_views(W, iw).ed_id[:] = e0, e_dot0
+    lv = loop_views(W, iw)
+    lv.e_id[:], lv.ed_id[:] = e0, e_dot0
     chunks = ChunkInputs(plant, trajectory, T, n_sub, n_samples, arrays["x_d"],
                          arrays["F_e_measured"])
     run = IDEAL_CHUNK.dispatcher if plant.backend.used == "compiled" else IDEAL_CHUNK.python
@@ -312,8 +313,7 @@ def _run(
     fixed_s = controller.signals.get("s") if isinstance(controller.signals, SignalRecord) else None
     inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, Reference]] = []
     inputs_k0 = -1
-    fusing = fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI) if fuse else None
-    fused, fused_name = fusing if fusing is not None else (None, "")
+    fused, fused_name = fusion(plant, controller, trajectory, W, iw, LOG, engine, EW, EI, fuse)
     was_fused = fused is not None
     k = 0
     try:

@@ -148,7 +148,7 @@ class MujocoEngine:
     def _coulomb_friction(self, scene: Scene | None) -> None:
         """The contact friction block (:data:`~rtdic.sim.mujoco_kernels.FRICTION_FIELDS`)."""
         self._friction = np.zeros(len(FRICTION_FIELDS))
-        self._normal, self._vel = np.zeros(6), np.zeros(6)
+        self._normal = np.zeros(6)
         if scene is not None and scene.friction_model == "coulomb" and scene.friction > 0.0:
             self._friction[[FR_MU, FR_VS, FR_RADIUS, FR_HALF]] = (
                 scene.friction, scene.friction_velocity, scene.tool.radius,
@@ -157,10 +157,10 @@ class MujocoEngine:
                               f"(mu = {scene.friction:g}, v_s = {scene.friction_velocity:g} "
                               "m/s), MuJoCo's contact frictionless")
 
-    def measured_wrench(self, out: np.ndarray) -> None:
+    def measured_wrench(self, contact: np.ndarray, out: np.ndarray) -> None:
         """See :func:`rtdic.sim.engine.measured_wrench` (:func:`wrist_wrench` with a sensor)."""
         if not self._sensor[0]:
-            self.contact_wrench(out)
+            out[:] = contact
             return
         mj, m, d = self.mj, self.model, self.data
         mj.mj_rnePostConstraint(m, d)

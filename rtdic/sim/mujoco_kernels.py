@@ -279,10 +279,11 @@ def mujoco_contact_wrench(h: MujocoHandle, out: np.ndarray) -> None:
     _body_contact_wrench(h, out)
 
 
-def mujoco_measured_wrench(h: MujocoHandle, out: np.ndarray) -> None:
-    """What the force measurement reads: the contact wrench, or the wrist sensor's reading."""
+def mujoco_measured_wrench(h: MujocoHandle, contact: np.ndarray, out: np.ndarray) -> None:
+    """What the force measurement reads: ``contact`` (just read), or the wrist sensor's."""
     if h.sensor[0] == 0.0:
-        _body_contact_wrench(h, out)
+        for r in range(6):
+            out[r] = contact[r]
         return
     call_md(h.ptr[FN_RNE_POST], h.ptr[P_MODEL], h.ptr[P_DATA])
     b, ss, s, c = h.ptr[P_BODY], h.ptr[P_SENSOR_SITE], h.ptr[P_SITE], h.ptr[P_ROOT]

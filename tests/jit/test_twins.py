@@ -145,8 +145,8 @@ def test_contact_wrench_twin_agrees(robot):
     a, b, c, d = np.ones(6), np.ones(6), np.ones(6), np.ones(6)
     pe.contact_wrench(a)
     dynamics.chain_contact_wrench(ce, b)
-    pe.measured_wrench(c)
-    dynamics.chain_measured_wrench(ce, d)
+    pe.measured_wrench(a, c)
+    dynamics.chain_measured_wrench(ce, b, d)
     assert not a.any() and not b.any() and not c.any() and not d.any()
 
 

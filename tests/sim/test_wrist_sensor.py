@@ -46,8 +46,9 @@ def test_wrist_reads_the_tool_weight_at_rest_and_compensates_it_to_zero():
     eng, q0 = _wrist([FAR])
     assert eng.sensor_frame == "panda_hand"
     p = _at_rest(eng, q0)
-    w = np.zeros(6)
-    eng.measured_wrench(w)
+    c, w = np.zeros(6), np.zeros(6)
+    eng.contact_wrench(c)
+    eng.measured_wrench(c, w)
     mass, com = _tool_below(eng)
     d, ss = eng.data, eng.sensor_site
     Rs, ps = d.site_xmat[ss].reshape(3, 3), d.site_xpos[ss]
@@ -62,7 +63,8 @@ def test_wrist_reads_the_tool_weight_at_rest_and_compensates_it_to_zero():
               f"tool_com: [{float(com[0])!r}, {float(com[1])!r}, {float(com[2])!r}]}}")
     eng, q0 = _wrist([FAR], sensor)
     _at_rest(eng, q0)
-    eng.measured_wrench(w)
+    eng.contact_wrench(c)
+    eng.measured_wrench(c, w)
     assert np.abs(w).max() <= 1e-9
 
 
@@ -79,15 +81,19 @@ def test_compiled_wrist_reading_is_the_twin_of_the_python_one():
         q, v = q0 + rng.normal(scale=0.05, size=7), rng.normal(scale=0.3, size=7)
         tau = rng.normal(size=7) * 5 - 20 * np.eye(7)[1]
         out = []
-        for kin, fd, mw in ((ref.kinematics, ref.forward_dynamics, ref.measured_wrench),
-                            tuple(functools.partial(f, h) for f in (
-                                mujoco_kernels.mujoco_kinematics,
-                                mujoco_kernels.mujoco_forward_dynamics,
-                                mujoco_kernels.mujoco_measured_wrench))):
+        for kin, fd, cw, mw in ((ref.kinematics, ref.forward_dynamics, ref.contact_wrench,
+                                 ref.measured_wrench),
+                                tuple(functools.partial(f, h) for f in (
+                                    mujoco_kernels.mujoco_kinematics,
+                                    mujoco_kernels.mujoco_forward_dynamics,
+                                    mujoco_kernels.mujoco_contact_wrench,
+                                    mujoco_kernels.mujoco_measured_wrench))):
             p, R, vel, qdd, w = np.zeros(3), np.zeros((3, 3)), np.zeros(6), np.zeros(7), np.zeros(6)
             kin(q, v, p, R, vel)
             fd(tau, np.zeros(6), qdd)
-            mw(w)
+            c = np.zeros(6)
+            cw(c)
+            mw(c, w)
             out.append(w)
         pressing += bool(ref.data.ncon)
         assert np.linalg.norm(out[1] - out[0]) <= 1e-12 * max(1.0, np.linalg.norm(out[0]))
