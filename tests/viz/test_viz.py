@@ -620,8 +620,14 @@ def test_replay_embeds_each_mesh_once(panda_table_run: Path):
 
 @pytest.mark.browser
 @pytest.mark.skipif(CHROMIUM is None, reason="needs the chromium executable (headless browser)")
-def test_browser_draws_shared_meshes_as_the_copies_would(panda_table_run: Path):
-    """Headless Chromium: the page with shared meshes looks like the one with four copies."""
+def test_browser_draws_shared_meshes_as_the_copies_would(panda_table_run: Path,
+                                                         empty_scene_png):
+    """Headless Chromium: the page with shared meshes draws where the one with four copies does.
+
+    Compared as the pixels that differ from an empty scene: where the overlaid translucent
+    robots coincide, which one's tint shows depends on the order three.js draws them in
+    (measured: 0.2–3.5 % of the pixels, more on a loaded machine), not on the geometry.
+    """
     shared = viz.write_html_replay(panda_table_run, panda_table_run.parent / "s.html")
     copies = viz.write_html_replay(panda_table_run, panda_table_run.parent / "c.html",
                                    share_meshes=False)
@@ -630,7 +636,11 @@ def test_browser_draws_shared_meshes_as_the_copies_would(panda_table_run: Path):
         png = page.with_suffix(".png")
         _screenshot(page, png)
         shots.append(_image(png))
-    differ = np.abs(shots[0] - shots[1]).max(axis=2) > 20
-    robot = np.abs(shots[1] - np.median(shots[1], axis=1, keepdims=True)).max(axis=2) > 20
-    print(f"differ {differ.mean():.3%} of the pixels; the scene covers {robot.mean():.1%}")
-    assert robot.mean() > 0.05 and differ.mean() < 0.01
+    camera = max((r.camera_position for r in viz.load_replays(panda_table_run)),
+                 key=lambda c: float(np.linalg.norm(c)))
+    empty = empty_scene_png(camera)
+    drawn = [np.abs(shot - empty).max(axis=2) > 20 for shot in shots]
+    differ = drawn[0] != drawn[1]
+    print(f"drawn: {drawn[0].mean():.1%} / {drawn[1].mean():.1%} of the image, where they "
+          f"differ: {differ.mean():.3%}")
+    assert drawn[1].mean() > 0.05 and differ.mean() < 0.02  # measured 0.9 %, loaded or not
