@@ -20,62 +20,13 @@ if TYPE_CHECKING:
     from rtdic.experiments.results import Results
 
 
-def _fmt(values: Sequence[float | None]) -> str:
-    return "[" + ", ".join("-" if v is None else f"{v:.4g}" for v in values) + "]"
-
-
-def _fmt_units(values: Sequence[float | None], n_position: int, position: str,
-               rotation: str) -> str:
-    """Per-axis values with units: ``[0.001, 0.002] m, [3e-05] rad`` (positions first)."""
-    parts = [(values[:n_position], position), (values[n_position:], rotation)]
-    return ", ".join(f"{_fmt(v)} {u}" for v, u in parts if len(v))
-
-
-def _diag(m: Sequence[Sequence[float]]) -> list[float]:
-    return [row[i] for i, row in enumerate(m)]
-
-
-def _print_check(exp, tde: dict) -> None:  # noqa: ANN001
-    print(f"experiment {exp.name!r}: {exp.source}")
-    print(f"  robot: {exp.robot!r}; plant: {exp.plant.robot!r}")
-    print(f"  duration {exp.duration} s, plant dt {exp.plant.settings.dt} s "
-          f"({exp.plant.settings.integrator}), metrics from t = {exp.steady_from} s")
-    print(f"  plant {exp.plant.friction.describe()}")
-    print(f"  q0 = {exp.q0.round(4).tolist()}")
-    for name, info in exp.controller_info.items():
-        print(f"  controller {name} ({info['type']}): period {info['period']} s", end="")
-        if info["type"] != "impedance":
-            print(f", delay {info['delay']:g} s ({info['delay_steps']} periods), "
-                  f"gamma1 {_fmt(info['gamma1'])}, gamma2 {_fmt(info['gamma2'])} "
-                  f"({info['gains_source']}), M_bar diag {_fmt(_diag(info['m_bar']))}"
-                  + ("" if info.get("m_bar_source", "given") == "given"
-                     else f" = {info['m_bar_source']}"))
-            print(f"      implied K_m = {_fmt(info['implied_K_m'])}, "
-                  f"D_m = {_fmt(info['implied_D_m'])}; estimator {info['estimator']}")
-            if info.get("sta"):
-                sta = info["sta"]
-                print(f"      super-twisting ({sta['discretization']}, gains {sta['source']}): "
-                      f"gamma01 {sta['gamma01']:.4g}, gamma02 {sta['gamma02']:.4g}, "
-                      f"gamma11 {sta['gamma11']:.4g}, gamma12 {sta['gamma12']:.4g}")
-            if name in tde:
-                print(f"      {tde[name]['describe']}")
-        else:
-            print()
-    if exp.uncertainty:
-        print("  uncertainty (drawn by rtdic montecarlo; a run uses the nominal values):")
-        for line in exp.uncertainty.describe():
-            print(f"      {line}")
-    for note in exp.notes:
-        if not note.startswith("uncertainty ("):
-            print(f"  NOTE {note}")
-
-
 def _cmd_check(args: argparse.Namespace) -> int:
     from rtdic.experiments.experiment import load_experiment
+    from rtdic.experiments.terminal import check_lines
 
     exp = load_experiment(args.config, args.set or ())
     tde = exp.tde_check()
-    _print_check(exp, tde)
+    print("\n".join(check_lines(exp, tde)))
     stuck = [name for name, t in tde.items() if not t["converges"]]
     if stuck:
         print(f"config has TDE controllers that cannot converge (max rho >= 1): "
@@ -91,6 +42,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from rtdic.experiments.progress import RunProgress
     from rtdic.experiments.rescue import save_after_signal
     from rtdic.experiments.runfolder import clean_stale, output_path, prepare_output
+    from rtdic.experiments.terminal import check_lines, result_lines
     from rtdic.jit.compile import mark_warm
 
     exp = load_experiment(args.config, args.set or ())
@@ -107,7 +59,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     # process while this one compiles the closed loop
     warming = warmup.start(args.config, args.set or (), names)
     tde = exp.tde_check()
-    _print_check(exp, tde)
+    print("\n".join(check_lines(exp, tde)))
     progress = None if args.quiet else RunProgress(names)
     try:
         results = exp.run(names, progress=progress)
@@ -132,14 +84,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise
     summary = json.loads((out / "summary.json").read_text())
     print(f"run folder: {out}")
-    axes, npos = summary["task_axes"], summary["n_position"]
-    print(f"  metrics over t >= {exp.steady_from} s (per axis {axes}):")
-    for name, c in summary["controllers"].items():
-        flag = "  DIVERGED: " + c["reason"] if c["diverged"] else ""
-        print(f"  {name:<12} rms eta {_fmt_units(c['rms_eta'], npos, 'm/s²', 'rad/s²')}  "
-              f"rms e {_fmt_units(c['rms_e'], npos, 'm', 'rad')}  "
-              f"rms(x - x_ideal) {_fmt_units(c['rms_x_minus_ideal'], npos, 'm', 'rad')} "
-              f"({c['wall_time_s']:.1f} s){flag}")
+    print("\n".join(result_lines(summary)))
     if args.html:
         from rtdic.viz import write_html_replay
 

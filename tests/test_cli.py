@@ -254,7 +254,7 @@ def test_keys_prints_the_reference_and_one_section(capsys):
 
 def test_summary_prints_rad_for_rotational_axes():
     """The run summary's per-axis values carry m for positions and rad for orientations."""
-    from rtdic.cli import _fmt_units
+    from rtdic.experiments.terminal import fmt_units as _fmt_units
 
     assert _fmt_units([0.001, 0.002, 0.003, 1e-4, 2e-4, 3e-4], 3, "m", "rad") == \
         "[0.001, 0.002, 0.003] m, [0.0001, 0.0002, 0.0003] rad"

@@ -271,7 +271,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
 
     for i, raw in enumerate(raw_ctrls):
         ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of,
-                                        inertia_at_q0)
+                                        inertia_at_q0, q0)
         if ctrl.name in controllers:
             raise ConfigError(f"controllers[{i}].name",
                               f"duplicate controller name {shown(ctrl.name)}")

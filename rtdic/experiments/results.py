@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rtdic.errors import RtdicError, shown
-from rtdic.experiments.plots import save_figures
+from rtdic.experiments.plots import predicted_force, save_figures
 from rtdic.experiments.runfolder import SAFE_NAME, prepare_output, replace_file, write_atomically
 from rtdic.experiments.summary import ControllerSummary, RunSummary
 from rtdic.sim.environment import environment_params
@@ -71,7 +71,8 @@ class Results:
             config=exp.resolved,
             controllers={
                 name: ControllerSummary.from_log(log, exp.steady_from, task.n_position,
-                                                 exp.controller_info.get(name, {}))
+                                                 exp.controller_info.get(name, {}),
+                                                 self._predicted_force(log))
                 for name, log in self.logs.items()
             },
             notes=list(exp.notes),
@@ -102,6 +103,27 @@ class Results:
                 "while": "saving" if self.interrupted_saving else "simulating",
             } if self.interrupted or self.interrupted_saving else None,
         )
+
+    def _predicted_force(self, log: RunLog) -> list[float | None] | None:
+        """Mean wall force on the ideal impedance response over the window, per position axis.
+
+        In N; ``None`` without a wall (nothing to predict).
+        """
+        exp = self.experiment
+        env = exp.plant.environment
+        x_ideal, x_e = log.arrays.get("x_ideal"), log.arrays.get("x_e")
+        if getattr(env, "location", None) is None or x_ideal is None or x_e is None:
+            return None
+        contact = environment_params(env, exp.robot.task)
+        t = log.arrays["t"]
+        p = int(contact.axes.shape[0])
+        if x_e.ndim != 2 or x_e.shape[1] < p:
+            return None
+        window = t >= exp.steady_from
+        if not window.any():
+            return [None] * p
+        force = predicted_force(contact, t, x_ideal, x_e)
+        return np.mean(force[window[:len(force)]], axis=0).tolist()
 
     def summary(self, tde_check: dict[str, Any] | None = None) -> dict[str, Any]:
         """The ``summary.json`` document (:meth:`run_summary` serialised)."""

@@ -11,6 +11,7 @@ page against it and that the loader reads every declared key, so the reference c
 
 from __future__ import annotations
 
+from rtdic.controllers.base import AUTO_BANDWIDTH_HZ, AUTO_DAMPING_RATIO, AUTO_MAX_SAG_RAD
 from rtdic.controllers.registry import CONTROLLER_TYPES
 from rtdic.experiments.schema_types import (
     KIND_TEXT,
@@ -139,9 +140,13 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "before a singularity is reported", 1e8, positive=True),
     )),
     SectionSpec("initial", "The initial state of the plant.", (
-        Key("q", ("raw", "vector"), "`auto` (inverse kinematics onto `x_d(0)`), one angle "
-            "or position per joint, or Pinocchio's configuration (cos, sin per continuous "
-            "joint)", "auto", "rad | m", type_text="`auto` or list", shape="joint"),
+        Key("q", ("raw", "vector"), "`auto` (inverse kinematics onto `x_d(0)` from the "
+            "robot's reference posture: an example's SRDF posture, a URDF's neutral "
+            "configuration; with `relative: true` paths and walls the offsets are from the "
+            "tool point at that reference posture, so `q0` is the reference posture moved by "
+            "the path's offset at t = 0), one angle or position per joint, or Pinocchio's "
+            "configuration (cos, sin per continuous joint)", "auto", "rad | m",
+            type_text="`auto` or list", shape="joint"),
         Key("v", ("raw", "vector"), "`auto` (the joint velocity of `ẋ_d(0)`), `zero`, or one "
             "value per joint", "auto", "rad/s | m/s", type_text="`auto`, `zero` or list",
             shape="joint"),
@@ -310,9 +315,12 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             types=TYPES_ALL),
         Key("period", ("number",), "control period `T`", 0.001, "s", positive=True,
             types=TYPES_ALL),
-        Key("nullspace", ("section",), "posture control in the task's null space (see "
-            "`controllers[].nullspace`)", None, section="controllers[].nullspace",
-            types=TYPES_ALL),
+        Key("nullspace", ("raw", "section"), "posture control in the task's null space, for "
+            "a task with fewer coordinates than the robot has joints: `auto` (gains scaled "
+            "per joint from the nominal `M(q0)`, see `controllers[].nullspace`), `false` (no "
+            "null-space term: the joints' motion the task leaves free is uncontrolled) or a "
+            "mapping", "auto", type_text="`auto`, `false` or mapping",
+            section="controllers[].nullspace", types=TYPES_ALL),
         Key("backend", ("string",), "`auto`, `compiled` or `python` (the law's backend)",
             "auto", choices=BACKENDS, types=TYPES_ALL),
         Key("delay", ("number",), "TDE delay `h`, a whole number of periods", Computed(
@@ -335,11 +343,21 @@ SECTIONS: dict[str, SectionSpec] = {s.name: s for s in (
             "`controllers[].sta`)", REQUIRED, section="controllers[].sta", types=("rtdic",)),
     )),
     SectionSpec("controllers[].nullspace", "Joint posture stiffness and damping projected "
-                "into the task's null space.", (
-        Key("stiffness", ("vector",), "posture stiffness", 10.0, "N·m/rad", nonneg=True,
-            shape="joint"),
-        Key("damping", ("vector",), "posture damping", 2.0, "N·m·s/rad", nonneg=True,
-            shape="joint"),
+                "into the task's null space. Without `stiffness`, each joint `i` gets `K_i = "
+                "min((2π f)² M_ii + |g_i| / max_sag, (0.1/T)² M_ii)` from the nominal model's "
+                "joint inertia diagonal `M_ii` and gravity torque `g_i` at `initial.q` (`T` the "
+                "period); without `damping`, `D_i = 2 ζ √(K_i M_ii)`. `rtdic check` prints the "
+                "gains.", (
+        Key("stiffness", ("vector",), "posture stiffness", Computed("the rule above"),
+            "N·m/rad", nonneg=True, shape="joint"),
+        Key("damping", ("vector",), "posture damping", Computed("`2 ζ √(K_i M_ii)`"),
+            "N·m·s/rad", nonneg=True, shape="joint"),
+        Key("bandwidth_hz", ("number",), "natural frequency `f` of each joint's posture "
+            "response (without `stiffness`)", AUTO_BANDWIDTH_HZ, "Hz", positive=True),
+        Key("damping_ratio", ("number",), "damping ratio `ζ` (without `damping`)",
+            AUTO_DAMPING_RATIO, positive=True),
+        Key("max_sag", ("number",), "the most the gravity torque may bend a joint (without "
+            "`stiffness`)", AUTO_MAX_SAG_RAD, "rad", positive=True),
         Key("posture", ("raw", "vector"), "`initial` (`initial.q`) or a configuration",
             "initial", "rad", type_text="`initial` or list", shape="configuration value"),
     )),

@@ -18,7 +18,6 @@ from rtdic.controllers import (
     Controller,
     GfteGains,
     ModelBasedImpedanceController,
-    NullSpaceGains,
     Sampling,
     StaGains,
     TargetImpedance,
@@ -29,6 +28,7 @@ from rtdic.experiments.config import (
     ConfigError,
     resolve_path,
 )
+from rtdic.experiments.nullspace import nullspace_info, read_nullspace
 from rtdic.experiments.runfolder import SAFE_NAME, check_name
 from rtdic.experiments.section import Section
 from rtdic.law.tde import ESTIMATORS
@@ -258,7 +258,7 @@ def _frame_link(robot: Robot) -> str:
 def _controller(
     raw: object, i: int, robot: Robot, impedance: TargetImpedance, plant_dt: float,
     lag_of: Callable[[np.ndarray, float], float] | None = None,
-    inertia_at_q0: Callable[[], np.ndarray] | None = None,
+    inertia_at_q0: Callable[[], np.ndarray] | None = None, q0: np.ndarray | None = None,
 ) -> tuple[Controller, dict[str, Any], Section]:
     where = f"controllers[{i}]"
     if not isinstance(raw, dict):
@@ -285,16 +285,9 @@ def _controller(
             "over whole plant steps)",
         )
     m = robot.task.dim
-    ns = None
-    if sec.has("nullspace"):
-        nsec = sec.section("nullspace")
-        posture = nsec.raw("posture")
-        ns = NullSpaceGains.create(
-            robot, nsec.vector("stiffness", robot.nv), nsec.vector("damping", robot.nv),
-            None if posture == "initial" else nsec.vector("posture", robot.nq),
-        )
+    ns = read_nullspace(sec, robot, robot.q_neutral if q0 is None else q0, period)
     backend = sec.string("backend")
-    info: dict[str, Any] = {"type": kind, "period": period}
+    info: dict[str, Any] = {"type": kind, "period": period, "nullspace": nullspace_info(ns)}
     try:
         if kind == "impedance":
             sampling = Sampling.create(period, period)

@@ -67,9 +67,16 @@ class ControllerSummary:
 
     @classmethod
     def from_log(cls, log: RunLog, steady_from: float, n_position: int,
-                 controller: dict[str, Any]) -> ControllerSummary:
-        """The summary of one run log (metrics of :func:`rtdic.sim.metrics.summarize`)."""
+                 controller: dict[str, Any], predicted_F_e: list[float | None] | None = None,
+                 ) -> ControllerSummary:
+        """The summary of one run log (metrics of :func:`rtdic.sim.metrics.summarize`).
+
+        ``predicted_F_e``: the mean force the target impedance predicts against the wall over
+        the window, per position axis [N] (``mean_F_e_predicted``; absent without a wall).
+        """
         metrics = summarize(log, steady_from, n_position)
+        if predicted_F_e is not None:
+            metrics["mean_F_e_predicted"] = predicted_F_e
         backend = metrics.pop("backend", {})
         contract = {k: metrics.pop(k) for k in CONTRACT_KEYS}
         return cls(**contract, backend=backend, controller=controller, extra=metrics)

@@ -1,6 +1,7 @@
 """The schema of experiment files: the key reference is generated from it and cannot drift."""
 
 import dataclasses
+import inspect
 import math
 
 import pytest
@@ -100,8 +101,9 @@ def test_schema_defaults_are_the_python_api_defaults():
     assert sta["epsilon"] == StaGains.__dataclass_fields__["epsilon"].default
     assert sta["discretization"] == StaGains.__dataclass_fields__["discretization"].default
     ns = {k.name: k.default for k in SECTIONS["controllers[].nullspace"].keys}
-    defaults = NullSpaceGains.create.__func__.__defaults__  # (stiffness, damping, posture)
-    assert (ns["stiffness"], ns["damping"]) == defaults[:2]
+    auto = inspect.signature(NullSpaceGains.auto).parameters
+    for key in ("bandwidth_hz", "damping_ratio", "max_sag"):
+        assert ns[key] == auto[key].default, key
 
 
 def test_controller_keys_follow_the_registry():
