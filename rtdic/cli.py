@@ -195,6 +195,18 @@ def _limits_option(p: argparse.ArgumentParser) -> None:
                    help="run from an initial.q outside the URDF's joint limits (a note)")
 
 
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from example_robot_data.robots_loader import ROBOTS
+
+    from rtdic.model.zoo import list_robots, zoo_table
+
+    unknown = [n for n in args.names if n not in ROBOTS]
+    if unknown:
+        raise RtdicError(f"unknown example robot(s) {unknown}; rtdic robots lists them all")
+    print("\n".join(zoo_table(list_robots(args.names or None))))
+    return 0
+
+
 def _cmd_keys(args: argparse.Namespace) -> int:
     from rtdic.experiments.reference import render_reference, render_section
     from rtdic.experiments.schema import SECTIONS
@@ -278,6 +290,10 @@ def build_parser() -> argparse.ArgumentParser:
     keys.add_argument("section", nargs="?",
                       help="one section, e.g. plant or controllers[].sta (default: all)")
     keys.set_defaults(func=_cmd_keys)
+    robots = sub.add_parser("robots", help="list the example robots and what rtdic makes of "
+                                          "them (DOF, joints, default frame, task, zoo status)")
+    robots.add_argument("names", nargs="*", help="only these (default: every loader)")
+    robots.set_defaults(func=_cmd_robots)
     add_robot_parsers(sub)
     return p
 
@@ -291,7 +307,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     words = list(sys.argv[1:] if argv is None else argv)
-    commands = ("run", "check", "view", "sweep", "montecarlo", "report", "keys", "robot", "drive")
+    commands = ("run", "check", "view", "sweep", "montecarlo", "report", "keys", "robots", "robot",
+                "drive")
     if words and not words[0].startswith("-") and words[0] not in commands:
         near = difflib.get_close_matches(words[0], commands, n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else ""

@@ -259,3 +259,30 @@ def test_summary_prints_rad_for_rotational_axes():
     assert _fmt_units([0.001, 0.002, 0.003, 1e-4, 2e-4, 3e-4], 3, "m", "rad") == \
         "[0.001, 0.002, 0.003] m, [0.0001, 0.0002, 0.0003] rad"
     assert _fmt_units([1.0, 2.0], 2, "m/s²", "rad/s²") == "[1, 2] m/s²"
+
+
+def test_robots_lists_the_example_robots(capsys):
+    """``rtdic robots``: each zoo robot with its DOF, task, frame and status; the floating ones."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    from rtdic.model.zoo import CANNOT_WORK, ZOO, floating
+
+    assert main(["robots"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = {ln.split()[0]: ln for ln in lines[1:] if ln and not ln.startswith(("floating",
+                                                                               "task:"))}
+    for name, (dof, task, frame) in ZOO.items():
+        cells = rows[name].split()
+        spec = task if isinstance(task, str) else "[" + ", ".join(task) + "]"
+        assert cells[1] == str(dof) and frame in cells and spec in rows[name], rows[name]
+        assert rows[name].endswith("holds its pose (tests/model/test_zoo.py)")
+    for name, (error, _) in CANNOT_WORK.items():
+        assert f"{error.__name__}: " in rows[name]
+    n_floating = sum(floating(n) for n in ROBOTS)
+    assert any(ln.startswith(f"floating base (rtdic is fixed-base), {n_floating}: ")
+               for ln in lines)
+    assert set(rows) | {n for n in ROBOTS if floating(n)} == set(ROBOTS)
+    assert main(["robots", "so101"]) == 0
+    assert "so101  5    5 revolute" in capsys.readouterr().out
+    assert main(["robots", "nope"]) == 2
+    assert "unknown example robot(s) ['nope']" in capsys.readouterr().err
