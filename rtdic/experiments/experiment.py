@@ -7,6 +7,7 @@ simulates every controller against the same plant and returns
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -255,11 +256,30 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     resolved_ctrls = []
     path_qs: list[np.ndarray] = []
 
-    def lag_of(m_bar: np.ndarray, delay: float) -> float:
-        """The TDE lag along the reference on the plant (for ``sta.gains: auto``)."""
+    def lag_of(m_bar: np.ndarray, delay: float) -> tuple[float, str]:
+        """The TDE lag along the reference on the plant (for ``sta.gains: auto``) [s].
+
+        ``(inf, why)`` where the TDE cannot converge somewhere on the path.
+        """
         if not path_qs:
             path_qs.extend(path_states(plant.robot, trajectory, duration, q0))
-        return tde_condition(plant.robot, m_bar, path_qs).lag(delay)
+        report = tde_condition(plant.robot, m_bar, path_qs)
+        if report.converges:
+            return report.lag(delay), ""
+        rho = np.asarray(report.rho)
+        first = int(np.argmax(rho >= 1.0))
+        t_first = duration * first / max(len(path_qs) - 1, 1)
+        J = pin.computeFrameJacobian(robot.model, robot.model.createData(), q0, robot.frame_id,
+                                     pin.LOCAL_WORLD_ALIGNED)[task.rows]
+        s = np.linalg.svd(J, compute_uv=False)
+        near = (f"; the task Jacobian at q0 has condition number {s[0] / s[-1]:.3g} (if "
+                "large, q0 is near a singularity: give initial.q away from it)")
+        return math.inf, (
+            f"auto: the TDE does not converge along the path: max rho = {report.max_rho:.3g} "
+            f">= 1, first at t = {t_first:.3g} s (rho = max|1 - mu|, mu the eigenvalues of "
+            f"M_x^-1 M_bar: M_bar exceeds 2 M_x there; M_x eigenvalues along the path in "
+            f"[{report.M_x_eigen_range[0]:.3g}, {report.M_x_eigen_range[1]:.3g}]), so no "
+            f"gains suit it{near}; or lower m_bar (e.g. m_bar: {{fraction: 0.2}})")
 
     def inertia_at_q0() -> np.ndarray:
         """The nominal model's Cartesian inertia at q0 (for ``m_bar: auto``), symmetrised."""

@@ -257,7 +257,7 @@ def _frame_link(robot: Robot) -> str:
 
 def _controller(
     raw: object, i: int, robot: Robot, impedance: TargetImpedance, plant_dt: float,
-    lag_of: Callable[[np.ndarray, float], float] | None = None,
+    lag_of: Callable[[np.ndarray, float], tuple[float, str]] | None = None,
     inertia_at_q0: Callable[[], np.ndarray] | None = None, q0: np.ndarray | None = None,
 ) -> tuple[Controller, dict[str, Any], Section]:
     where = f"controllers[{i}]"
@@ -337,13 +337,9 @@ def _controller(
                                       "sta.gains: auto chooses the gammas; remove them")
                 if lag_of is None:
                     raise ConfigError(f"{where}.sta.gains", "auto needs the experiment's path")
-                tau = lag_of(as_spd_matrix(m_bar, m, "m_bar"), sampling.delay)
+                tau, why = lag_of(as_spd_matrix(m_bar, m, "m_bar"), sampling.delay)
                 if not np.isfinite(tau):
-                    raise ConfigError(
-                        f"{where}.sta.gains",
-                        "auto: the TDE does not converge along the path (rho = max|1 - mu| >= 1 "
-                        "somewhere, M_bar >= 2 M_x): no gains suit it; lower m_bar "
-                        "(rtdic check shows rho)")
+                    raise ConfigError(f"{where}.sta.gains", why)
                 sta = StaGains.for_lag(tau, disc)
                 for k in ("gamma01", "gamma02", "gamma11", "gamma12"):
                     ssec.resolved[k] = getattr(sta, k)

@@ -153,3 +153,17 @@ def test_given_gains_are_kept(tmp_path):
     np.testing.assert_array_equal(ns.stiffness, np.full(7, 20.0))
     np.testing.assert_array_equal(ns.damping, [6.5, 11, 9, 9, 2, 2, 0.7])
     assert ns.source == "given"
+
+
+def test_a_path_the_tde_cannot_follow_is_explained(tmp_path, capsys):
+    """The Bravo from its stretched-out neutral posture: check says where and why, not 'see check'."""
+    text = _config(tmp_path, "bravo7_urdf").read_text().replace(
+        "initial: {q: [0.0, 2.3, 1.06, 0.0, 1.57, 0.0]}", "initial: {q: auto}").replace(
+        f"duration: {DURATION_S}", "duration: 3.0")
+    path = tmp_path / "auto.yaml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "controllers[proposed].sta.gains: auto: the TDE does not converge along the path: " \
+           "max rho = " in err
+    assert "first at t = " in err and "condition number" in err and "give initial.q" in err
