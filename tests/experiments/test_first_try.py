@@ -156,10 +156,15 @@ def test_given_gains_are_kept(tmp_path):
 
 
 def test_a_path_the_tde_cannot_follow_is_explained(tmp_path, capsys):
-    """The Bravo from its stretched-out neutral posture: check says where and why, not 'see check'."""
-    text = _config(tmp_path, "bravo7_urdf").read_text().replace(
-        "initial: {q: [0.0, 2.3, 1.06, 0.0, 1.57, 0.0]}", "initial: {q: auto}").replace(
-        f"duration: {DURATION_S}", "duration: 3.0")
+    """The Bravo from its stretched-out neutral posture: check says where and why.
+
+    (The message used to send the user to ``rtdic check``, which failed the same way.)
+    """
+    text = _config(tmp_path, "bravo7_urdf").read_text()
+    for old, new in (("initial: {q: [0.0, 2.3, 1.06, 0.0, 1.57, 0.0]}", "initial: {q: auto}"),
+                     (f"duration: {DURATION_S}", "duration: 3.0"),
+                     ("[0.02, 0.02, 0.0]", "[0.03, 0.03, 0.0]")):
+        text = text.replace(old, new)
     path = tmp_path / "auto.yaml"
     path.write_text(text, encoding="utf-8")
     assert main(["check", str(path)]) == 2
