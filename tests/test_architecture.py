@@ -19,7 +19,7 @@ ALLOWED = {
     "robot_io": {"jit", "law", "model", "controllers", "sim"},
     "experiments": {"jit", "law", "model", "controllers", "sim", "robot_io"},
     "viz": {"model", "experiments"},
-    "cli": {"experiments", "viz", "jit", "robot_cli"},
+    "cli": {"experiments", "viz", "jit", "model", "robot_cli"},
     "robot_cli": {"experiments", "robot_io", "controllers"},
 }
 BASE = {"errors", "validation"}
