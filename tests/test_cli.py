@@ -213,7 +213,7 @@ def test_version_and_a_suggestion_for_a_mistyped_command(capsys):
     assert capsys.readouterr().out.strip() == f"rtdic {rtdic.__version__}"
     assert main(["rn", "configs/paper_contact.yaml"]) == 2
     assert ("unknown command 'rn' (commands: run, check, view, sweep, montecarlo, report, "
-            "keys, robot, drive); did you mean 'run'?") in capsys.readouterr().err
+            "keys, robots, robot, drive); did you mean 'run'?") in capsys.readouterr().err
 
 
 def test_run_exits_1_on_divergence_naming_the_joint(tmp_path, capsys):
