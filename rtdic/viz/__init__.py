@@ -10,8 +10,9 @@ take the end effector's actual world coordinate) and the wall, which moves with 
 
 * :func:`write_html_replay` builds a meshcat animation (:data:`FPS` frames per second of log
   time) and writes meshcat's ``static_html``: one file, every asset embedded, that plays in a
-  browser with no server, with a legend (a check box per controller shows or hides its robot)
-  and a clock.
+  browser with no server, with a legend (a check box per controller shows or hides its robot),
+  a clock, and buttons for the layout and the camera preset (also read from the URL, e.g.
+  ``replay.html#layout=ghost&solid=tdic&view=top``).
 * :func:`serve_replay` starts (or connects to) a meshcat server, prints its URL and plays the
   motion in real time, over and over until Ctrl-C by default.
 
@@ -22,6 +23,8 @@ Modules:
 * :mod:`rtdic.viz.motion`: :class:`Replay` and :func:`load_replay`, a run sampled for drawing.
 * :mod:`rtdic.viz.scene`: the meshcat scene (robot visuals, meshes, paths, wall, animation).
 * :mod:`rtdic.viz.camera`: where the camera goes and what it sees.
+* :mod:`rtdic.viz.views`: the HTML page's layouts (overlaid, side by side, ghost) and camera
+  presets (tool, whole robot, top, side).
 * :mod:`rtdic.viz.server`: meshcat servers and the live replay.
 * :mod:`rtdic.viz.html`: the offline HTML replay.
 
@@ -52,22 +55,28 @@ from rtdic.viz.scene import (
     visuals_path,
 )
 from rtdic.viz.server import ZMQ_TIMEOUT_S, close_visualizer, serve_replay
+from rtdic.viz.views import LAYOUTS, PRESETS, PageViews, View, page_views
 
 __all__ = [
     "CAMERA_FOV_DEG",
     "FPS",
+    "LAYOUTS",
     "MAX_PATH_POINTS",
     "PLANAR_WALL_HEIGHT_M",
+    "PRESETS",
     "ROOT",
     "WALL_THICKNESS_M",
     "ZMQ_TIMEOUT_S",
+    "PageViews",
     "Replay",
+    "View",
     "animation",
     "close_visualizer",
     "draw_scene",
     "load_replay",
     "load_replays",
     "overlay",
+    "page_views",
     "replay_styles",
     "robot_path",
     "robot_from_summary",

@@ -1,7 +1,9 @@
 """meshcat's default camera: where to put it so that a run is in view, and what it sees.
 
-meshcat 0.3's orbit camera always looks at the world origin (the robot's base) with the world
-``z`` axis up; only its position is chosen here.
+meshcat 0.3's orbit camera keeps the world ``z`` axis up and, as far as Python can set it, looks
+at the world origin (the robot's base): :func:`set_camera` chooses its position. The HTML page's
+script also moves what it looks at (the orbit target, :mod:`rtdic.viz.views`);
+:func:`fit_camera` and :func:`screen_coordinates` take that target.
 """
 
 from __future__ import annotations
@@ -14,25 +16,33 @@ import numpy as np
 CAMERA_FOV_DEG = 75.0
 
 
+#: Fraction of each half-width of the view that :func:`fit_camera` fills.
+FILL = 0.8
+
+
 def screen_coordinates(
-    points: np.ndarray, camera_position: np.ndarray, width: int = 800, height: int = 600
+    points: np.ndarray, camera_position: np.ndarray, width: int = 800, height: int = 600,
+    target: np.ndarray | None = None,
 ) -> np.ndarray:
     """Pixel coordinates ``(u, v)`` of world points in meshcat's default camera view.
 
-    The camera sits at ``camera_position``, looks at the world origin with the world ``z``
-    axis up, and has a vertical field of view of :data:`CAMERA_FOV_DEG`.
+    The camera sits at ``camera_position``, looks at ``target`` with the world ``z`` axis up,
+    and has a vertical field of view of :data:`CAMERA_FOV_DEG`.
 
     Args:
         points: world points [m], shape ``(N, 3)``.
         camera_position: camera position [m].
         width: image width [px].
         height: image height [px].
+        target: the point looked at [m] (default: the world origin).
 
     Returns:
         ``(N, 2)`` pixel coordinates (``u`` right, ``v`` down, from the top-left corner).
     """
-    right, up, forward = _camera_axes(camera_position)
-    d = np.atleast_2d(points) - camera_position
+    eye = np.asarray(camera_position, float)
+    aim = np.zeros(3) if target is None else np.asarray(target, float)
+    right, up, forward = _camera_axes(eye - aim)
+    d = np.atleast_2d(points) - eye
     depth = d @ forward
     f = 1.0 / np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
     ndc_x = f * (d @ right) / (depth * width / height)
@@ -40,8 +50,9 @@ def screen_coordinates(
     return np.column_stack([(1.0 + ndc_x) * 0.5 * width, (1.0 - ndc_y) * 0.5 * height])
 
 
-def _camera_axes(camera_position: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    forward = -camera_position / np.linalg.norm(camera_position)
+def _camera_axes(view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Right, up and forward unit vectors of a camera placed along ``view`` from its target."""
+    forward = -view / np.linalg.norm(view)
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     return right, np.cross(right, forward), forward
@@ -60,13 +71,31 @@ def _camera(points: np.ndarray, axes: list[int]) -> np.ndarray:
         view[axes[1]] = -0.25
     else:
         view = np.array([1.0, -0.9, 0.7])
-    view /= np.linalg.norm(view)
+    return fit_camera(points, np.zeros(3), view, 0.5)
+
+
+def fit_camera(points: np.ndarray, target: np.ndarray, view: np.ndarray,
+               min_distance: float = 0.0) -> np.ndarray:
+    """A camera position [m] that looks at ``target`` from direction ``view`` and sees ``points``.
+
+    Each point is within :data:`FILL` of each half-width of a 4:3 view.
+
+    Args:
+        points: world points to see [m], shape ``(N, 3)``.
+        target: the point looked at [m], shape ``(3,)``.
+        view: the direction from the target to the camera (any length), shape ``(3,)``.
+        min_distance: the least distance from the target [m].
+
+    Returns:
+        The camera position [m], shape ``(3,)``.
+    """
+    view = np.asarray(view, float) / np.linalg.norm(view)
     right, up, _ = _camera_axes(view)
-    tan_h = 0.8 * np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
+    tan_h = FILL * np.tan(np.radians(0.5 * CAMERA_FOV_DEG))
+    d = np.atleast_2d(points) - target
     # depth along the view of each point must exceed its lateral offsets over tan(half fov)
-    need = points @ view + np.maximum(np.abs(points @ right) / (tan_h * 4 / 3),
-                                      np.abs(points @ up) / tan_h)
-    return max(float(need.max()), 0.5) * view
+    need = d @ view + np.maximum(np.abs(d @ right) / (tan_h * 4 / 3), np.abs(d @ up) / tan_h)
+    return target + max(float(need.max()), min_distance) * view
 
 
 def set_camera(vis: Any, position: np.ndarray) -> None:

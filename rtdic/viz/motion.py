@@ -5,7 +5,10 @@ locked joints) with its own visual geometry, reduced like the model. :func:`load
 the log at :data:`~rtdic.viz.scene.FPS` and computes the world pose of every animated node: the
 robot's visuals, the reference target and the wall, which moves with the logged ``x_e``. The
 reference path ``x_d`` is embedded in the world: the axes a task does not control take the end
-effector's actual world coordinate.
+effector's actual world coordinate. Each controller has its own copy of the reference and the
+walls (below :func:`~rtdic.viz.scene.environment_path` and
+:func:`~rtdic.viz.scene.reference_node`), moved by its own log, so that the page can place each
+controller's robot and environment side by side.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from rtdic.errors import RtdicError, shown
 from rtdic.experiments.results import RunFolder, load_run
 from rtdic.model.robot import Robot
 from rtdic.viz.camera import _camera
-from rtdic.viz.scene import FPS, ROOT, visual_model, visuals_path
+from rtdic.viz.scene import FPS, environment_path, reference_node, visual_model, visuals_path
 
 #: Wall slab thickness [m].
 WALL_THICKNESS_M = 0.015
@@ -44,14 +47,16 @@ class Replay:
         q: joint positions at the frames, shape ``(K, nq)``.
         poses: world pose (4×4, no scaling) of every animated scene node per frame,
             shape ``(K, 4, 4)``, by meshcat path below the visualizer's root: the robot's
-            visuals below ``rtdic/robots/<controller>/visuals``, the reference target and the
-            walls (shared by the controllers of a run) below ``rtdic/reference`` and
-            ``rtdic/environment``.
+            visuals below ``rtdic/robots/<controller>/visuals``, its copy of the reference
+            target and of the walls below ``rtdic/reference/<controller>`` and
+            ``rtdic/environment/<controller>``.
         scales: mesh scale of the robot's visual nodes (applied once, kept by the animation).
         ee_path: end-effector positions in the world [m], shape ``(N, 3)``.
         reference_path: the reference ``x_d`` embedded in the world [m], shape ``(N, 3)``.
         walls: box size [m] (3,) of each wall node, by meshcat path.
         camera_position: where the camera is (world) [m]; it looks at the world origin.
+        body_box: the corners ``[min, max]`` of the box that holds every joint and visual
+            origin over the motion (world) [m], shape ``(2, 3)``.
     """
 
     controller: str
@@ -66,6 +71,7 @@ class Replay:
     reference_path: np.ndarray
     walls: dict[str, np.ndarray]
     camera_position: np.ndarray
+    body_box: np.ndarray
 
 
 def robot_from_summary(summary: dict[str, Any]) -> Robot:
@@ -114,9 +120,14 @@ def _box_pose(center: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 
 
 def _walls(
-    env: dict[str, Any], x_e: np.ndarray, axes: list[int], ee_path: np.ndarray, size_m: float
+    env: dict[str, Any], x_e: np.ndarray, axes: list[int], ee_path: np.ndarray, size_m: float,
+    root: str = environment_path(""),
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Box sizes and per-frame poses of the wall slabs (``x_e`` sampled at the frames)."""
+    """Box sizes and per-frame poses of the wall slabs (``x_e`` sampled at the frames).
+
+    The slabs' meshcat paths are below ``root``.
+    """
+    root = root.rstrip("/")
     kind = env.get("type", "none")
     sizes: dict[str, np.ndarray] = {}
     poses: dict[str, np.ndarray] = {}
@@ -128,7 +139,7 @@ def _walls(
         for i, axis in enumerate(axes):
             if stiffness[i] <= 0.0:
                 continue
-            name = f"{ROOT}/environment/wall_{'xyz'[axis]}"
+            name = f"{root}/wall_{'xyz'[axis]}"
             size = np.full(3, size_m)
             if len(axes) == 2:
                 # a plane task: a strip seen edge-on from the camera, not a sheet over the arm
@@ -143,13 +154,13 @@ def _walls(
         n = np.asarray(env["normal"], float)
         n = n / np.linalg.norm(n)
         rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), n).matrix()
-        name = f"{ROOT}/environment/plane"
+        name = f"{root}/plane"
         sizes[name] = np.array([size_m, size_m, th])
         # the material is behind the outward normal
         poses[name] = np.stack([_box_pose(p - 0.5 * th * n, rotation) for p in x_e])
     elif kind == "scene":  # fixed bodies, placed relative to the initial tool point
         for i, body in enumerate(env.get("bodies") or []):
-            name = f"{ROOT}/environment/{body.get('name', f'body{i}')}"
+            name = f"{root}/{body.get('name', f'body{i}')}"
             half = np.broadcast_to(np.asarray(body.get("size", 0.1), float), (3,))
             pos = np.broadcast_to(np.asarray(body.get("position", 0.0), float), (3,))
             pos = pos + (ee_path[0] if body.get("relative", True) else 0.0)
@@ -249,7 +260,7 @@ def _replay(run: RunFolder, name: str, robot: Robot, geom: pin.GeometryModel) ->
         bodies.extend(m.translation.copy() for m in [*data.oMi, *gdata.oMg])
     target = np.tile(np.eye(4), (len(frames), 1, 1))
     target[:, :3, 3] = reference[frames]
-    poses[f"{ROOT}/reference/target"] = target
+    poses[f"{reference_node(name)}/target"] = target
 
     extent = np.vstack([ee, reference, np.array(bodies)])
     span = float(np.max(extent.max(axis=0) - extent.min(axis=0)))
@@ -257,7 +268,8 @@ def _replay(run: RunFolder, name: str, robot: Robot, geom: pin.GeometryModel) ->
     x_e = log.get("x_e")
     walls: dict[str, np.ndarray] = {}
     if env.get("type", "none") != "none" and x_e is not None:
-        walls, wall_poses = _walls(env, x_e[ok][frames], axes, ee, max(0.4, 0.8 * span))
+        walls, wall_poses = _walls(env, x_e[ok][frames], axes, ee, max(0.4, 0.8 * span),
+                                   environment_path(name))
         poses.update(wall_poses)
     return Replay(
         controller=name, controller_type=kind if isinstance(kind, str) else None, robot=robot,
@@ -268,6 +280,7 @@ def _replay(run: RunFolder, name: str, robot: Robot, geom: pin.GeometryModel) ->
         ee_path=_frozen(ee), reference_path=_frozen(reference),
         walls={k: _frozen(v) for k, v in walls.items()},
         camera_position=_frozen(_camera(extent, axes)),
+        body_box=_frozen(np.array([np.min(bodies, axis=0), np.max(bodies, axis=0)])),
     )
 
 

@@ -3,10 +3,12 @@
 :func:`draw_scene` puts one or several :class:`~rtdic.viz.motion.Replay` (the controllers of a
 run) in a meshcat scene: one robot per controller, overlaid at the same base and tinted with the
 controller's colour (:mod:`rtdic.experiments.style`, as in the figures; semi-transparent when
-there are several), each under ``rtdic/robots/<controller>`` with its end-effector path, and
-once the reference path, its target and the wall, then the camera. :func:`show_frame` moves
-the scene to one frame and :func:`animation` makes a meshcat animation of the whole motion at
-:data:`FPS`.
+there are several), each under ``rtdic/robots/<controller>`` with its end-effector path, and its
+own copy of the reference path, its target and the walls (under ``rtdic/reference/<controller>``
+and ``rtdic/environment/<controller>``: the HTML page moves each controller's three groups side
+by side; overlaid, only the :func:`primary` replay's copy is shown), then the camera.
+:func:`show_frame` moves the scene to one frame and :func:`animation` makes a meshcat animation
+of the whole motion at :data:`FPS`.
 """
 
 from __future__ import annotations
@@ -57,6 +59,29 @@ def robot_path(controller: str) -> str:
 def visuals_path(controller: str) -> str:
     """The meshcat path below which one controller's robot visuals are."""
     return f"{robot_path(controller)}/visuals"
+
+
+def environment_path(controller: str) -> str:
+    """The meshcat path of one controller's copy of the walls and bodies."""
+    return f"{ROOT}/environment/{controller}"
+
+
+def reference_node(controller: str) -> str:
+    """The meshcat path of one controller's copy of the reference path and target."""
+    return f"{ROOT}/reference/{controller}"
+
+
+def lane_paths(controller: str) -> tuple[str, str, str]:
+    """The meshcat groups that move together with one controller's robot: robot, walls, x_d."""
+    return robot_path(controller), environment_path(controller), reference_node(controller)
+
+
+def primary(replays: Sequence[Replay]) -> Replay:
+    """The replay whose environment is shown when the robots are overlaid: the longest one.
+
+    A diverged run stops early; its walls would stop moving with it.
+    """
+    return max(replays, key=lambda r: len(r.times))
 
 
 def replay_styles(replays: Sequence[Replay]) -> dict[str, ControllerStyle]:
@@ -227,23 +252,12 @@ def _replays(replays: Replay | Sequence[Replay]) -> list[Replay]:
 
 
 def _nodes(replays: Sequence[Replay]) -> list[tuple[str, Replay]]:
-    """Every animated node and the replay that moves it.
-
-    A robot's nodes belong to its replay; the shared ones (reference target, walls) to the
-    replay with the most frames (a diverged run stops early).
-    """
-    longest = max(replays, key=lambda r: len(r.times))
-    out: list[tuple[str, Replay]] = []
-    for r in replays:
-        own = f"{robot_path(r.controller)}/"
-        out.extend((path, r) for path in r.poses if path.startswith(own))
-    out.extend((path, longest) for path in longest.poses
-               if not path.startswith(f"{ROOT}/robots/"))
-    return out
+    """Every animated node and the replay that moves it (its robot, its walls and target)."""
+    return [(path, r) for r in replays for path in r.poses]
 
 
 def draw_scene(vis: Any, replays: Replay | Sequence[Replay], share_meshes: bool = False,
-               ) -> list[Clone]:
+               page: bool = False) -> list[Clone]:
     """Put the robots, the paths, the wall and the camera of the replays in a meshcat scene.
 
     Args:
@@ -253,6 +267,9 @@ def draw_scene(vis: Any, replays: Replay | Sequence[Replay], share_meshes: bool 
         share_meshes: send each mesh's triangles once, with the first robot; the others'
             mesh parts are returned as :data:`Clone` s for the page to make (the offline
             replay, :mod:`rtdic.viz.html`, whose script does it).
+        page: for the HTML page, whose script places the camera and shows each environment
+            copy or not (by layout); otherwise the camera is placed here and only the
+            :func:`primary` replay's environment copy is shown.
 
     Returns:
         The clones to make (none unless ``share_meshes``).
@@ -283,19 +300,28 @@ def draw_scene(vis: Any, replays: Replay | Sequence[Replay], share_meshes: bool 
             warnings.warn(f"{r.robot.name}: visuals not drawn: {failed} ({notes})",
                           UserWarning, stacklevel=2)
         _line(vis, g, f"{robot_path(r.controller)}/ee/path", r.ee_path, style.shade)
-    _line(vis, g, f"{ROOT}/reference/path", first.reference_path, REFERENCE_COLOR)
-    radius = 0.01 * max(1.0, float(np.linalg.norm(first.camera_position)))
-    vis[f"{ROOT}/reference/target"].set_object(
+        _draw_environment(vis, g, r)
+        if not page and r is not primary(runs):
+            for path in lane_paths(r.controller)[1:]:
+                vis[path].set_property("visible", False)
+    show_frame(vis, runs, 0)
+    if not page:
+        set_camera(vis, _camera_position(runs))
+    return clones
+
+
+def _draw_environment(vis: Any, g: Any, r: Replay) -> None:
+    """One replay's copy of the reference path, its target and the walls."""
+    _line(vis, g, f"{reference_node(r.controller)}/path", r.reference_path, REFERENCE_COLOR)
+    radius = 0.01 * max(1.0, float(np.linalg.norm(r.camera_position)))
+    vis[f"{reference_node(r.controller)}/target"].set_object(
         g.Sphere(radius), g.MeshLambertMaterial(color=_hex(REFERENCE_COLOR))
     )
-    for path, size in max(runs, key=lambda r: len(r.times)).walls.items():
+    for path, size in r.walls.items():
         vis[path].set_object(
             g.Box(size.tolist()),
             g.MeshLambertMaterial(color=_WALL_COLOR, opacity=0.45, transparent=True),
         )
-    show_frame(vis, runs, 0)
-    set_camera(vis, _camera_position(runs))
-    return clones
 
 
 def _camera_position(replays: Sequence[Replay]) -> np.ndarray:

@@ -183,9 +183,10 @@ def test_spring_wall_faces_follow_x_e(two_link_run: Path, two_link_replay: viz.R
     log = rtdic.load_run(two_link_run).logs["proposed"]
     rows = np.searchsorted(log["t"], r.times + log["t"][0] - 1e-12)
     th = viz.WALL_THICKNESS_M
-    assert sorted(r.walls) == ["rtdic/environment/wall_x", "rtdic/environment/wall_y"]
+    assert sorted(r.walls) == ["rtdic/environment/proposed/wall_x",
+                               "rtdic/environment/proposed/wall_y"]
     for i, axis in enumerate("xy"):
-        path = f"rtdic/environment/wall_{axis}"
+        path = f"rtdic/environment/proposed/wall_{axis}"
         assert r.walls[path][i] == th
         # direction +1: the wall fills x > x_e, so the slab's near face is at x_e
         face = r.poses[path][:, i, 3] - 0.5 * th
@@ -285,9 +286,10 @@ def test_html_replay_embeds_the_animation(two_link_html: Path, two_link_run: Pat
     np.testing.assert_allclose(times, r.times * viz.FPS, atol=1e-9)
     np.testing.assert_allclose(position["keys"][-1]["value"], r.poses[node][-1, :3, 3])
     drawn = {c["path"] for c in commands if c["type"] == "set_object"}
-    for p in (*[f"/meshcat/{q}" for q in r.walls], "/meshcat/rtdic/reference/path",
-              *[f"/meshcat/rtdic/robots/{q.controller}/ee/path" for q in replays]):
-        assert p in drawn
+    for q in replays:  # each controller's robot path, and its copy of the walls and x_d
+        for p in (*[f"/meshcat/{w}" for w in q.walls], f"/meshcat/rtdic/reference/"
+                  f"{q.controller}/path", f"/meshcat/rtdic/robots/{q.controller}/ee/path"):
+            assert p in drawn
 
 
 def test_html_replay_draws_meshes_as_triangles(ur5_html: Path, ur5_replay: viz.Replay):
@@ -385,30 +387,33 @@ def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
 
 
 # ----------------------------------------------------------------------------- browser
-def _screenshot(html: Path, png: Path, attempts: int = 4) -> None:
+def _screenshot(html: Path, png: Path, attempts: int = 4, fragment: str = "") -> None:
     """Render ``html`` in headless Chromium and save a screenshot (its process group killed).
 
     Headless Chromium with a virtual-time budget occasionally hangs on a loaded machine; a hung
-    attempt is killed after 45 s and retried (four attempts) in a fresh profile.
+    attempt is killed after 45 s and retried (four attempts) in a fresh profile. ``fragment``:
+    the URL's, e.g. ``layout=side`` (the page reads it).
     """
     for attempt in range(attempts):
         try:
-            _screenshot_once(html, png)
+            _screenshot_once(html, png, fragment)
             return
         except pytest.fail.Exception:
             if attempt == attempts - 1:
                 raise
 
 
-def _screenshot_once(html: Path, png: Path) -> None:
+def _screenshot_once(html: Path, png: Path, fragment: str = "") -> None:
     """One headless-Chromium screenshot attempt."""
+    png.unlink(missing_ok=True)
+    url = html.resolve().as_uri() + (f"#{fragment}" if fragment else "")
     with tempfile.TemporaryDirectory(prefix=PROFILE_PREFIX) as profile:
         cmd = [
             CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
             "--enable-unsafe-swiftshader", "--disable-background-networking",
             "--disable-component-update", "--disable-sync", "--no-first-run",
             f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
-            "--virtual-time-budget=5000", f"--screenshot={png}", html.resolve().as_uri(),
+            "--virtual-time-budget=5000", f"--screenshot={png}", url,
         ]
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                 start_new_session=True)
@@ -438,14 +443,13 @@ def _image(png: Path) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def empty_scene_png(tmp_path_factory: pytest.TempPathFactory):
-    """Screenshot maker of an empty meshcat scene (background, grid) from a given camera."""
+    """Screenshot maker of an empty meshcat scene (background, grid) from a camera preset."""
     folder = tmp_path_factory.mktemp("empty")
 
-    def make(camera_position: np.ndarray) -> np.ndarray:
+    def make(view: viz.View) -> np.ndarray:
         vis = _meshcat_server()
         try:
-            viz.set_camera(vis, camera_position)
-            html = vis.static_html()
+            html = viz.html.with_view(vis.static_html(), view)
         finally:
             viz.close_visualizer(vis)
         (folder / "empty.html").write_text(html)
@@ -461,14 +465,15 @@ def empty_scene_png(tmp_path_factory: pytest.TempPathFactory):
 def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.FixtureRequest,
                                  empty_scene_png):
     """Headless Chromium draws the robot in its final pose where its links project."""
-    # compared with an empty scene from the same camera: along the links nearly every pixel
-    # differs; where the two-link arm started (it moves in 0.2 s) almost none does, so the
-    # animation played to its end
+    # compared with an empty scene from the same camera (the page's "whole robot" preset):
+    # along the links nearly every pixel differs; where the two-link arm started (it moves in
+    # 0.2 s) almost none does, so the animation played to its end
     html: Path = request.getfixturevalue(f"{robot}_browser_html")
     replay: viz.Replay = request.getfixturevalue(f"{robot}_replay")
+    view = viz.page_views([replay]).views["overlay"]["robot"]
     png = html.with_suffix(".png")
-    _screenshot(html, png)
-    shot, empty = _image(png), empty_scene_png(replay.camera_position)
+    _screenshot(html, png, fragment="view=robot")
+    shot, empty = _image(png), empty_scene_png(view)
     assert shot.shape == empty.shape == (HEIGHT, WIDTH, 3)
     # the empty scene is meshcat's viewer, not a blank or error page: a sky-to-navy gradient
     assert empty[20, :, 2].mean() - empty[-20, :, 2].mean() > 50
@@ -479,8 +484,8 @@ def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.Fixtur
     for du in range(-2, 3):
         for dv in range(-2, 3):
             near[2:-2, 2:-2] |= changed[2 + dv:HEIGHT - 2 + dv, 2 + du:WIDTH - 2 + du]
-    last = _pixels(replay, -1)
-    first = _pixels(replay, 0)
+    last = _pixels(replay, -1, view)
+    first = _pixels(replay, 0, view)
     # pixels of the first pose farther than 10 px from the last one: where the arm was
     gone = first[np.min(np.linalg.norm(first[:, None] - last[None], axis=2), axis=1) > 10]
     on_robot = near[last[:, 1], last[:, 0]].mean()
@@ -495,8 +500,11 @@ def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.Fixtur
         assert on_start < 0.3
 
 
-def _pixels(replay: viz.Replay, k: int) -> np.ndarray:
-    """Pixels ``(u, v)`` along the robot's links at frame ``k``, inside the image.
+def _pixels(replay: viz.Replay, k: int, view: viz.View,
+            offset: np.ndarray | None = None) -> np.ndarray:
+    """Pixels ``(u, v)`` along the robot's links at frame ``k`` seen from ``view``, in the image.
+
+    ``offset``: where the page moved the robot (side by side) [m].
 
     The links are the segments between successive joints and on to the end effector.
     """
@@ -510,7 +518,8 @@ def _pixels(replay: viz.Replay, k: int) -> np.ndarray:
                  data.oMf[replay.robot.frame_id].translation))
     s = np.linspace(0.0, 1.0, 40)[:, None]
     points = np.concatenate([a + s * (b - a) for a, b in ends])
-    uv = np.round(viz.screen_coordinates(points, replay.camera_position, WIDTH, HEIGHT))
+    points = points + (0.0 if offset is None else offset)
+    uv = np.round(viz.screen_coordinates(points, view.position, WIDTH, HEIGHT, view.target))
     keep = np.all((uv >= 2) & (uv < [WIDTH - 2, HEIGHT - 2]), axis=1)
     assert keep.mean() > 0.9, "the robot is out of the camera's view"
     return np.unique(uv[keep].astype(int), axis=0)
@@ -636,9 +645,8 @@ def test_browser_draws_shared_meshes_as_the_copies_would(panda_table_run: Path,
         png = page.with_suffix(".png")
         _screenshot(page, png)
         shots.append(_image(png))
-    camera = max((r.camera_position for r in viz.load_replays(panda_table_run)),
-                 key=lambda c: float(np.linalg.norm(c)))
-    empty = empty_scene_png(camera)
+    replays = viz.load_replays(panda_table_run)
+    empty = empty_scene_png(viz.page_views(replays).views["side"]["tool"])  # the default
     drawn = [np.abs(shot - empty).max(axis=2) > 20 for shot in shots]
     differ = drawn[0] != drawn[1]
     print(f"drawn: {drawn[0].mean():.1%} / {drawn[1].mean():.1%} of the image, where they "
