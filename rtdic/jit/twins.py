@@ -61,6 +61,11 @@ TWINS: tuple[Twin, ...] = (
          "tests/sim/test_mujoco_engine.py"),
     Twin("configuration integration", "rtdic.sim.engine.PinocchioEngine.integrate",
          "rtdic.sim.dynamics.chain_integrate", _PLANT),
+    Twin("configuration difference (q1 ⊖ q0)", "pinocchio.difference",
+         "rtdic.sim.chain.joint_difference",
+         "the fused loops' null-space posture error q_n ⊖ q and every loop's null-space drift "
+         "q ⊖ q0 are compiled (a continuous joint's (cos, sin) pair: Pinocchio's SO(2) log); "
+         "the python controllers call pinocchio.difference"),
     Twin("the engine's force measurement (none for Pinocchio and the chain ABA)",
          "rtdic.sim.engine.PinocchioEngine.measured_wrench",
          "rtdic.sim.dynamics.chain_measured_wrench",

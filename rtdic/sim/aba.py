@@ -1,10 +1,11 @@
 """Featherstone's articulated-body algorithm in Pinocchio's conventions (one source).
 
 The passes of the compiled plant's forward dynamics for chains and trees of 1-DoF joints
-(:class:`~rtdic.sim.chain.ChainModel`): pass 1 (placements, velocities, bias terms), the
-end-effector state, an external wrench at the end effector, passes 2–3 (articulated inertias,
-accelerations) and the frame's classical acceleration; and, for the model-based controller's
-nominal model, the nonlinear effects (RNEA at ``q̈ = 0``) and the joint-space inertia (CRBA).
+(:class:`~rtdic.sim.chain.ChainModel`: revolute, continuous, prismatic): pass 1 (placements,
+velocities, bias terms), the end-effector state, an external wrench at the end effector,
+passes 2–3 (articulated inertias, accelerations) and the frame's classical acceleration; and,
+for the model-based controller's nominal model, the nonlinear effects (RNEA at ``q̈ = 0``) and
+the joint-space inertia (CRBA).
 Explicit scalar loops throughout, indexing the per-joint arrays directly (``w.X[i, r, c]``)
 rather than through per-joint views, which numba would reference-count.
 """
@@ -15,7 +16,7 @@ import math
 
 import numpy as np
 
-from rtdic.sim.chain import ChainModel, Work
+from rtdic.sim.chain import CIRCLE, ChainModel, Work
 
 #: Inlined by the compiled backend into the engine functions (see rtdic.jit.compile).
 INLINE = ("kinematics_pass", "ee_state", "apply_wrench", "dynamics_passes", "ee_acceleration",
@@ -33,6 +34,7 @@ def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> Non
     Rj, rj, pj, sv, iv = w.mat[0], w.mat[1], w.vec[0], w.vec[1], w.vec[2]
     for i in range(1, m.parents.shape[0]):
         par, k = m.parents[i], m.idx_v[i]
+        iq = m.dofs[1, k]  # the joint's coordinate in q
         # liMi = jointPlacement · M_joint(q): rotation Rj, translation pj
         if m.prismatic[i]:
             for r in range(3):
@@ -40,9 +42,12 @@ def kinematics_pass(m: ChainModel, q: np.ndarray, v: np.ndarray, w: Work) -> Non
                     Rj[r, c] = m.rotation[i, r, c]
                 pj[r] = m.translation[i, r] + (m.rotation[i, r, 0] * m.axis[i, 0]
                                               + m.rotation[i, r, 1] * m.axis[i, 1]
-                                              + m.rotation[i, r, 2] * m.axis[i, 2]) * q[k]
-        else:  # Rodrigues: cos I + sin [a]× + (1 − cos) a aᵀ
-            s, co = math.sin(q[k]), math.cos(q[k])
+                                              + m.rotation[i, r, 2] * m.axis[i, 2]) * q[iq]
+        else:  # Rodrigues: cos I + sin [a]× + (1 − cos) a aᵀ; continuous: (cos, sin) in q
+            if m.dofs[0, k] == CIRCLE:
+                co, s = q[iq], q[iq + 1]
+            else:
+                s, co = math.sin(q[iq]), math.cos(q[iq])
             for r in range(3):
                 for c in range(3):
                     rj[r, c] = (1.0 - co) * m.axis[i, r] * m.axis[i, c]

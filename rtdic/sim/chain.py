@@ -1,15 +1,23 @@
 """The compiled plant's data: a chain's arrays, the ABA's scratch, and their packed layout.
 
-A :class:`ChainModel` holds the arrays of a fixed-base tree of 1-DoF joints; :func:`pack_chain`
-writes it (with the scratch :class:`Work`) into one float and one integer buffer, and
-:func:`chain_engine` cuts them back into views (borrowed, no reference counts). Compiled code
-passes the two buffers as a :class:`ChainHandle`: passing two arrays to a compiled call is far
-cheaper than passing the tuples of ~30 views.
+A :class:`ChainModel` holds the arrays of a fixed-base tree of 1-DoF joints (revolute,
+continuous, prismatic); :func:`pack_chain` writes it (with the scratch :class:`Work`) into one
+float and one integer buffer, and :func:`chain_engine` cuts them back into views (borrowed, no
+reference counts). Compiled code passes the two buffers as a :class:`ChainHandle`: passing two
+arrays to a compiled call is far cheaper than passing the tuples of ~30 views.
+
+The configuration layout (:func:`joint_layout`) says where each velocity coordinate sits in
+``q``: a coordinate of its own, or the ``(cos θ, sin θ)`` pair of a continuous joint
+(Pinocchio's ``JointModelRUBX/Y/Z`` and ``RevoluteUnboundedUnaligned``: ``nq = 2``, ``nv = 1``).
+:func:`joint_integrate` (``q ⊕ v``) and :func:`joint_difference` (``q1 ⊖ q0``) read it: the
+twins of ``pinocchio.integrate`` and ``pinocchio.difference``, data-driven (one compiled
+signature for every robot).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+import math
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -29,7 +37,22 @@ ALIGNED_JOINTS = {
     "JointModelPZ": (1, (0.0, 0.0, 1.0)),
 }
 UNALIGNED_JOINTS = {"JointModelRevoluteUnaligned": 0, "JointModelPrismaticUnaligned": 1}
+#: Continuous (unbounded revolute) joints, ``q = (cos θ, sin θ)``, and their fixed axis
+#: (``None``: the joint's own, read from its motion subspace).
+CONTINUOUS_JOINTS = {
+    "JointModelRUBX": (1.0, 0.0, 0.0),
+    "JointModelRUBY": (0.0, 1.0, 0.0),
+    "JointModelRUBZ": (0.0, 0.0, 1.0),
+    "JointModelRevoluteUnboundedUnaligned": None,
+}
+#: What the compiled chain models (for messages).
+MODELLED = ("revolute (RX/RY/RZ, RevoluteUnaligned), continuous (RUBX/RUBY/RUBZ, "
+            "RevoluteUnboundedUnaligned) and prismatic (PX/PY/PZ, PrismaticUnaligned) joints")
 
+#: How a velocity coordinate sits in ``q`` (row 0 of :func:`joint_layout`): a coordinate of its
+#: own (every joint with ``nq == nv``), the ``(cos, sin)`` pair of a continuous joint, or a
+#: joint the layout does not model (spherical, planar, free flyer: ``q1 ⊖ q0`` is NaN there).
+PLAIN, CIRCLE, OTHER = 0, 1, 2
 
 #: Inlined by the compiled backend into the engine functions (see rtdic.jit.compile): the
 #: views a function does not use then cost nothing.
@@ -38,6 +61,9 @@ INLINE = ("chain_engine",)
 
 class ChainModel(NamedTuple):
     """Arrays of a fixed-base tree of 1-DoF joints (index 0 is the universe, unused).
+
+    A continuous joint is a revolute one whose angle is given as ``(cos θ, sin θ)`` in ``q``
+    (``dofs``).
 
     Attributes:
         parents: parent joint of each joint, shape ``(nj,)``.
@@ -52,6 +78,7 @@ class ChainModel(NamedTuple):
         gravity: gravity ``[linear; angular]`` in the world [m/s² | rad/s²], ``(6,)``.
         ee_joint: the end-effector frame's parent joint.
         ee_translation: the end-effector frame origin in its parent joint's frame [m], ``(3,)``.
+        dofs: the configuration layout, ``(2, nv)`` (:func:`joint_layout`).
     """
 
     parents: np.ndarray
@@ -65,13 +92,14 @@ class ChainModel(NamedTuple):
     gravity: np.ndarray
     ee_joint: int
     ee_translation: np.ndarray
+    dofs: np.ndarray
 
     @classmethod
     def from_robot(cls, robot: Robot) -> ChainModel:
         """Extract the arrays from ``robot.model`` and its end-effector frame.
 
         Raises:
-            RtdicError: if a joint is not a 1-DoF revolute or prismatic joint.
+            RtdicError: if a joint is not a revolute, continuous or prismatic joint.
         """
         model = robot.model
         nj = model.njoints
@@ -85,11 +113,18 @@ class ChainModel(NamedTuple):
             elif kind in UNALIGNED_JOINTS:
                 prismatic[i] = UNALIGNED_JOINTS[kind]
                 axis[i] = np.asarray(joint.extract().axis, dtype=float)
+            elif kind in CONTINUOUS_JOINTS:
+                fixed = CONTINUOUS_JOINTS[kind]
+                if fixed is not None:
+                    axis[i] = fixed
+                else:  # (the bindings give no axis: the motion subspace is [0; axis])
+                    jd = joint.createData()
+                    joint.calc(jd, np.array([1.0, 0.0]))
+                    axis[i] = np.asarray(jd.S, dtype=float).reshape(6)[3:]
             else:
                 raise RtdicError(
                     f"{robot.name}: joint {model.names[i]!r} is a {kind} (nq = {joint.nq}, "
-                    f"nv = {joint.nv}); the compiled plant models only 1-DoF revolute or prismatic "
-                    f"joints (RX/RY/RZ, RevoluteUnaligned, PX/PY/PZ, PrismaticUnaligned)"
+                    f"nv = {joint.nv}), not modelled by the compiled chain (it models {MODELLED})"
                 )
         inertia = np.zeros((nj, 6, 6))
         for i in range(1, nj):
@@ -110,6 +145,7 @@ class ChainModel(NamedTuple):
             gravity=np.array(model.gravity.vector, dtype=float),
             ee_joint=int(frame.parentJoint),
             ee_translation=np.array(frame.placement.translation, dtype=float),
+            dofs=joint_layout(model),
         )
         for a in arrays:
             if isinstance(a, np.ndarray):
@@ -128,6 +164,73 @@ def spatial_inertia(mass: float, lever: np.ndarray, inertia_com: np.ndarray) -> 
     out[3:, 3:] = inertia_com - mass * cx @ cx
     return out
 
+
+def joint_layout(model: Any) -> np.ndarray:
+    """The configuration layout of a Pinocchio model, ``(2, nv)``.
+
+    Row 0: each velocity coordinate's kind (:data:`PLAIN`, :data:`CIRCLE`, :data:`OTHER`);
+    row 1: the index of its (first) configuration coordinate in ``q``.
+    """
+    out = np.zeros((2, model.nv), dtype=np.int64)
+    for joint in list(model.joints)[1:]:
+        plain, circle = joint.nq == joint.nv, joint.shortname() in CONTINUOUS_JOINTS
+        for r in range(joint.nv):
+            out[0, joint.idx_v + r] = PLAIN if plain else CIRCLE if circle else OTHER
+            out[1, joint.idx_v + r] = joint.idx_q + r
+    return out
+
+
+def joint_integrate(dofs: np.ndarray, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+    """``out = q ⊕ dq`` (``pinocchio.integrate``; ``out`` may be ``q``).
+
+    ``q + dq`` coordinate-wise; a continuous joint's ``(c, s)`` rotated by the angle ``dq``
+    and renormalised to first order, ``× (3 − (c² + s²)) / 2``, as Pinocchio's SO(2) does.
+    """
+    for k in range(dofs.shape[1]):
+        a = dofs[1, k]
+        if dofs[0, k] == CIRCLE:
+            ca, sa = q[a], q[a + 1]
+            sw, cw = math.sin(dq[k]), math.cos(dq[k])
+            c, s = cw * ca - sw * sa, sw * ca + cw * sa
+            f = (3.0 - (c * c + s * s)) / 2.0
+            out[a], out[a + 1] = c * f, s * f
+        elif dofs[0, k] == PLAIN:
+            out[a] = q[a] + dq[k]
+        else:
+            out[a] = math.nan
+
+
+def joint_difference(dofs: np.ndarray, q0: np.ndarray, q1: np.ndarray, out: np.ndarray) -> None:
+    """``out = q1 ⊖ q0`` (``pinocchio.difference``), in the tangent space ``(nv,)``.
+
+    ``q1 − q0`` coordinate-wise; for a continuous joint the angle of the relative rotation
+    ``R0ᵀ R1`` (:func:`circle_log`); NaN for a joint of kind :data:`OTHER`.
+    """
+    for k in range(dofs.shape[1]):
+        a = dofs[1, k]
+        if dofs[0, k] == CIRCLE:
+            out[k] = circle_log(q0[a] * q1[a] + q0[a + 1] * q1[a + 1],
+                                q0[a] * q1[a + 1] - q0[a + 1] * q1[a])
+        elif dofs[0, k] == PLAIN:
+            out[k] = q1[a] - q0[a]
+        else:
+            out[k] = math.nan
+
+
+def circle_log(c: float, s: float) -> float:
+    """The angle of ``[[c, −s], [s, c]]`` in ``[−π, π]``, as Pinocchio's ``SO(2)::log``.
+
+    Its branches: ``asin(s)`` near the identity (``2c > 2 − 10⁻²``), ``± acos(c)`` by the sign
+    of ``s`` elsewhere, clamped where round-off leaves ``|c| > 1``.
+    """
+    tr = c + c
+    if tr > 2.0:
+        return 0.0
+    if tr < -2.0:
+        return math.pi if s >= 0.0 else -math.pi
+    if tr > 2.0 - 1e-2:
+        return math.asin(s)
+    return math.acos(c) if s >= 0.0 else -math.acos(c)
 
 
 # ------------------------------------------------------------------- the engine interface
@@ -189,15 +292,18 @@ class ChainHandle(NamedTuple):
 
 def chain_sizes(nj: int, nv: int) -> tuple[int, int]:
     """Lengths of the float and integer buffers of :func:`chain_engine`."""
-    return 51 * nj + nv + 18 + 110 * nj + 144 + 6, 4 * nj + 1
+    return 51 * nj + nv + 18 + 110 * nj + 144 + 6, 4 * nj + 3 + 2 * nv
 
 
 def chain_engine(EW: np.ndarray, EI: np.ndarray) -> ChainEngine:
-    """The engine's views of its packed buffers (written by :func:`pack_chain`; borrowed)."""
-    nj = EI.shape[0] // 4
-    nv = EW.shape[0] - (51 * nj + 18 + 110 * nj + 144 + 6)
-    parents, prismatic = block(EI, 0, (nj,)), block(EI, nj, (nj,))
-    idx_v, chain = block(EI, 2 * nj, (nj,)), block(EI, 3 * nj, (nj,))
+    """The engine's views of its packed buffers (written by :func:`pack_chain`; borrowed).
+
+    ``EI``: ``nj, nv``, parents, prismatic, ``idx_v``, chain (each ``(nj,)``), the EE joint,
+    the configuration layout ``(2, nv)``.
+    """
+    nj, nv = EI[0], EI[1]
+    parents, prismatic = block(EI, 2, (nj,)), block(EI, 2 + nj, (nj,))
+    idx_v, chain = block(EI, 2 + 2 * nj, (nj,)), block(EI, 2 + 3 * nj, (nj,))
     axis, rotation = block(EW, 0, (nj, 3)), block(EW, 3 * nj, (nj, 3, 3))
     translation, inertia = block(EW, 12 * nj, (nj, 3)), block(EW, 15 * nj, (nj, 6, 6))
     o = 51 * nj
@@ -205,7 +311,8 @@ def chain_engine(EW: np.ndarray, EI: np.ndarray) -> ChainEngine:
     ee_translation, ee_rotation = block(EW, o + nv + 6, (3,)), block(EW, o + nv + 9, (3, 3))
     o += nv + 18
     model = ChainModel(parents, prismatic, idx_v, axis, rotation, translation, inertia,
-                       armature, gravity, EI[4 * nj], ee_translation)
+                       armature, gravity, EI[2 + 4 * nj], ee_translation,
+                       block(EI, 3 + 4 * nj, (2, nv)))
     work = Work(
         block(EW, o, (nj, 6, 6)), block(EW, o + 36 * nj, (nj, 3, 3)),
         block(EW, o + 45 * nj, (nj, 3)), block(EW, o + 48 * nj, (nj, 6)),
@@ -226,8 +333,8 @@ def pack_chain(model: ChainModel, ee_rotation: np.ndarray) -> tuple[np.ndarray, 
     j = model.ee_joint
     while j > 0:
         chain[j], j = 1, model.parents[j]
-    EI = np.concatenate([model.parents, model.prismatic, model.idx_v, chain,
-                         [model.ee_joint]]).astype(np.int64)
+    EI = np.concatenate([[nj, nv], model.parents, model.prismatic, model.idx_v, chain,
+                         [model.ee_joint], model.dofs.ravel()]).astype(np.int64)
     nf, _ = chain_sizes(nj, nv)
     EW = np.zeros(nf)
     head = np.concatenate([model.axis.ravel(), model.rotation.ravel(), model.translation.ravel(),

@@ -3,8 +3,9 @@
 The twin of :class:`~rtdic.sim.engine.PinocchioEngine` (registered in :mod:`rtdic.jit.twins`
 and compared with it on random states): Pinocchio's conventions (spatial vectors
 ``[linear; angular]`` in each joint's local frame, armature included), for fixed-base kinematic
-trees whose joints are all 1-DoF revolute or prismatic (``nq == nv``), with an external wrench
-at the end-effector frame given ``LOCAL_WORLD_ALIGNED`` (world axes, at the frame origin).
+trees whose joints are all 1-DoF revolute, continuous (``q = (cos θ, sin θ)``, ``nq = 2``,
+``nv = 1``) or prismatic, with an external wrench at the end-effector frame given
+``LOCAL_WORLD_ALIGNED`` (world axes, at the frame origin).
 The engine is a :class:`~rtdic.sim.chain.ChainHandle` (two packed buffers); the data layout is
 :mod:`rtdic.sim.chain`, the ABA passes :mod:`rtdic.sim.aba`.
 """
@@ -26,6 +27,7 @@ from rtdic.sim.aba import (
 )
 from rtdic.sim.chain import (
     ALIGNED_JOINTS,
+    CONTINUOUS_JOINTS,
     UNALIGNED_JOINTS,
     ChainEngine,
     ChainHandle,
@@ -33,22 +35,23 @@ from rtdic.sim.chain import (
     Work,
     chain_engine,
     chain_sizes,
+    joint_difference,
+    joint_integrate,
     new_work,
     pack_chain,
     spatial_inertia,
 )
 
-__all__ = ["ALIGNED_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle", "ChainModel", "Work",
-           "chain_advance", "chain_engine", "chain_forward_dynamics", "chain_frame_acceleration",
-           "chain_frame_jacobian", "chain_integrate", "chain_kinematics", "chain_measured_wrench",
-           "chain_model_terms",
-           "chain_sizes",
-           "new_work", "open_chain", "pack_chain", "spatial_inertia"]
+__all__ = ["ALIGNED_JOINTS", "CONTINUOUS_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle",
+           "ChainModel", "Work", "chain_advance", "chain_difference", "chain_engine",
+           "chain_forward_dynamics", "chain_frame_acceleration", "chain_frame_jacobian",
+           "chain_integrate", "chain_kinematics", "chain_measured_wrench", "chain_model_terms",
+           "chain_sizes", "new_work", "open_chain", "pack_chain", "spatial_inertia"]
 
 
 #: Inlined by the compiled backend into its callers (see rtdic.jit.compile); the others are
 #: compiled once each (with the ABA passes inlined) and called with a handle and a few arrays.
-INLINE = ("chain_integrate",)
+INLINE = ("chain_integrate", "chain_difference")
 
 
 def chain_kinematics(h: ChainHandle, q: np.ndarray, v: np.ndarray, p: np.ndarray,
@@ -129,9 +132,13 @@ def chain_model_terms(h: ChainHandle, M: np.ndarray, Minv: np.ndarray, nle: np.n
 
 
 def chain_integrate(h: ChainHandle, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
-    """``out = q ⊕ dq = q + dq`` (1-DoF joints)."""
-    for k in range(q.shape[0]):
-        out[k] = q[k] + dq[k]
+    """``out = q ⊕ dq`` on the chain's configuration layout (:func:`joint_integrate`)."""
+    joint_integrate(chain_engine(h.EW, h.EI).model.dofs, q, dq, out)
+
+
+def chain_difference(h: ChainHandle, q0: np.ndarray, q1: np.ndarray, out: np.ndarray) -> None:
+    """``out = q1 ⊖ q0`` ``(nv,)`` on the chain's configuration layout (``joint_difference``)."""
+    joint_difference(chain_engine(h.EW, h.EI).model.dofs, q0, q1, out)
 
 
 def chain_contact_wrench(h: ChainHandle, out: np.ndarray) -> None:

@@ -8,8 +8,10 @@ compiled, on a compiled plant, :func:`tde_chunk` runs the same two functions for
 in one call: per sample ``k`` it computes the frame's position, rotation and Jacobian at
 ``q_k`` on the *controller's* nominal model (the chain kinematics of
 :mod:`rtdic.sim.dynamics`, the registered twin of Pinocchio's; the plant's model is not used),
-the posture error of the null-space term, then the law :func:`rtdic.law.proposed.tde_step` on
-the logged measurement and reference of row ``k``, then :func:`~rtdic.sim.interval.interval`.
+the posture error ``q_n ⊖ q`` of the null-space term (the chain's
+:func:`~rtdic.sim.dynamics.chain_difference`, the twin of ``pinocchio.difference``), then the
+law :func:`rtdic.law.proposed.tde_step` on the logged measurement and reference of row ``k``,
+then :func:`~rtdic.sim.interval.interval`.
 :func:`model_based_chunk` does the same for the model-based law
 (:func:`rtdic.law.model_based.model_based_step`), whose nominal ``M⁻¹``, ``C q̇ + g`` and
 ``J̇ q̇`` come from the same chain (:func:`~rtdic.sim.dynamics.chain_model_terms`, the
@@ -29,7 +31,13 @@ from rtdic.jit.borrow import block, borrowed
 from rtdic.law.guard import OK as LAW_OK
 from rtdic.law.model_based import model_based_step
 from rtdic.law.proposed import S, tde_step, tde_views
-from rtdic.sim.dynamics import chain_frame_jacobian, chain_kinematics, chain_model_terms, open_chain
+from rtdic.sim.dynamics import (
+    chain_difference,
+    chain_frame_jacobian,
+    chain_kinematics,
+    chain_model_terms,
+    open_chain,
+)
 from rtdic.sim.interval import (
     BAD_TORQUE,
     F_FM,
@@ -37,6 +45,7 @@ from rtdic.sim.interval import (
     F_V,
     F_XD,
     I_NSAMPLES,
+    I_NV,
     OK,
     interval,
     log_layout,
@@ -55,12 +64,11 @@ INLINE = ("controller_frame",)
 def controller_frame(ctrl: Any, q: np.ndarray, v: np.ndarray, posture: np.ndarray,
                      redundant: bool, p: np.ndarray, R: np.ndarray, vel: np.ndarray,
                      J6: np.ndarray, perr: np.ndarray) -> None:
-    """The frame on the controller's chain at ``(q, v)``: pose, velocity, J, posture error."""
+    """The frame on the controller's chain at ``(q, v)``: pose, velocity, J, ``q_n ⊖ q``."""
     chain_kinematics(ctrl, q, v, p, R, vel)
     chain_frame_jacobian(ctrl, J6)
     if redundant:
-        for j in range(posture.shape[0]):
-            perr[j] = posture[j] - q[j]
+        chain_difference(ctrl, q, posture, perr)
 
 
 def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.ndarray,
@@ -99,7 +107,7 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
     posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
     ctrl = open_chain(k0 - k0, CW, CI)  # 0, not a literal: open_chain's one specialisation
     log = log_layout(iw)
-    nv = posture.shape[0]
+    nv = iw[I_NV]  # (posture: nq values)
     p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
     J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
     perr = block(scratch, 18 + 7 * nv, (nv,))
@@ -140,7 +148,7 @@ def model_based_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray,
     posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
     ctrl = open_chain(k0 - k0, CW, CI)
     log = log_layout(iw)
-    nv = posture.shape[0]
+    nv = iw[I_NV]  # (posture: nq values)
     p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
     J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
     perr = block(scratch, 18 + 7 * nv, (nv,))

@@ -16,12 +16,11 @@ Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
    its pre-drawn noise, disturbance, wall location, null-space drift) into the log, whose rows
    the controller then reads.
 
-The robot enters only through :mod:`rtdic.sim.engine`: compiled, the chain ABA; in plain
-Python, Pinocchio. Everything lives in preallocated buffers: ``W``/``iw`` (the loop's
-parameters and scratch, cut into views by :func:`loop_views`), ``LOG``
-(every logged field, rows of samples), ``G`` (exogenous inputs on the half-step grid) and
-``RF`` (reference velocity and
-acceleration per sample).
+The robot enters only through :mod:`rtdic.sim.engine` (compiled, the chain ABA; in plain
+Python, Pinocchio) and its configuration layout (``q ⊖ q0``, :mod:`rtdic.sim.chain`). The
+buffers: ``W``/``iw`` (parameters and scratch, cut into views by :func:`loop_views`), ``LOG``
+(every logged field, rows of samples), ``G`` (exogenous inputs on the half-step grid), ``RF``
+(reference velocity and acceleration per sample).
 """
 
 from __future__ import annotations
@@ -35,6 +34,7 @@ from rtdic.jit.borrow import block, borrowed
 from rtdic.law.impedance import impedance_error
 from rtdic.law.linalg import gram_solve
 from rtdic.law.rotation import task_coordinates, task_error
+from rtdic.sim.chain import joint_difference
 from rtdic.sim.contact import SCENE, ContactParams, external_wrench, wall_force
 from rtdic.sim.engine import (
     advance,
@@ -102,12 +102,13 @@ class LoopViews(NamedTuple):
     scratch: np.ndarray  # (3, 3)
     J6: np.ndarray  # frame Jacobian (6, nv)
     friction: np.ndarray  # joint friction (4, nv): d, F, v_s (rtdic.sim.friction), net torque
+    dofs: np.ndarray  # the configuration layout (2, nv) (rtdic.sim.chain.joint_layout)
 
 
 def loop_sizes(nv: int, nq: int, m: int, p: int) -> tuple[int, int]:
     """Lengths of ``W`` and ``iw``."""
     nf = (3 * p + 5) + 4 + 3 * m + 9 + nq + 4 * m + 3 * nq + 8 * nv + 8 * m + 39 + 6 * nv + 4 * nv
-    return nf, len(INT_FIELDS) + p + m + 2 * len(FIELDS)
+    return nf, len(INT_FIELDS) + p + m + 2 * len(FIELDS) + 2 * nv
 
 
 def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
@@ -138,9 +139,10 @@ def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
     acc6, wrench, scratch = block(W, f + 18, (6,)), block(W, f + 24, (6,)), block(W, f + 30, (3, 3))
     f += 39
     J6, friction = block(W, f, (6, nv)), block(W, f + 6 * nv, (4, nv))
+    dofs = block(iw, o + p + m + 2 * len(FIELDS), (2, nv))
     return LoopViews(contact, rows, log, scal, kp, kd, inv_mm, R_d, q0, s_int, eta_prev, e_id,
                      ed_id, q_stage, v_stage, a_stage, dq, tmp, p3, R, vel, acc6, wrench,
-                     scratch, J6, friction)
+                     scratch, J6, friction, dofs)
 
 
 def log_layout(iw: np.ndarray) -> np.ndarray:
@@ -198,7 +200,7 @@ def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.nda
         xe_log[r] = xe[r] if iw[I_HAS_WALL] == 1 else 0.0
     if iw[I_REDUNDANT] == 1:
         frame_jacobian(eng, lv.J6)
-        LOG[lv.log[0, F_DRIFT] + k] = nullspace_drift(lv.J6, lv.rows, q, lv.q0, lv.dq)
+        LOG[lv.log[0, F_DRIFT] + k] = nullspace_drift(lv.J6, lv.rows, lv.dofs, q, lv.q0, lv.dq)
 
 
 def scene_wrench(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.ndarray,
@@ -223,12 +225,11 @@ def scene_wrench(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: n
     contact_wrench(eng, out)
 
 
-def nullspace_drift(J6: np.ndarray, rows: np.ndarray, q: np.ndarray, q0: np.ndarray,
-                    dq: np.ndarray) -> float:
-    """``‖dq − Jᵀ (J Jᵀ)⁻¹ J dq‖`` [rad], ``dq = q − q0``: the posture error the task cannot see."""
+def nullspace_drift(J6: np.ndarray, rows: np.ndarray, dofs: np.ndarray, q: np.ndarray,
+                    q0: np.ndarray, dq: np.ndarray) -> float:
+    """``‖dq − Jᵀ (J Jᵀ)⁻¹ J dq‖`` [rad], ``dq = q ⊖ q0``: the posture error the task cannot see."""
     nv, m = dq.shape[0], rows.shape[0]
-    for j in range(nv):
-        dq[j] = q[j] - q0[j]
+    joint_difference(dofs, q0, q, dq)
     lam = np.empty(m)
     if not gram_solve(J6, rows, dq, lam):
         return math.nan
@@ -247,8 +248,7 @@ def log_sample(k: int, tau: np.ndarray, s: np.ndarray, has_s: bool, xddot_d: np.
                eta_prev: np.ndarray, T: float) -> None:
     """``τ``, ``ẍ`` (from the frame acceleration ``acc6``), ``η`` (eq. 11), ``∫η dt`` and ``s``.
 
-    Plain arrays rather than :class:`LoopViews`: a compiled call is cheap only with few
-    arguments.
+    Plain arrays rather than :class:`LoopViews`: a compiled call is cheap only with few arguments.
     """
     m, nv = rows.shape[0], tau.shape[0]
     xdd, eta = log_row(LOG, log, F_XDD, k), log_row(LOG, log, F_ETA, k)

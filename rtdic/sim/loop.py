@@ -215,7 +215,7 @@ def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
     ]
     o = len(INT_FIELDS)
     iw[o : o + p], iw[o + p : o + p + m] = c.axes, task.rows
-    iw[o + p + m :] = np.concatenate([log_off, log_w])
+    iw[o + p + m :] = np.concatenate([log_off, log_w, plant.dofs.ravel()])
     lv = loop_views(W, iw)
     lv.contact.stiffness[:], lv.contact.damping[:] = c.stiffness, c.damping
     lv.contact.direction[:], lv.contact.normal[:] = c.direction, c.normal

@@ -4,9 +4,9 @@ A :class:`Plant` chooses its engine once (``PlantSettings.engine``: ``pinocchio`
 ``mujoco`` in :mod:`rtdic.sim.mujoco_engine`; a third engine is one more module with the
 methods of :mod:`rtdic.sim.engine`'s interface and one more branch here) and its backend
 (:class:`~rtdic.jit.backend.BackendChoice`): the compiled chain ABA where every joint is a
-1-DoF revolute or prismatic one, Pinocchio otherwise (or when asked). The closed loop
-(:mod:`rtdic.sim.loop`) runs the same source with
-either.
+revolute, continuous or prismatic one, Pinocchio in the python loop otherwise (or when asked;
+:data:`PYTHON_LOOP_COST` says what that costs). The closed loop (:mod:`rtdic.sim.loop`) runs
+the same source with either.
 
 The plant models the joints' friction from the URDF (``<dynamics damping friction>``, see
 :mod:`rtdic.sim.friction`) unless ``joint_friction="none"``; :attr:`Plant.friction` says what is
@@ -25,7 +25,7 @@ import pinocchio as pin
 from rtdic.errors import ParameterError, RtdicError, shown
 from rtdic.jit import Backend, BackendChoice, choose_backend
 from rtdic.model.robot import Robot
-from rtdic.sim.chain import ChainModel, pack_chain
+from rtdic.sim.chain import ChainModel, joint_layout, pack_chain
 from rtdic.sim.contact import ContactParams
 from rtdic.sim.engine import PinocchioEngine
 from rtdic.sim.environment import Disturbance, Environment, environment_params
@@ -54,6 +54,12 @@ STIFFNESS_SAFETY = 0.5
 posture: ``M(q)⁻¹`` changes along a motion (its largest eigenvalue by up to 2.3× over random
 postures of talos_arm and z1)."""
 
+
+PYTHON_LOOP_COST = "python loop (~20x slower)"
+"""The head of the plant's backend reason when ``auto`` falls back on a joint the chain does not
+model. Measured: the Reach Bravo 7 wall study (6 joints, pose task, 3 s at T = 1 ms, plant.dt =
+0.5 ms, RK4) takes 2.0 s per controller on the python plant, 0.08-0.1 s on the compiled chain
+(fused loops; 19-26x for the proposed, TDIC and model-based controllers)."""
 
 MAX_SEED = 2**63 - 1
 """Largest noise seed (NumPy's generators take any non-negative integer; JSON and C take this)."""
@@ -268,7 +274,8 @@ class Plant:
         disturbance: ``d_x(t)``.
 
     Raises:
-        BackendError: for ``backend="compiled"`` on a robot the chain ABA does not model.
+        BackendError: for ``backend="compiled"`` on a robot the chain ABA does not model
+            (a spherical, planar or free-flyer joint).
         ParameterError: the URDF's joint friction is too stiff for the integrator
             (:func:`joint_friction`).
     """
@@ -294,6 +301,10 @@ class Plant:
             except RtdicError as e:
                 obstacle = str(e)
         self.backend: BackendChoice = choose_backend(settings.backend, "plant", obstacle)
+        if obstacle is not None and self.backend.requested == "auto":
+            self.backend = BackendChoice("auto", "python", f"{PYTHON_LOOP_COST}: {obstacle}")
+        #: Where each velocity coordinate sits in ``q`` (:func:`~rtdic.sim.chain.joint_layout`).
+        self.dofs: np.ndarray = joint_layout(robot.model)
         self.chain = chain if self.backend.used == "compiled" else None
         #: The joint friction the plant applies (or ignores), see :func:`joint_friction`.
         self.friction: JointFriction = joint_friction(robot, settings)

@@ -16,6 +16,7 @@ from rtdic.jit import KERNELS, SOURCE_MODULES
 from rtdic.jit.twins import TWINS
 from rtdic.law.rotation import log3
 from rtdic.sim import dynamics, engine
+from rtdic.sim.chain import CIRCLE, joint_difference, joint_layout
 from rtdic.sim.dynamics import ChainHandle, ChainModel, pack_chain
 
 PACKAGE = Path(rtdic.__file__).parent
@@ -47,10 +48,23 @@ def _engines(robot):
     return engine.PinocchioEngine(robot.model, robot.frame_id), ChainHandle(EW, EI)
 
 
+def random_q(robot, rng, scale=2 * np.pi, unnormalised=0.0):
+    """A random configuration: angles in ``±scale`` (continuous joints: |θ| > π too).
+
+    ``unnormalised``: each continuous joint's ``(cos, sin)`` scaled by ``1 ± unnormalised``
+    (both engines read ``q`` as given, as Pinocchio does).
+    """
+    q = pin.integrate(robot.model, pin.neutral(robot.model), rng.uniform(-scale, scale, robot.nv))
+    dofs = joint_layout(robot.model)
+    for k in np.flatnonzero(dofs[0] == CIRCLE):
+        q[dofs[1, k]:dofs[1, k] + 2] *= 1.0 + unnormalised * rng.uniform(-1.0, 1.0)
+    return q
+
+
 def _frame_pair(robot, rng):
     """Random state: frame kinematics, q̈ under a wrench, acceleration, Jacobian of both."""
     pe, ce = _engines(robot)
-    q = rng.uniform(-np.pi, np.pi, robot.nq)
+    q = random_q(robot, rng)
     v, tau, w = rng.normal(size=robot.nv), rng.normal(size=robot.nv) * 5, rng.normal(size=6)
     out = []
     for kin, fd, acc, jac in (
@@ -70,10 +84,17 @@ def _frame_pair(robot, rng):
     return out
 
 
-@pytest.fixture(scope="module", params=["two_link", "ur5", "panda"])
-def robot(request, two_link_robot, ur5_robot, panda_robot):
-    """Each test robot in turn."""
-    return {"two_link": two_link_robot, "ur5": ur5_robot, "panda": panda_robot}[request.param]
+@pytest.fixture(scope="module")
+def bravo_robot():
+    """The Reach Bravo 7 (6 joints, four of them continuous: nq = 9, nv = 6) on a pose task."""
+    return rtdic.Robot.from_example("bravo7_no_ee", task="pose")
+
+
+@pytest.fixture(scope="module", params=["two_link", "ur5", "panda", "bravo"])
+def robot(request, two_link_robot, ur5_robot, panda_robot, bravo_robot):
+    """Each test robot in turn (the Bravo: continuous joints, ``nq ≠ nv``)."""
+    return {"two_link": two_link_robot, "ur5": ur5_robot, "panda": panda_robot,
+            "bravo": bravo_robot}[request.param]
 
 
 CASES = {
@@ -95,15 +116,48 @@ def test_plant_twins_agree_on_random_states(twin, robot):
 
 
 def test_integration_twin_agrees(robot):
-    """``chain_integrate`` equals ``pin.integrate`` for 1-DoF joints."""
+    """``chain_integrate`` equals ``pin.integrate`` (continuous joints: rotated, renormalised)."""
     rng = np.random.default_rng(3)
     pe, ce = _engines(robot)
     for _ in range(20):
-        q, dq = rng.uniform(-3, 3, robot.nq), rng.normal(size=robot.nv)
+        q, dq = random_q(robot, rng, unnormalised=1e-6), rng.normal(size=robot.nv) * 3.0
         a, b = np.zeros(robot.nq), np.zeros(robot.nq)
         pe.integrate(q, dq, a)
         dynamics.chain_integrate(ce, q, dq, b)
         assert _close(b, a)
+        dynamics.chain_integrate(ce, q, dq, q)  # in place, as the loop's integrator calls it
+        assert _close(q, a)
+
+
+def test_continuous_joints_are_read_as_given(robot):
+    """A continuous joint's ``(c, s)`` enters the placement unnormalised, as in Pinocchio."""
+    rng = np.random.default_rng(17)
+    pe, ce = _engines(robot)
+    for _ in range(10):
+        q, v = random_q(robot, rng, unnormalised=1e-3), np.zeros(robot.nv)
+        (p, R), (p1, R1) = (np.zeros(3), np.zeros((3, 3))), (np.zeros(3), np.zeros((3, 3)))
+        pe.kinematics(q, v, p, R, np.zeros(6))
+        dynamics.chain_kinematics(ce, q, v, p1, R1, np.zeros(6))
+        assert _close(p1, p) and _close(R1, R)
+
+
+def test_difference_twin_agrees(robot):
+    """``joint_difference`` (and the chain's) equals ``pin.difference``: every SO(2) branch.
+
+    Relative angles near 0 (the ``asin`` branch), anywhere, and near ±π (``acos``, and the
+    clamps where round-off gives ``|cos| > 1``), from configurations with |θ| > π.
+    """
+    rng = np.random.default_rng(5)
+    _, ce = _engines(robot)
+    dofs = joint_layout(robot.model)
+    for step in (1e-9, 1e-3, 0.05, 1.0, np.pi - 1e-3, np.pi - 1e-9, np.pi):
+        for _ in range(10):
+            q0 = random_q(robot, rng)
+            q1 = pin.integrate(robot.model, q0, rng.choice([-1.0, 1.0], robot.nv) * step)
+            ref, a, b = pin.difference(robot.model, q0, q1), np.zeros(robot.nv), np.zeros(robot.nv)
+            joint_difference(dofs, q0, q1, a)
+            dynamics.chain_difference(ce, q0, q1, b)
+            assert _close(a, ref, scale=0.0) and np.array_equal(a, b), (step, a, ref)
 
 
 def test_neither_pinocchio_nor_the_chain_has_its_own_integrator(robot):
@@ -123,7 +177,7 @@ def test_nominal_model_terms_twin_agrees(robot):
     rng = np.random.default_rng(13)
     nv = robot.nv
     for _ in range(20):
-        q, v = rng.uniform(-np.pi, np.pi, robot.nq), rng.normal(size=nv)
+        q, v = random_q(robot, rng), rng.normal(size=nv)
         M, Minv, nle, jdv = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv), np.zeros(6)
         dynamics.chain_kinematics(ce, q, v, np.zeros(3), np.zeros((3, 3)), np.zeros(6))
         assert dynamics.chain_model_terms(ce, M, Minv, nle, jdv)
@@ -165,6 +219,7 @@ def test_log3_twin_agrees_with_pinocchio_everywhere():
 def test_every_twin_resolves_and_is_tested():
     """Every registry entry names two importable objects and has a test above."""
     tested = set(CASES) | {"configuration integration", "log3", "a held argument",
+                           "configuration difference (q1 ⊖ q0)",
                            "engine contact wrench",
                            "the nominal model's M⁻¹, C q̇ + g and J̇ q̇ (model-based law)"}
     from tests.sim import test_mujoco_engine  # its random-state comparison with Pinocchio

@@ -232,9 +232,9 @@ def test_robot_holds_its_pose_for_one_second(name, discretization):
     assert (robot.nv, robot.ee_frame) == (dof, frame)
     log = hold_pose(robot, discretization=discretization)
     assert not log.diverged, log.reason
-    plant = log.info["backend"]["plant"]  # the chain ABA wherever every joint is 1-DoF
-    assert plant["used"] == ("compiled" if robot.nq == robot.nv else "python"), plant
-    assert robot.nq == robot.nv or "joint" in plant["reason"]
+    plant = log.info["backend"]["plant"]  # the chain ABA: revolute, continuous, prismatic joints
+    assert plant["used"] == "compiled", plant  # (kinova, bravo7_*: continuous joints, nq > nv)
+    assert log.info["loop"] == "fused chunks (rtdic.sim.fused.tde_chunk)"
     e, npos = log.arrays["e"], robot.task.n_position
     assert log.arrays["t"][-1] == pytest.approx(HOLD_S)
     assert np.linalg.norm(e[-1, :npos]) < FINAL_POS_M

@@ -165,6 +165,59 @@ def test_panda_pose_on_a_plane_wall_backends_agree(panda, name, duration):
     assert np.any(a.arrays["F_e"][:, 2] > 0.0)  # the wall was pressed
 
 
+def bravo_config(task):
+    """The Reach Bravo 7 wall study (four continuous joints: nq = 9, nv = 6), 1 s.
+
+    ``task``: ``pose`` or ``position`` (redundant: the null-space term on ``q_n ⊖ q``, and the
+    drift ``q ⊖ q0``, of continuous joints).
+    """
+    return {
+        "name": "bravo-wall",
+        "duration": 1.0,
+        "robot": {"example": "bravo7_no_ee", "ee_frame": "end_effector_ball", "task": task},
+        "initial": {"q": [0.0, 2.3, 1.06, 0.0, 1.57, 0.0]},
+        "trajectory": {"relative": True, "offset": [0.0, 0.0, -0.005],
+                       "amplitude": [0.03, 0.03, 0.0], "omega": [1.0, 1.0, 0.0],
+                       "phase": [0.0, -np.pi / 2, 0.0]},
+        "environment": {"type": "plane_wall", "normal": [0.0, 0.0, 1.0], "stiffness": 3000.0,
+                        "location": {"type": "constant", "value": [0.0, 0.0, -0.002],
+                                     "relative": True}},
+        "impedance": {"M_m": [1, 1, 1, 0.1, 0.1, 0.1][: 6 if task == "pose" else 3],
+                      "bandwidth_hz": 2.0, "damping_ratio": 1.0},
+        "controllers": [
+            {"name": "proposed", "type": "rtdic", "m_bar": "auto",
+             "sta": {"discretization": "implicit", "gains": "auto"}},
+            {"name": "tdic", "type": "tdic", "m_bar": "auto"},
+            {"name": "impedance", "type": "impedance"},
+        ],
+    }
+
+
+@pytest.fixture(scope="module", params=["pose", "position"])
+def bravo(request, tmp_path_factory):
+    """The Bravo study (:func:`bravo_config`) on both backends."""
+    path = tmp_path_factory.mktemp("bravo") / "bravo.yaml"
+    path.write_text(yaml.safe_dump(bravo_config(request.param)))
+    return _pair(path)
+
+
+@pytest.mark.parametrize("name", ["proposed", "tdic", "impedance"])
+def test_bravo_continuous_joints_backends_agree(bravo, name):
+    """The Bravo's continuous joints on the compiled chain: the python loop's run to 1e-9.
+
+    Pose task, and the redundant position task (posture term and null-space drift).
+    """
+    compiled, _ = bravo
+    assert compiled.robot.nq == 9 and compiled.robot.nv == 6
+    a, _ = _assert_same(*bravo, name, 1.0)
+    assert np.any(a.arrays["F_e"][:, 2] > 0.0)  # the wall was pressed
+    for k in (0, 4, 7):  # the continuous joints' (cos, sin) stay on the unit circle
+        np.testing.assert_allclose(np.linalg.norm(a.arrays["q"][:, k:k + 2], axis=1), 1.0,
+                                   rtol=0.0, atol=1e-12)
+    if compiled.robot.is_redundant:
+        assert 0.0 < np.max(a.arrays["nullspace_drift"]) < 1.0
+
+
 def test_force_noise_is_the_same_sequence_on_both_backends():
     """With force noise the measured force (and so the run) is the same draws on both paths."""
     compiled, python = _pair(PAPER_TUNED, ["plant.force_noise_std=0.2", "plant.seed=3"])

@@ -2,7 +2,8 @@
 
 The chain functions are plain Python in the numba subset; here they run uncompiled on a
 handful of states (the compiled loop runs their compiled twins, compared in the closed loop
-below and in ``test_backends.py``).
+below and in ``test_backends.py``). Continuous joints (``q = (cos θ, sin θ)``) are chain joints;
+a spherical one is not, and its robot runs on Pinocchio in the python loop.
 """
 
 import re
@@ -15,6 +16,7 @@ import pytest
 import rtdic
 from rtdic.controllers import Controller, TargetImpedance
 from rtdic.errors import BackendError, ParameterError, RtdicError
+from rtdic.sim.chain import CIRCLE, PLAIN
 from rtdic.sim.dynamics import (
     ChainHandle,
     ChainModel,
@@ -27,33 +29,68 @@ from rtdic.sim.dynamics import (
 )
 from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
 from rtdic.sim.loop import simulate
-from rtdic.sim.plant import OWN_INTEGRATORS, Plant, PlantSettings
+from rtdic.sim.plant import OWN_INTEGRATORS, PYTHON_LOOP_COST, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, TaskTrajectory
 
 ROOT = Path(__file__).parents[2]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 TWO_LINK_Q0 = np.array([0.6, 1.9])
+#: The Bravo 7 study's posture (angles; the continuous joints' (cos, sin) from pin.integrate).
+BRAVO_ANGLES = np.array([0.0, 2.3, 1.06, 0.0, 1.57, 0.0])
 CHAIN_ONLY = (
-    "two_link: joint 'joint2' is a JointModelRUBZ (nq = 2, nv = 1); the compiled plant models "
-    "only 1-DoF revolute or prismatic joints (RX/RY/RZ, RevoluteUnaligned, PX/PY/PZ, "
-    "PrismaticUnaligned)"
+    "ball: joint 'j2' is a JointModelSpherical (nq = 4, nv = 3), not modelled by the compiled "
+    "chain (it models revolute (RX/RY/RZ, RevoluteUnaligned), continuous (RUBX/RUBY/RUBZ, "
+    "RevoluteUnboundedUnaligned) and prismatic (PX/PY/PZ, PrismaticUnaligned) joints)"
 )
 
 
 @pytest.fixture(scope="module")
-def robots(two_link_robot, ur5_robot, panda_robot):
-    return {"two_link": two_link_robot, "ur5": ur5_robot, "panda": panda_robot}
+def bravo_robot():
+    """The Reach Bravo 7: six joints, four of them continuous (nq = 9, nv = 6)."""
+    return rtdic.Robot.from_example("bravo7_no_ee", task="pose")
 
 
-def _tree_robot(rng):
-    """A branched tree of unaligned, aligned and prismatic joints with armature."""
+@pytest.fixture(scope="module")
+def robots(two_link_robot, ur5_robot, panda_robot, bravo_robot, continuous_robot):
+    return {"two_link": two_link_robot, "ur5": ur5_robot, "panda": panda_robot,
+            "bravo": bravo_robot, "two_link_continuous": continuous_robot}
+
+
+def _configuration(robot, angles):
+    """``q`` from one angle (or position) per DOF: ``pin.integrate`` from neutral."""
+    return _configuration_of(robot.model, angles)
+
+
+def _configuration_of(model, angles):
+    return pin.integrate(model, pin.neutral(model), np.asarray(angles, float))
+
+
+def _unaligned_continuous(axis):
+    """A continuous joint about ``axis`` (RevoluteUnboundedUnaligned, from a URDF)."""
+    a = " ".join(f"{x:.17g}" for x in np.asarray(axis) / np.linalg.norm(axis))
+    inertial = ('<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
+                'iyz="0"/></inertial>')
+    xml = (f'<robot name="u"><link name="a"/><link name="b">{inertial}</link><joint name="j" '
+           f'type="continuous"><parent link="a"/><child link="b"/><axis xyz="{a}"/></joint>'
+           '</robot>')
+    return pin.buildModelFromXML(xml).joints[1]
+
+
+def _tree_robot(rng, continuous=False):
+    """A branched tree of unaligned, aligned and prismatic joints with armature.
+
+    ``continuous``: joints 1, 3 and 5 continuous (unaligned, RUBY, RUBX) instead of revolute.
+    """
     model = pin.Model()
     model.gravity.linear = np.array([0.3, -2.0, -9.81])
+    a = rng.normal(size=3)
     kinds = [
-        pin.JointModelRevoluteUnaligned(*(a := rng.normal(size=3)) / np.linalg.norm(a)),
+        _unaligned_continuous(a) if continuous
+        else pin.JointModelRevoluteUnaligned(*a / np.linalg.norm(a)),
         pin.JointModelPrismaticUnaligned(*(b := rng.normal(size=3)) / np.linalg.norm(b)),
-        pin.JointModelRY(), pin.JointModelPZ(), pin.JointModelRX(),
+        pin.JointModelRUBY() if continuous else pin.JointModelRY(), pin.JointModelPZ(),
+        pin.JointModelRUBX() if continuous else pin.JointModelRX(),
     ]
     parents = [0, 1, 1, 3, 4]  # joint 2 is a side branch; the end effector hangs on joint 5
     for k, (joint, parent) in enumerate(zip(kinds, parents, strict=True)):
@@ -66,6 +103,21 @@ def _tree_robot(rng):
     model.addFrame(pin.Frame("ee", 5, 0, tip, pin.FrameType.OP_FRAME))
     model.armature = rng.uniform(0.0, 0.2, size=model.nv)
     return rtdic.Robot(model, "ee", "position", name="tree")
+
+
+def _ball_robot():
+    """A base yaw joint, a spherical shoulder and an elbow: a joint the chain does not model."""
+    model = pin.Model()
+    parent = 0
+    for k, joint in enumerate((pin.JointModelRZ(), pin.JointModelSpherical(), pin.JointModelRY())):
+        parent = model.addJoint(parent, joint, pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3])),
+                                f"j{k + 1}")
+        model.appendBodyToJoint(parent, pin.Inertia(1.0, np.array([0.1, 0.0, 0.15]),
+                                                    np.eye(3) * 0.01), pin.SE3.Identity())
+    model.addFrame(pin.Frame("ee", parent, 0, pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.0])),
+                             pin.FrameType.OP_FRAME))
+    return rtdic.Robot(model, "ee", "position", name="ball",
+                       q_neutral=_configuration_of(model, [0.2, 0.3, 0.5, -0.4, 1.2]))
 
 
 def _engine(robot):
@@ -82,7 +134,7 @@ def _check_chain(robot, rng, n_states=20):
     p, R, vel, acc = np.zeros(3), np.zeros((3, 3)), np.zeros(6), np.zeros(6)
     qdd, J6 = np.zeros(model.nv), np.zeros((6, model.nv))
     for _ in range(n_states):
-        q = rng.uniform(-np.pi, np.pi, model.nq)
+        q = _configuration(robot, rng.uniform(-2 * np.pi, 2 * np.pi, model.nv))
         v, tau = rng.normal(size=model.nv) * 2.0, rng.normal(size=model.nv) * 5.0
         wrench = rng.normal(size=6) * 10.0
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -105,19 +157,24 @@ def _check_chain(robot, rng, n_states=20):
         np.testing.assert_allclose(J6, J, rtol=0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["two_link", "ur5", "panda"])
+@pytest.mark.parametrize("name", ["two_link", "ur5", "panda", "bravo", "two_link_continuous"])
 def test_chain_aba_and_frame_kinematics_match_pinocchio(robots, name):
-    """Chain ABA equals pin.aba(τ + Jᵀ w); frame pose, velocity, acceleration and J match."""
+    """Chain ABA equals pin.aba(τ + Jᵀ w); frame pose, velocity, acceleration and J match.
+
+    Also with continuous joints (the Bravo: four of six), at angles beyond ±π.
+    """
     _check_chain(robots[name], np.random.default_rng(7))
 
 
-def test_chain_matches_pinocchio_on_branched_tree_with_armature():
-    """Unaligned, prismatic joints, a side branch and armature also match Pinocchio."""
+@pytest.mark.parametrize("continuous", [False, True], ids=["revolute", "continuous"])
+def test_chain_matches_pinocchio_on_branched_tree_with_armature(continuous):
+    """Unaligned, prismatic (and continuous) joints, a side branch and armature match Pinocchio."""
     rng = np.random.default_rng(11)
-    robot = _tree_robot(rng)
+    robot = _tree_robot(rng, continuous)
+    assert robot.nq == robot.nv + (3 if continuous else 0)
     _check_chain(robot, rng)
     eng = _engine(robot)  # the side branch (joint j2, velocity index 1) does not move the EE
-    q, J6 = rng.normal(size=robot.nq), np.zeros((6, robot.nv))
+    q, J6 = _configuration(robot, rng.normal(size=robot.nv) * 3), np.zeros((6, robot.nv))
     chain_kinematics(eng, q, np.zeros(robot.nv), np.zeros(3), np.zeros((3, 3)), np.zeros(6))
     chain_frame_jacobian(eng, J6)
     np.testing.assert_array_equal(J6[:, 1], 0.0)
@@ -175,8 +232,12 @@ def _environment(kind, p0):
     return PlaneWall(normal, loc, stiffness=3000.0, damping=15.0)
 
 
-def _hold(robot, q0, q_ref, env, backend, integrator="rk4", intervals=100):
-    """``intervals`` control intervals of 10 plant steps of a joint PD on ``backend``."""
+def _hold(robot, q0, q_ref, env, backend, integrator="rk4", intervals=100, inertial=False):
+    """``intervals`` control intervals of 10 plant steps of a joint PD on ``backend``.
+
+    ``inertial``: gains ``K_p = 400 M_ii``, ``K_d = 20 M_ii`` at ``q0`` (a wrist of 1e-4 kg·m²
+    would make the default gains unstable at this period).
+    """
     settings = PlantSettings(integrator=integrator, backend=backend)
     dist = Disturbance("sine", robot.task.dim, amplitude=0.8, omega=3.0, phase=0.2)
     plant = Plant(robot, settings, env, dist)
@@ -187,7 +248,8 @@ def _hold(robot, q0, q_ref, env, backend, integrator="rk4", intervals=100):
         start.rotation if robot.task.orientation else None,
     )
     impedance = TargetImpedance.create(1.0, 20.0, 100.0, robot.task.dim)
-    ctrl = _JointPd(robot, T, q_ref)
+    m_ii = np.diag(pin.crba(robot.model, robot.model.createData(), q0))
+    ctrl = _JointPd(robot, T, q_ref, *((400.0 * m_ii, 20.0 * m_ii) if inertial else ()))
     log = simulate(plant, ctrl, trajectory, impedance, intervals * T, q0, np.zeros(robot.nv))
     assert not log.diverged, log.reason
     assert len(log.arrays["t"]) == intervals + 1
@@ -196,7 +258,7 @@ def _hold(robot, q0, q_ref, env, backend, integrator="rk4", intervals=100):
 
 CASES = [
     ("two_link", "none"), ("two_link", "spring_unilateral"), ("two_link", "spring_damped"),
-    ("two_link", "spring_bilateral"), ("panda", "none"), ("panda", "plane"),
+    ("two_link", "spring_bilateral"), ("panda", "none"), ("panda", "plane"), ("bravo", "plane"),
 ]
 
 
@@ -206,9 +268,12 @@ def test_compiled_plant_matches_pinocchio_plant(robots, name, env_kind, integrat
     """100 intervals of 10 steps give the same (q, v, ẍ, F_e) on the chain ABA and Pinocchio."""
     robot = robots[name]
     q0 = PANDA_Q0 if name == "panda" else TWO_LINK_Q0
+    if name == "bravo":
+        q0 = _configuration(robot, BRAVO_ANGLES)
     p0 = robot.placement(q0).translation[list(robot.task.axes)].copy()
     env = _environment(env_kind, p0)
-    runs = {b: _hold(robot, q0, q0, env, b, integrator) for b in ("compiled", "python")}
+    runs = {b: _hold(robot, q0, q0, env, b, integrator, inertial=name == "bravo")
+            for b in ("compiled", "python")}
     assert [runs[b][0].backend.used for b in runs] == ["compiled", "python"]
     (_, a), (_, b) = runs["compiled"], runs["python"]
     a, b = a.arrays, b.arrays
@@ -242,28 +307,54 @@ def test_unknown_plant_backend_is_refused():
         PlantSettings(backend="gpu")
 
 
-def test_continuous_joint_is_not_a_chain(continuous_robot):
-    """A continuous joint (nq = 2, nv = 1) is refused by the chain model with the joint named."""
-    assert (continuous_robot.nq, continuous_robot.nv) == (3, 2)
+@pytest.fixture(scope="module")
+def ball_robot():
+    return _ball_robot()
+
+
+def test_spherical_joint_is_not_a_chain(ball_robot):
+    """A spherical joint (nq = 4, nv = 3) is refused by the chain model with the joint named."""
     with pytest.raises(RtdicError, match=f"^{re.escape(CHAIN_ONLY)}$"):
-        ChainModel.from_robot(continuous_robot)
+        ChainModel.from_robot(ball_robot)
 
 
-def test_continuous_joint_refuses_the_compiled_plant(continuous_robot):
+def test_spherical_joint_refuses_the_compiled_plant(ball_robot):
     """backend="compiled" raises BackendError with the reason."""
     settings = PlantSettings(backend="compiled")
     message = f"plant: the compiled backend cannot run this: {CHAIN_ONLY}"
     with pytest.raises(BackendError, match=f"^{re.escape(message)}$"):
-        Plant(continuous_robot, settings, NoContact(2), Disturbance("none", 2))
+        Plant(ball_robot, settings, NoContact(3), Disturbance("none", 3))
 
 
-def test_continuous_joint_auto_plant_uses_pinocchio_and_says_why(continuous_robot):
-    """The "auto" plant falls back to Pinocchio, says why, and moves as the revolute arm."""
-    plant = Plant(continuous_robot, PlantSettings(), NoContact(2), Disturbance("none", 2))
+def test_spherical_joint_auto_plant_runs_the_python_loop_and_says_what_it_costs(ball_robot):
+    """The "auto" plant falls back to Pinocchio: the reason names the joint and the cost.
+
+    The loop runs (its null-space drift ``q ⊖ q0`` is NaN: the configuration layout does not
+    model a spherical joint's quaternion).
+    """
+    plant = Plant(ball_robot, PlantSettings(), NoContact(3), Disturbance("none", 3))
     assert (plant.backend.requested, plant.backend.used) == ("auto", "python")
-    assert plant.backend.reason == f"compiled backend not applicable: {CHAIN_ONLY}"
-    assert "joint 'joint2'" in plant.backend.reason and plant.chain is None
-    # the same arm with joint 2 as (cos, sin): the same motion, run on the other engine
+    assert plant.backend.reason == f"python loop (~20x slower): {CHAIN_ONLY}"
+    assert plant.backend.reason.startswith(PYTHON_LOOP_COST) and plant.chain is None
+    q0 = ball_robot.q_neutral.copy()
+    _, log = _hold(ball_robot, q0, q0, NoContact(3), "auto", intervals=20)
+    assert np.isnan(log.arrays["nullspace_drift"]).all()
+    np.testing.assert_allclose(np.linalg.norm(log.arrays["q"][:, 1:5], axis=1), 1.0, atol=1e-12)
+
+
+def test_continuous_joint_is_a_chain_joint(continuous_robot):
+    """A continuous joint (nq = 2, nv = 1) is a chain joint: its (cos, sin) pair in the layout."""
+    assert (continuous_robot.nq, continuous_robot.nv) == (3, 2)
+    chain = ChainModel.from_robot(continuous_robot)
+    np.testing.assert_array_equal(chain.dofs, [[PLAIN, CIRCLE], [0, 1]])
+    plant = Plant(continuous_robot, PlantSettings(backend="compiled"), NoContact(2),
+                  Disturbance("none", 2))
+    assert plant.backend.used == "compiled" and plant.chain is not None
+
+
+@pytest.mark.parametrize("backend", ["compiled", "python"])
+def test_continuous_joint_moves_as_the_revolute_arm(continuous_robot, backend):
+    """The two-link arm with joint 2 as (cos, sin), on either plant, moves as the revolute arm."""
     revolute = rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -9.8, 0])
     p0 = revolute.placement(TWO_LINK_Q0).translation[:2].copy()
     env = _environment("spring_damped", p0)
@@ -271,8 +362,8 @@ def test_continuous_joint_auto_plant_uses_pinocchio_and_says_why(continuous_robo
     q_ref = np.array([0.5, 2.0])
     _, log_r = _hold(revolute, TWO_LINK_Q0, q_ref, env, "compiled")
     plant_c, log_c = _hold(continuous_robot, as_continuous, [0.5, np.cos(2.0), np.sin(2.0)],
-                           env, "auto")
-    assert plant_c.backend.used == "python" and log_c.arrays["q"].shape == (101, 3)
+                           env, backend)
+    assert plant_c.backend.used == backend and log_c.arrays["q"].shape == (101, 3)
     a, b = log_r.arrays, log_c.arrays
     assert np.abs(a["v"]).max() > 0.01 and np.any(a["F_e"] != 0.0)
     angle = np.arctan2(b["q"][:, 2], b["q"][:, 1])

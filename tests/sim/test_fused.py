@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import yaml
 
 from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
@@ -128,3 +129,27 @@ def test_model_based_fused_stops_at_the_singularity_as_per_sample():
     assert fused.diverged and per.diverged and fused.reason == per.reason
     assert "singular" in fused.reason
     assert len(fused.arrays["t"]) == len(per.arrays["t"])
+
+
+@pytest.mark.parametrize("task", ["pose", "position"])
+def test_fused_loops_equal_the_per_sample_loop_bravo(tmp_path, task):
+    """Bravo 7 (continuous joints, nq = 9 ≠ nv = 6): every law fused equals it per sample.
+
+    The chain's kinematics, model terms and (position task, redundant) ``q_n ⊖ q`` against
+    Pinocchio's in the per-sample law: every logged field to 1e-11 of its scale (at least 1:
+    the model-based law's ``η`` is round-off, 1e-14) over 1 s.
+    """
+    from tests.sim.test_backends import bravo_config
+
+    path = tmp_path / "bravo.yaml"
+    path.write_text(yaml.safe_dump(bravo_config(task)))
+    exp = load_experiment(path)
+    assert exp.plant.backend.used == "compiled" and exp.robot.nq == 9
+    assert exp.robot.is_redundant == (task == "position")
+    for name, loop in (("proposed", FUSED), ("tdic", FUSED), ("impedance", FUSED_MB)):
+        fused, per = _both(exp, name, 1.0)
+        assert (fused.info["loop"], per.info["loop"]) == (loop, PER_SAMPLE)
+        assert set(fused.arrays) == set(per.arrays)
+        for key in fused.arrays:
+            a, b = fused.arrays[key], per.arrays[key]
+            assert np.max(np.abs(a - b)) < 1e-11 * max(1.0, np.max(np.abs(b))), (name, key)
