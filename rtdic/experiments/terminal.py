@@ -92,7 +92,9 @@ def _execution(exp: Experiment, name: str) -> str:
     if not why:
         why.append(f"{type(ctrl).__name__} is not one of rtdic's fused laws")
     fallback = "" if chosen else "FALLBACK: "
-    return f"{fallback}python loop per sample, {PYTHON_LOOP_COST}: {'; '.join(why)}"
+    said = " ".join(why)
+    cost = "" if "slower" in said else f", {PYTHON_LOOP_COST}"
+    return f"{fallback}python loop per sample{cost}: {'; '.join(why)}"
 
 
 def check_lines(exp: Experiment, tde: dict[str, Any]) -> list[str]:

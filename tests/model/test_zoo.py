@@ -1,7 +1,8 @@
 """Robot zoo: every fixed-base robot of example-robot-data, loaded and holding a pose.
 
-Every loader of ``example_robot_data.robots_loader.ROBOTS`` is classified here. A fixed-base
-robot with a URDF either
+The tables (what each robot gets, what cannot work and why) are :mod:`rtdic.model.zoo`, which
+``rtdic robots`` prints. Every loader of ``example_robot_data.robots_loader.ROBOTS`` is
+classified here. A fixed-base robot with a URDF either
 
 * loads with a default end-effector frame (:data:`rtdic.model.robot.EXAMPLE_DEFAULTS`, or the last
   frame of a serial chain), gets a task chosen by the rank ``r`` of its end effector's 6-row
@@ -33,9 +34,10 @@ The hold (``hold_pose``): proposed law, ``M̄_x = ½ M_x(q0)`` (the rule of
 Table I's super-twisting gains, period = delay = 2 ms, plant = the same robot, RK4 at 1 ms,
 with the URDF's joint damping and friction (talos_arm, z1: ``d, F`` ≈ 1; panda: ``d`` = 0.003)
 except xArm7's, too stiff at 1 ms (:data:`FRICTION_TOO_STIFF`).
-Redundant robots get a null-space posture term with per-joint stiffness
-``K_i = ω² M_ii + 10 |g_i|`` (``ω = 20 rad/s``; gravity alone bends a joint by < 0.1 rad) and
-damping ``2 √(K_i M_ii)``. Bounds: no divergence; final position error < 10 µm, final
+Redundant robots get the default null-space posture term, ``nullspace: auto``
+(:meth:`rtdic.controllers.NullSpaceGains.auto` at the reference posture: ``K_i = min((2π·3 Hz)²
+M_ii + |g_i| / 0.1 rad, (0.1/T)² M_ii)``, ``D_i = 2 √(K_i M_ii)``), what a user gets without a
+``nullspace`` block. Bounds: no divergence; final position error < 10 µm, final
 orientation error < 0.2 mrad; largest position error over the second < 2 mm and orientation
 error < 50 mrad (the start-up transient: ``N̂ = 0`` for the first delay); null-space drift
 < 0.2 rad. Measured (README, "Robot zoo"): final errors ≤ 2.8 µm (SO-101) and ≤ 54 µrad
@@ -52,14 +54,14 @@ from example_robot_data.robots_loader import ROBOTS
 
 import rtdic
 from rtdic.controllers import (
-    NullSpaceGains,
     Sampling,
     StaGains,
     TargetImpedance,
     TdeImpedanceController,
 )
-from rtdic.errors import FrameError, ParameterError, RtdicError, SingularityError, UrdfError
-from rtdic.model.robot import EXAMPLE_DEFAULTS, ExampleDefaults
+from rtdic.errors import FrameError, ParameterError, RtdicError
+from rtdic.model.zoo import CANNOT_WORK, TREE_FRAMES, ZOO, floating
+from rtdic.model.zoo import choose_task as zoo_task
 from rtdic.sim.environment import Disturbance, NoContact
 from rtdic.sim.loop import simulate
 from rtdic.sim.plant import Plant, PlantSettings
@@ -76,82 +78,15 @@ MAX_DRIFT_RAD = 0.2
 #: wrist gives dt·λ = 14.4 at 1 ms; held with plant.joint_friction: none.
 FRICTION_TOO_STIFF = {"xarm7"}
 
-#: Robots that cannot work: the error and a fragment of its message.
-CANNOT_WORK: dict[str, tuple[type[Exception], str]] = {
-    "allegro_right_hand": (UrdfError, "triangle inequality"),
-    "allegro_left_hand": (UrdfError, "triangle inequality"),
-    "alex_psyonic_hands": (UrdfError, "triangle inequality"),
-    "baxter": (FrameError, "no end-effector frame given"),
-    "alex_nub_hands": (FrameError, "no end-effector frame given"),
-    "alex_sake_hands": (FrameError, "no end-effector frame given"),
-    "tiago_pro": (FrameError, "no end-effector frame given"),
-    "tiago": (FrameError, "no end-effector frame given"),
-    "tiago_dual": (FrameError, "no end-effector frame given"),
-    "tiago_no_hand": (FrameError, "no end-effector frame given"),
-    "double_pendulum": (SingularityError, "task Jacobian is singular"),
-    "double_pendulum_continuous": (SingularityError, "task Jacobian is singular"),
-}
-
-#: An end-effector frame for each tree robot (any frame of the arm's chain would do).
-TREE_FRAMES = {"baxter": "left_gripper", "alex_nub_hands": "LeftGripperYawLink"}
-
-#: What each working robot gets: (DOF after locking, task, end-effector frame).
-EXPECTED = {
-    "ur3": (6, "pose", "tool0"),
-    "ur3_gripper": (6, "pose", "tool0"),
-    "ur3_limited": (6, "pose", "tool0"),
-    "ur5": (6, "pose", "tool0"),
-    "ur5_gripper": (6, "pose", "tool0"),
-    "ur5_limited": (6, "pose", "tool0"),
-    "ur10": (6, "pose", "tool0"),
-    "ur10_limited": (6, "pose", "tool0"),
-    "panda": (7, "pose", "panda_hand_tcp"),
-    "panda_collision": (7, "pose", "panda_hand_tcp"),
-    "kinova": (6, "pose", "j2s6s200_end_effector"),
-    "xarm7": (7, "pose", "link_eef"),
-    "z1": (6, "pose", "gripperStator"),
-    "bravo7_gripper": (6, "pose", "grasping_poing"),
-    "bravo7_no_ee": (6, "pose", "end_effector_ball"),
-    "talos_arm": (6, "pose", "gripper_left_base_link"),
-    "so100": (6, "position", "gripper"),
-    "so101": (5, "position", "gripper_frame_link"),
-    "finger_edu": (3, "position", "finger_tip_link"),
-    "asr_twodof": (2, ["x", "y"], "Tip"),
-    "double_pendulum_simple": (2, ["y", "z"], "link3"),
-}
-
-
-def _defaults(name: str) -> ExampleDefaults:
-    return EXAMPLE_DEFAULTS.get(name, ExampleDefaults(None))
-
-
-def _floating(name: str) -> bool:
-    return bool(getattr(ROBOTS[name], "free_flyer", False)) and not _defaults(name).fixed_base
-
-
-FLOATING = sorted(n for n in ROBOTS if _floating(n))
-FIXED = sorted(n for n in ROBOTS if not _floating(n))
+FLOATING = sorted(n for n in ROBOTS if floating(n))
+FIXED = sorted(n for n in ROBOTS if not floating(n))
 WORKING = [n for n in FIXED if n not in CANNOT_WORK]
+EXPECTED = ZOO
 
 
 def choose_task(name: str) -> str | list[str]:
     """The task the rank of the end effector's Jacobian allows at the reference posture."""
-    probe = rtdic.Robot.from_example(name, task=["x"])
-    J = pin.computeFrameJacobian(
-        probe.model, probe.data, probe.q_neutral, probe.frame_id, pin.LOCAL_WORLD_ALIGNED
-    )
-
-    def rank(rows: np.ndarray) -> int:
-        s = np.linalg.svd(rows, compute_uv=False)
-        return int(np.sum(s > 1e-6 * max(s[0], 1e-12)))
-
-    if rank(J) == 6:
-        return "pose"
-    if rank(J[:3]) == 3:
-        return "position"
-    pairs = [(i, j) for i in range(3) for j in range(i + 1, 3)]
-    best = max(pairs, key=lambda p: np.linalg.svd(J[list(p)], compute_uv=False)[-1])
-    return ["xyz"[i] for i in best]
+    return zoo_task(rtdic.Robot.from_example(name, task=["x"]))
 
 
 def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S, discretization: str = "explicit"):
@@ -161,15 +96,10 @@ def hold_pose(robot: rtdic.Robot, duration: float = HOLD_S, discretization: str 
     cm = robot.cartesian_model(q0, np.zeros(robot.nv))
     omega, zeta = 10.0, 1.25
     impedance = TargetImpedance.create(1.0, 2.0 * zeta * omega, omega**2, m)
-    nullspace = None
-    if robot.is_redundant:
-        m_ii = np.diag(cm.M)
-        k = 20.0**2 * m_ii + 10.0 * np.abs(cm.g)
-        nullspace = NullSpaceGains.create(robot, k, 2.0 * np.sqrt(k * m_ii))
     ctrl = TdeImpedanceController(
         robot, impedance, Sampling.create(PERIOD_S, PERIOD_S), 0.5 * cm.M_x,
         sta=StaGains(15.0, 0.1, 0.03, 0.03, discretization=discretization),
-        nullspace=nullspace, name="proposed",
+        name="proposed",  # a redundant task gets nullspace: auto (NullSpaceGains.auto)
     )
     friction = "none" if robot.name in FRICTION_TOO_STIFF else "urdf"
     plant = Plant(robot, PlantSettings(dt=PLANT_DT_S, joint_friction=friction), NoContact(npos),
