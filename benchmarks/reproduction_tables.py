@@ -4,7 +4,7 @@
 
 Reads ``DIR/table1``, ``DIR/consistent``, ``DIR/delay`` and ``DIR/free`` (the study folders of
 the README's four ``rtdic sweep`` commands, run with ``--out DIR/NAME``), rewrites each folder's
-table and figures from its points (:func:`rtdic.experiments.studyreport.report_study`), prints
+table and figures from its points (:func:`rtdic.experiments.studies.report.report_study`), prints
 the tables in the README's layout, and compares every number of the README's two tables with
 the regenerated one, to the digits the README prints.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rtdic.experiments.studyreport import report_study  # noqa: E402
+from rtdic.experiments.studies.report import report_study  # noqa: E402
 
 STUDIES = {
     "table1": "Table I's gammas (period = h, M̄_x)",

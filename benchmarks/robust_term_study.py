@@ -58,7 +58,7 @@ GRIDS = {
 def _document(config: str, consistent: bool, period: float, delay: float, m_bar: float,
               extra: dict) -> dict:
     """The experiment document of one cell, with the five controllers."""
-    from rtdic.experiments.config import read_experiment_file
+    from rtdic.experiments.config.document import read_experiment_file
 
     ef = read_experiment_file(CONFIGS / config)
     doc = copy.deepcopy(ef.doc)
@@ -82,7 +82,7 @@ def run_cell(args: tuple) -> dict:
     """One cell: every controller's rms η, max |η| and rms(x − x_ideal) per axis."""
     grid, (period, delay, m_bar, extra) = args
     config, consistent, _, _ = GRIDS[grid]
-    from rtdic.experiments.config import ExperimentFile
+    from rtdic.experiments.config.document import ExperimentFile
     from rtdic.experiments.experiment import build_experiment
 
     doc, path = _document(config, consistent, period, delay, m_bar, extra)

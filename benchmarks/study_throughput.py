@@ -4,7 +4,7 @@
 
 The grid is the README's first reproduction sweep (``configs/paper_contact.yaml``, period = h
 in {5, 1, 0.5} ms × M̄_x in {0.01, 0.03, 0.1, 0.5}, 10 s each; ``--quick``: 2 s each), run
-through :func:`rtdic.experiments.study.run_study` into a fresh study folder on
+through :func:`rtdic.experiments.studies.study.run_study` into a fresh study folder on
 
 * the local pool (``--jobs 2``): the pool's start is part of the study's wall time;
 * a Dask ``LocalCluster`` of 2 worker processes: its start-up is timed apart (a cluster
@@ -29,9 +29,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rtdic.experiments.executors import DaskExecutor, PoolExecutor  # noqa: E402
-from rtdic.experiments.study import run_study  # noqa: E402
-from rtdic.experiments.sweep import grid_study, parse_vary  # noqa: E402
+from rtdic.experiments.studies.executors import DaskExecutor, PoolExecutor  # noqa: E402
+from rtdic.experiments.studies.study import run_study  # noqa: E402
+from rtdic.experiments.studies.sweep import grid_study, parse_vary  # noqa: E402
 
 P = "controllers.*.period,controllers.proposed.delay,controllers.tdic.delay=0.005,0.001,0.0005"
 M = "controllers.proposed.m_bar,controllers.tdic.m_bar=0.01,0.03,0.1,0.5"

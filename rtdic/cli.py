@@ -17,12 +17,12 @@ from rtdic.errors import RtdicError, RunInterrupted
 from rtdic.robot_cli import add_parsers as add_robot_parsers
 
 if TYPE_CHECKING:
-    from rtdic.experiments.results import Results
+    from rtdic.experiments.output.results import Results
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from rtdic.experiments.experiment import load_experiment
-    from rtdic.experiments.terminal import check_lines
+    from rtdic.experiments.output.terminal import check_lines
 
     exp = load_experiment(args.config, args.set or ())
     tde = exp.tde_check()
@@ -37,12 +37,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rtdic.experiments import phase, warmup
-    from rtdic.experiments.experiment import load_experiment
-    from rtdic.experiments.progress import RunProgress
-    from rtdic.experiments.rescue import save_after_signal
-    from rtdic.experiments.runfolder import clean_stale, output_path, prepare_output
-    from rtdic.experiments.terminal import check_lines, result_lines
+    from rtdic.experiments.experiment import load_experiment, warmup
+    from rtdic.experiments.output import phase
+    from rtdic.experiments.output.progress import RunProgress
+    from rtdic.experiments.output.rescue import save_after_signal
+    from rtdic.experiments.output.runfolder import clean_stale, output_path, prepare_output
+    from rtdic.experiments.output.terminal import check_lines, result_lines
     from rtdic.jit.compile import mark_warm
 
     exp = load_experiment(args.config, args.set or ())
@@ -112,11 +112,11 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _run_study(args: argparse.Namespace, study, default_out: Path) -> int:  # noqa: ANN001
-    from rtdic.experiments.executors import make_executor
-    from rtdic.experiments.progress import study_progress
-    from rtdic.experiments.runfolder import output_path
-    from rtdic.experiments.study import run_study
-    from rtdic.experiments.studyreport import format_report, interrupted_study, report_study
+    from rtdic.experiments.output.progress import study_progress
+    from rtdic.experiments.output.runfolder import output_path
+    from rtdic.experiments.studies.executors import make_executor
+    from rtdic.experiments.studies.report import format_report, interrupted_study, report_study
+    from rtdic.experiments.studies.study import run_study
 
     out = output_path(args.out, default_out)
     executor = make_executor(args.scheduler, args.jobs, args.address)
@@ -147,21 +147,21 @@ def _run_study(args: argparse.Namespace, study, default_out: Path) -> int:  # no
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from rtdic.experiments.sweep import grid_study, parse_vary
+    from rtdic.experiments.studies.sweep import grid_study, parse_vary
 
     study = grid_study(args.config, [parse_vary(v) for v in args.vary], args.set or ())
     return _run_study(args, study, Path("runs") / (Path(args.config).stem + "_sweep"))
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
-    from rtdic.experiments.montecarlo import montecarlo_study
+    from rtdic.experiments.studies.montecarlo import montecarlo_study
 
     study = montecarlo_study(args.config, args.samples, args.seed, args.set or ())
     return _run_study(args, study, Path("runs") / (Path(args.config).stem + "_montecarlo"))
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from rtdic.experiments.studyreport import format_report, report_study
+    from rtdic.experiments.studies.report import format_report, report_study
 
     for folder in args.study_dir:
         rep = report_study(folder, figures=not args.no_plots)
@@ -208,8 +208,8 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _cmd_keys(args: argparse.Namespace) -> int:
-    from rtdic.experiments.reference import render_reference, render_section
-    from rtdic.experiments.schema import SECTIONS
+    from rtdic.experiments.config.reference import render_reference, render_section
+    from rtdic.experiments.config.schema import SECTIONS
 
     if args.section is None:
         print(render_reference(), end="")
@@ -332,7 +332,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 143 if terminated else 130
     except BrokenPipeError:
-        from rtdic.experiments.pipes import stdout_closed
+        from rtdic.experiments.output.pipes import stdout_closed
 
         if not stdout_closed():
             raise

@@ -121,9 +121,9 @@ class RunInterrupted(KeyboardInterrupt):
 
     Attributes:
         partial: what had been computed: a :class:`~rtdic.sim.loop.RunLog` truncated at the
-            last complete sample (from ``simulate``) or the :class:`~rtdic.experiments.results.
-            Results` of the finished controllers and the interrupted one (from
-            ``Experiment.run``).
+            last complete sample (from ``simulate``) or the
+            :class:`~rtdic.experiments.output.results.Results` of the finished controllers and
+            the interrupted one (from ``Experiment.run``).
     """
 
     def __init__(self, partial: object):

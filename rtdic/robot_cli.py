@@ -48,8 +48,8 @@ def _faults(specs: list[str] | None) -> list[tuple[str, float]]:
 def cmd_robot(args: argparse.Namespace) -> int:
     """``rtdic robot CONFIG``: serve the config's plant for one session."""
     from rtdic.experiments.experiment import load_experiment
-    from rtdic.experiments.results import Results
-    from rtdic.experiments.runfolder import prepare_output
+    from rtdic.experiments.output.results import Results
+    from rtdic.experiments.output.runfolder import prepare_output
     from rtdic.robot_io.serve import RobotOptions, new_token, open_socket, serve, warm_up
 
     exp = load_experiment(args.config, args.set or ())
@@ -92,8 +92,8 @@ def cmd_drive(args: argparse.Namespace) -> int:
     """``rtdic drive CONFIG --robot HOST:PORT``: one controller against the robot."""
     from rtdic.controllers.safety import SafeController
     from rtdic.experiments.experiment import load_experiment
-    from rtdic.experiments.results import Results
-    from rtdic.experiments.runfolder import prepare_output
+    from rtdic.experiments.output.results import Results
+    from rtdic.experiments.output.runfolder import prepare_output
     from rtdic.robot_io import DriveOptions, drive
     from rtdic.robot_io.record import drive_log
 

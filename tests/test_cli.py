@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rtdic.cli import main
-from rtdic.experiments.results import load_run
+from rtdic.experiments.output.results import load_run
 
 ROOT = Path(__file__).parents[1]
 TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
@@ -242,7 +242,7 @@ def test_check_fails_when_the_tde_cannot_converge(capsys):
 
 def test_keys_prints_the_reference_and_one_section(capsys):
     """``rtdic keys`` prints docs/config.md's text; ``rtdic keys plant`` one table; a typo hints."""
-    from rtdic.experiments.reference import render_reference, render_section
+    from rtdic.experiments.config.reference import render_reference, render_section
 
     assert main(["keys"]) == 0
     assert capsys.readouterr().out == render_reference()
@@ -254,7 +254,7 @@ def test_keys_prints_the_reference_and_one_section(capsys):
 
 def test_summary_prints_rad_for_rotational_axes():
     """The run summary's per-axis values carry m for positions and rad for orientations."""
-    from rtdic.experiments.terminal import fmt_units as _fmt_units
+    from rtdic.experiments.output.terminal import fmt_units as _fmt_units
 
     assert _fmt_units([0.001, 0.002, 0.003, 1e-4, 2e-4, 3e-4], 3, "m", "rad") == \
         "[0.001, 0.002, 0.003] m, [0.0001, 0.0002, 0.0003] rad"

@@ -31,7 +31,7 @@ import yaml
 import rtdic
 from rtdic.errors import RtdicError, shown
 from rtdic.experiments import Experiment, load_experiment, load_run
-from rtdic.experiments.schema import SECTIONS
+from rtdic.experiments.config.schema import SECTIONS
 from rtdic.model.examples import EXAMPLE_DEFAULTS
 from tests.conftest import CONFIGS, TWO_LINK_URDF
 from tests.controllers.test_inputs import KINDS, PERIOD, make, samples

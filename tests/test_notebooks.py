@@ -82,9 +82,9 @@ def test_notebook_executes_headless(name: str, marker: str):
 
 
 def test_notebooks_take_colours_and_names_from_the_style_module():
-    """No notebook defines its own controller colours: they come from rtdic.experiments.style."""
+    """No notebook defines its own controller colours: they come from the style module."""
     for name in NAMES:
         source = "\n".join(c.source for c in nbformat.read(NOTEBOOKS / name, as_version=4).cells
                            if c.cell_type == "code")
-        assert "from rtdic.experiments.style import controller_styles" in source, name
+        assert "from rtdic.experiments.plots.style import controller_styles" in source, name
         assert "tab:red" not in source and '"model-based impedance"' not in source, name

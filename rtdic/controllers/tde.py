@@ -26,7 +26,8 @@ from rtdic.model.cartesian import jacobian6
 from rtdic.model.robot import Robot
 from rtdic.validation import as_spd_matrix
 
-#: The law's kernel (public: :mod:`rtdic.experiments.warmup` compiles it in the background).
+#: The law's kernel (public: :mod:`rtdic.experiments.experiment.warmup` compiles it in the
+#: background).
 TDE_STEP = kernel(law.tde_step)
 
 

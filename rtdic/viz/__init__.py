@@ -3,7 +3,7 @@
 The robot is rebuilt from the run's ``summary.json`` (its URDF or example-robot-data name, the
 locked joints) with its own visual geometry (meshes or URDF primitives), reduced like the
 model. The scene holds one robot per controller (overlaid, tinted with the controller's colour
-of :mod:`rtdic.experiments.style`, as in the figures) with its end-effector path ``x``, the
+of :mod:`rtdic.experiments.plots.style`, as in the figures) with its end-effector path ``x``, the
 reference path ``x_d`` (task coordinates embedded in the world: the axes a task does not control
 take the end effector's actual world coordinate) and the wall, which moves with the logged
 ``x_e``.

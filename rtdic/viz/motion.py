@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.errors import RtdicError, shown
-from rtdic.experiments.results import RunFolder, load_run
+from rtdic.experiments.output.results import RunFolder, load_run
 from rtdic.model.robot import Robot
 from rtdic.viz.camera import _camera
 from rtdic.viz.scene import FPS, environment_path, reference_node, visual_model, visuals_path
@@ -39,7 +39,7 @@ class Replay:
 
     Attributes:
         controller: the controller whose log is replayed.
-        controller_type: its ``type`` (:mod:`rtdic.experiments.style` colours it), ``None``
+        controller_type: its ``type`` (:mod:`rtdic.experiments.plots.style` colours it), ``None``
             when the summary does not say.
         robot: the controllers' robot model, rebuilt from the summary.
         visual_model: the robot's visual geometry, reduced like ``robot.model``.

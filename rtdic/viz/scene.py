@@ -2,7 +2,7 @@
 
 :func:`draw_scene` puts one or several :class:`~rtdic.viz.motion.Replay` (the controllers of a
 run) in a meshcat scene: one robot per controller, overlaid at the same base and tinted with the
-controller's colour (:mod:`rtdic.experiments.style`, as in the figures; semi-transparent when
+controller's colour (:mod:`rtdic.experiments.plots.style`, as in the figures; semi-transparent when
 there are several), each under ``rtdic/robots/<controller>`` with its end-effector path, and its
 own copy of the reference path, its target and the walls (under ``rtdic/reference/<controller>``
 and ``rtdic/environment/<controller>``: the HTML page moves each controller's three groups side
@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.errors import RtdicError
-from rtdic.experiments.style import ControllerStyle, controller_styles, hex_to_rgb
+from rtdic.experiments.plots.style import ControllerStyle, controller_styles, hex_to_rgb
 from rtdic.viz.camera import set_camera
 
 if TYPE_CHECKING:

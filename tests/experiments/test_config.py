@@ -1,4 +1,4 @@
-"""Tests of rtdic.experiments.config: strict YAML, errors naming the key, --set overrides."""
+"""Tests of the YAML reader: strict YAML, errors naming the key, --set overrides."""
 
 import copy
 import re
@@ -9,10 +9,10 @@ import pytest
 import yaml
 
 from rtdic.errors import ConfigError, RtdicError
-from rtdic.experiments.config import apply_overrides, read_experiment_file
+from rtdic.experiments.config.document import apply_overrides, read_experiment_file
+from rtdic.experiments.config.reader import Section, check_vector
+from rtdic.experiments.config.schema import SECTIONS
 from rtdic.experiments.experiment import load_experiment
-from rtdic.experiments.schema import SECTIONS
-from rtdic.experiments.section import Section, check_vector
 
 TOP_KEYS = SECTIONS[""].names()
 

@@ -182,7 +182,7 @@ def test_run_selects_controllers_by_name(tmp_path):
 
 def test_summary_is_typed_and_serialises_to_the_run_folder_document(tmp_path):
     """``Results.run_summary()`` is typed; its JSON is ``summary.json`` (contract keys first)."""
-    from rtdic.experiments.summary import ControllerSummary, RunSummary
+    from rtdic.experiments.output.summary import ControllerSummary, RunSummary
 
     exp = load_experiment(ROOT / "configs" / "paper_contact.yaml",
                           ["duration=0.2", "metrics.steady_from=0.1"])

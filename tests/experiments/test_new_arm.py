@@ -21,8 +21,8 @@ import yaml
 from example_robot_data.robots_loader import getModelPath
 
 from rtdic.cli import main
+from rtdic.experiments.config.reference import MINIMAL_EXAMPLE, render_reference
 from rtdic.experiments.experiment import load_experiment
-from rtdic.experiments.reference import MINIMAL_EXAMPLE, render_reference
 from tests.conftest import CONFIGS
 
 FINAL_POS_M, FINAL_ROT_RAD = 10e-6, 0.2e-3

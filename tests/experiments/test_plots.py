@@ -12,8 +12,8 @@ from rtdic.controllers.registry import CONTROLLER_TYPES
 from rtdic.experiments.plots import make_figures, predicted_force, save_figures
 from rtdic.experiments.plots.common import limits as _limits
 from rtdic.experiments.plots.common import prepare
+from rtdic.experiments.plots.style import TYPE_STYLES, controller_styles
 from rtdic.experiments.plots.time_series import PREDICTED_FORCE
-from rtdic.experiments.style import TYPE_STYLES, controller_styles
 from rtdic.sim.contact import SPRING_WALL, ContactParams
 from rtdic.sim.loop import LOG_FIELDS, RunLog
 

@@ -9,7 +9,7 @@ import pytest
 from rtdic.cli import main
 from rtdic.errors import ConfigError, RtdicError
 from rtdic.experiments import load_experiment, load_run
-from rtdic.experiments.runfolder import check_name, prepare_output
+from rtdic.experiments.output.runfolder import check_name, prepare_output
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "paper_contact.yaml"
@@ -81,7 +81,7 @@ def test_a_failed_save_leaves_the_previous_run(tmp_path, monkeypatch):
     out = tmp_path / "run"
     load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False)
     before = (out / "summary.json").read_text()
-    import rtdic.experiments.results as results
+    import rtdic.experiments.output.results as results
 
     def boom(path, arrays):
         raise KeyboardInterrupt

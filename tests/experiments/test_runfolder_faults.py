@@ -18,7 +18,7 @@ import pytest
 from rtdic.cli import main
 from rtdic.errors import RtdicError
 from rtdic.experiments import load_experiment, load_run
-from rtdic.experiments.runfolder import _host_tag, clean_stale, prepare_output
+from rtdic.experiments.output.runfolder import _host_tag, clean_stale, prepare_output
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "paper_contact.yaml"

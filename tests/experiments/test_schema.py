@@ -8,11 +8,11 @@ import pytest
 
 from rtdic.controllers import NullSpaceGains, StaGains
 from rtdic.controllers.registry import CONTROLLER_TYPES
-from rtdic.experiments import section
+from rtdic.experiments.config import reader as section
+from rtdic.experiments.config.reader import SchemaError, Section
+from rtdic.experiments.config.reference import render_reference
+from rtdic.experiments.config.schema import REQUIRED, SECTIONS, Computed
 from rtdic.experiments.experiment import load_experiment
-from rtdic.experiments.reference import render_reference
-from rtdic.experiments.schema import REQUIRED, SECTIONS, Computed
-from rtdic.experiments.section import SchemaError, Section
 from rtdic.sim.plant import PlantSettings
 from tests.conftest import CONFIGS, ROOT
 
@@ -62,7 +62,7 @@ def test_committed_reference_is_the_rendered_schema():
     """``docs/config.md`` is exactly what the schema renders (regenerate it if this fails)."""
     committed = (ROOT / "docs" / "config.md").read_text(encoding="utf-8")
     assert committed == render_reference(), (
-        "docs/config.md is stale: python -m rtdic.experiments.reference > docs/config.md")
+        "docs/config.md is stale: python -m rtdic.experiments.config.reference > docs/config.md")
 
 
 def test_loader_reads_every_declared_key(keys_read):

@@ -42,7 +42,7 @@ def _command(out: Path, overrides: list[str], *extra: str) -> list[str]:
 
 
 def _env(hold: str | None = None) -> dict[str, str]:
-    """The environment of a run; ``hold``: hold it in that phase (rtdic.experiments.phase)."""
+    """The environment of a run; ``hold``: hold it in that phase (``output.phase``)."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("RTDIC_HOLD")}
     env["PYTHONUNBUFFERED"] = "1"
     if hold is not None:

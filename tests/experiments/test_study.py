@@ -10,13 +10,13 @@ import time
 
 import pytest
 
-from rtdic.experiments.executors import DaskExecutor, PoolExecutor, SerialExecutor
-from rtdic.experiments.montecarlo import montecarlo_study
-from rtdic.experiments.results import load_run
-from rtdic.experiments.study import load_study, run_point, run_study
-from rtdic.experiments.studyreport import report_study
-from rtdic.experiments.sweep import grid_study, parse_vary
-from rtdic.experiments.table import arrow_table, study_rows
+from rtdic.experiments.output.results import load_run
+from rtdic.experiments.studies.executors import DaskExecutor, PoolExecutor, SerialExecutor
+from rtdic.experiments.studies.montecarlo import montecarlo_study
+from rtdic.experiments.studies.report import report_study
+from rtdic.experiments.studies.study import load_study, run_point, run_study
+from rtdic.experiments.studies.sweep import grid_study, parse_vary
+from rtdic.experiments.studies.table import arrow_table, study_rows
 from tests.conftest import CONFIGS, ROOT
 
 pa = pytest.importorskip("pyarrow")

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from rtdic.experiments.executors import DaskExecutor, SerialExecutor
-from rtdic.experiments.study import load_study, lost_point, run_point, run_study
-from rtdic.experiments.studyreport import report_study
-from rtdic.experiments.sweep import grid_study, parse_vary
+from rtdic.experiments.studies.executors import DaskExecutor, SerialExecutor
+from rtdic.experiments.studies.report import report_study
+from rtdic.experiments.studies.study import load_study, lost_point, run_point, run_study
+from rtdic.experiments.studies.sweep import grid_study, parse_vary
 from tests.conftest import CONFIGS, ROOT
 
 CONTACT = CONFIGS / "paper_contact.yaml"

@@ -5,7 +5,7 @@ import pytest
 
 from rtdic.errors import ConfigError
 from rtdic.experiments.experiment import load_experiment
-from rtdic.experiments.montecarlo import wilson_interval
+from rtdic.experiments.studies.montecarlo import wilson_interval
 from tests.conftest import CONFIGS
 
 ROBUST = CONFIGS / "paper_contact_robustness.yaml"

@@ -32,7 +32,7 @@ import pytest
 from rtdic.controllers.safety import SafeController
 from rtdic.errors import RobotIOError
 from rtdic.experiments.experiment import load_experiment
-from rtdic.experiments.results import Results
+from rtdic.experiments.output.results import Results
 from rtdic.model.robot import Robot
 from rtdic.robot_io import DriveOptions, drive
 from rtdic.robot_io.driver import RobotState, check_joints

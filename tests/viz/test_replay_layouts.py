@@ -13,7 +13,7 @@ import pytest
 
 import rtdic
 from rtdic import viz
-from rtdic.experiments.style import hex_to_rgb
+from rtdic.experiments.plots.style import hex_to_rgb
 from tests.viz.test_viz import (
     CHROMIUM,
     HEIGHT,

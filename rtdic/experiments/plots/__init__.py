@@ -2,8 +2,8 @@
 
 Every figure is a :class:`matplotlib.figure.Figure` drawn on its own Agg canvas, so nothing
 touches pyplot's global state and the package runs headless. A controller has the colour and
-the name of its type in every figure (:mod:`rtdic.experiments.style`, shared with the notebooks
-and the replays); the legend sits below the axes, outside the data; the metrics window is
+the name of its type in every figure (:mod:`~rtdic.experiments.plots.style`, shared with the
+notebooks and the replays); the legend sits below the axes, outside the data; the metrics window is
 shaded; rotational axes are in rad.
 
 Modules:
@@ -13,6 +13,9 @@ Modules:
 * :mod:`~rtdic.experiments.plots.path`: the path, the tracking error in the plane and the
   wall's penetration against its prediction.
 * :mod:`~rtdic.experiments.plots.contact`: what the target impedance predicts in contact.
+* :mod:`~rtdic.experiments.plots.timing`: the timing figure of a drive.
+* :mod:`~rtdic.experiments.plots.study`: the figures of a study (heat maps, distributions).
+* :mod:`~rtdic.experiments.plots.style`: one colour and one name per controller type.
 """
 
 from __future__ import annotations

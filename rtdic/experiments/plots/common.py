@@ -16,7 +16,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rtdic.experiments.style import ControllerStyle, controller_styles
+from rtdic.experiments.plots.style import ControllerStyle, controller_styles
 from rtdic.sim.loop import RunLog
 
 EMPTY = np.zeros(0)
@@ -66,7 +66,7 @@ def prepare(logs: Mapping[str, RunLog], types: Mapping[str, str] | None = None) 
 
     Args:
         logs: run logs by controller name.
-        types: controller ``type`` by name (:mod:`rtdic.experiments.style`); a missing one
+        types: controller ``type`` by name (:mod:`rtdic.experiments.plots.style`); a missing one
             gets a colour of its own.
     """
     styles = controller_styles({name: (types or {}).get(name) for name in logs})

@@ -7,7 +7,7 @@ changed file or study never reuses a stale point. The study folder::
     OUT/study.json          what was run: the command's parameters and every point
     OUT/points/KEY.json     one finished point: its metrics per controller, or its error
     OUT/runs/KEY/           its run folder (``--keep-runs``; figures off), written by the worker
-    OUT/table.parquet|csv   one row per point and controller (:mod:`rtdic.experiments.table`)
+    OUT/table.parquet|csv   one row per point and controller (``rtdic.experiments.studies.table``)
 
 Each ``points/KEY.json`` is written through a temporary file and a rename as the point
 finishes, so a killed study loses at most the points in flight; rerunning the same command
@@ -31,12 +31,12 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.errors import RtdicError, shown
-from rtdic.experiments import phase
-from rtdic.experiments.executors import SerialExecutor
 from rtdic.experiments.experiment import load_experiment
-from rtdic.experiments.inputs import InputFiles
-from rtdic.experiments.runfolder import replace_file
-from rtdic.experiments.summary import to_json
+from rtdic.experiments.output import phase
+from rtdic.experiments.output.runfolder import replace_file
+from rtdic.experiments.output.summary import to_json
+from rtdic.experiments.studies.executors import SerialExecutor
+from rtdic.experiments.studies.inputs import InputFiles
 
 #: The per-controller metrics a study keeps (vectors per task axis, or per joint for tau).
 METRICS = ("rms_eta", "max_abs_eta", "rms_e", "rms_x_minus_ideal", "mean_F_e", "max_abs_tau")
@@ -64,7 +64,8 @@ class Point:
         Args:
             config_digest: SHA-256 of the experiment file.
             inputs: ``{path: sha256}`` of the files the point reads
-                (:class:`~rtdic.experiments.inputs.InputFiles`): an edited URDF is a new key.
+                (:class:`~rtdic.experiments.studies.inputs.InputFiles`): an edited URDF is a new
+                key.
         """
         doc: dict[str, Any] = {"config": config_digest, "overrides": list(self.overrides),
                                "q0_offset": self.q0_offset}
@@ -86,7 +87,7 @@ class Study:
         controllers: the controllers' names; task_axes: the task coordinates' names;
         n_joints: velocity coordinates (all from the nominal experiment).
         controller_types: each controller's ``type``, in the order of ``controllers`` (for
-            the figures' colours and names, :mod:`rtdic.experiments.style`).
+            the figures' colours and names, :mod:`rtdic.experiments.plots.style`).
     """
 
     kind: str

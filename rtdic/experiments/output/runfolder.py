@@ -29,7 +29,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rtdic.errors import ConfigError, RtdicError, shown
-from rtdic.experiments import phase
+from rtdic.experiments.output import phase
 
 #: What a name that becomes a path may be: one segment, not ``.`` or ``..``.
 SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")

@@ -1,12 +1,12 @@
-"""The key reference of experiment files, rendered from :mod:`rtdic.experiments.schema`.
+"""The key reference of experiment files, rendered from :mod:`rtdic.experiments.config.schema`.
 
-``python -m rtdic.experiments.reference > docs/config.md`` regenerates the committed page;
+``python -m rtdic.experiments.config.reference > docs/config.md`` regenerates the committed page;
 ``rtdic keys`` prints it.
 """
 
 from __future__ import annotations
 
-from rtdic.experiments.schema import SECTIONS, TYPES_ALL
+from rtdic.experiments.config.schema import SECTIONS, TYPES_ALL
 
 
 def _cell(text: str) -> str:
@@ -69,9 +69,10 @@ def render_reference() -> str:
     lines = [
         "# Experiment files: the key reference",
         "",
-        "Generated from `rtdic/experiments/schema.py`, the schema the loader validates "
-        "against (`rtdic keys [SECTION]` prints it; `python -m rtdic.experiments.reference > "
-        "docs/config.md` regenerates this page, and a test checks that it is current). "
+        "Generated from `rtdic/experiments/config/schema.py`, the schema the loader validates "
+        "against (`rtdic keys [SECTION]` prints it; "
+        "`python -m rtdic.experiments.config.reference > docs/config.md` regenerates this "
+        "page, and a test checks that it is current). "
         "Unknown keys are errors. `key: null` means the key is absent. Lists \"one per task "
         "axis\" take one entry per task coordinate (a single number broadcasts); a unit "
         "`a | b` is for translational | rotational axes (or prismatic | revolute joints).",

@@ -1,9 +1,10 @@
 """Monte Carlo studies: ``N`` samples of an experiment file's ``uncertainty`` section.
 
 ``rtdic montecarlo CONFIG --samples N --seed S`` draws sample ``i`` with the ``i``-th child of
-``numpy.random.SeedSequence(S)`` (:mod:`rtdic.experiments.uncertainty`) and runs the samples as
-a study (:mod:`rtdic.experiments.study`): the same command gives the same table, on any
-executor; a larger ``N`` with the same ``S`` keeps the first samples (and their results).
+``numpy.random.SeedSequence(S)`` (:mod:`rtdic.experiments.experiment.uncertainty`) and runs the
+samples as a study (:mod:`rtdic.experiments.studies.study`): the same command gives the same
+table, on any executor; a larger ``N`` with the same ``S`` keeps the first samples (and their
+results).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from rtdic.errors import ConfigError
-from rtdic.experiments.study import Point, Study, nominal_facts
+from rtdic.experiments.studies.study import Point, Study, nominal_facts
 
 
 def montecarlo_study(config: str | os.PathLike[str], samples: int, seed: int,

@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from rtdic.experiments import phase
+from rtdic.experiments.output import phase
 
 
 class RunProgress:

@@ -1,8 +1,8 @@
 """The ``uncertainty`` section: distributions over the plant, delay, noise, wall and initial state.
 
 :func:`read_uncertainty` reads the section against its schema
-(:mod:`rtdic.experiments.schema_uncertainty`) when an experiment is loaded, so that a typo fails
-at ``rtdic check``; a single run ignores it (its summary notes so). :meth:`Uncertainty.draw`
+(:mod:`rtdic.experiments.config.uncertainty_keys`) when an experiment is loaded, so that a typo
+fails at ``rtdic check``; a single run ignores it (its summary notes so). :meth:`Uncertainty.draw`
 gives one Monte Carlo sample: the values drawn and the ``--set`` overrides (plus an
 initial-state offset) that realise them on the nominal experiment. Sample ``i`` of a study
 with seed ``S`` draws with the ``i``-th child of ``numpy.random.SeedSequence(S)``, so a study
@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rtdic.errors import ConfigError
-from rtdic.experiments.schema_uncertainty import UNCERTAIN
-from rtdic.experiments.section import Section
+from rtdic.experiments.config.reader import Section
+from rtdic.experiments.config.uncertainty_keys import UNCERTAIN
 from rtdic.sim.plant import MAX_SEED
 
 if TYPE_CHECKING:

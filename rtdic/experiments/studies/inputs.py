@@ -4,7 +4,7 @@ A point is its experiment file with overrides; what it computes also depends on 
 that file names: the robot's URDF (``robot.urdf``, or the example robot's URDF in
 example-robot-data). Meshes are not read by a point (no viewer; the MuJoCo engine strips
 them), so they are not inputs. Editing any input changes the point's key
-(:meth:`rtdic.experiments.study.Point.key`), and a rerun says which inputs changed.
+(:meth:`rtdic.experiments.studies.study.Point.key`), and a rerun says which inputs changed.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from rtdic.errors import RtdicError
-from rtdic.experiments.config import read_experiment_file, resolve_path
+from rtdic.experiments.config.document import read_experiment_file, resolve_path
 from rtdic.experiments.experiment import load_experiment
 
 

@@ -22,9 +22,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rtdic.errors import RtdicError, shown
+from rtdic.experiments.output.runfolder import (
+    SAFE_NAME,
+    prepare_output,
+    replace_file,
+    write_atomically,
+)
+from rtdic.experiments.output.summary import ControllerSummary, RunSummary
 from rtdic.experiments.plots import predicted_force, save_figures
-from rtdic.experiments.runfolder import SAFE_NAME, prepare_output, replace_file, write_atomically
-from rtdic.experiments.summary import ControllerSummary, RunSummary
 from rtdic.sim.environment import environment_params
 from rtdic.sim.loop import RunLog
 
@@ -62,7 +67,7 @@ class Results:
         return iter(self.logs)
 
     def run_summary(self, tde_check: dict[str, Any] | None = None) -> RunSummary:
-        """The typed summary of the run (see :class:`~rtdic.experiments.summary.RunSummary`)."""
+        """The typed summary of the run (:class:`~rtdic.experiments.output.summary.RunSummary`)."""
         exp = self.experiment
         task, robot = exp.robot.task, exp.robot
         src = robot.source
@@ -133,7 +138,7 @@ class Results:
         self, out_dir: str | os.PathLike[str], *, figures: bool = True,
         tde_check: dict[str, Any] | None = None, replace: bool = False,
     ) -> Path:
-        """Write the run folder atomically (:mod:`rtdic.experiments.runfolder`); its path.
+        """Write the run folder atomically (:mod:`rtdic.experiments.output.runfolder`); its path.
 
         A folder holding an earlier run is replaced whole; a folder of other files is refused,
         and so is a run folder of controllers this one does not have (their logs would go),

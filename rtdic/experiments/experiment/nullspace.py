@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from rtdic.controllers.base import NullSpaceGains
 from rtdic.errors import ConfigError, RtdicError, shown
-from rtdic.experiments.section import Section
+from rtdic.experiments.config.reader import Section
 from rtdic.model.robot import Robot
 
 #: A joint moves in the task's null space when ``(I − J⁺J)_ii`` exceeds this.

@@ -2,7 +2,7 @@
 
 ``load_experiment(path)`` validates the whole file before anything runs; ``Experiment.run()``
 simulates every controller against the same plant and returns
-:class:`~rtdic.experiments.results.Results`.
+:class:`~rtdic.experiments.output.results.Results`.
 """
 
 from __future__ import annotations
@@ -25,17 +25,20 @@ from rtdic.controllers import (
 )
 from rtdic.controllers.safety import SafeController, SafetyLimits
 from rtdic.errors import RtdicError, RunInterrupted, shown
-from rtdic.experiments.config import (
+from rtdic.experiments.config.document import (
     ConfigError,
     ExperimentFile,
     read_experiment_file,
 )
-from rtdic.experiments.results import Results
-from rtdic.experiments.runfolder import check_name
-from rtdic.experiments.safety_config import read_safety
-from rtdic.experiments.section import Section
-from rtdic.experiments.sections import _controller, _environment, _plant, _robot, _trajectory
-from rtdic.experiments.uncertainty import Uncertainty, read_uncertainty
+from rtdic.experiments.config.reader import Section
+from rtdic.experiments.experiment.controllers import read_controller
+from rtdic.experiments.experiment.plant import read_plant
+from rtdic.experiments.experiment.robot import read_robot
+from rtdic.experiments.experiment.safety import read_safety
+from rtdic.experiments.experiment.uncertainty import Uncertainty, read_uncertainty
+from rtdic.experiments.experiment.world import read_environment, read_trajectory
+from rtdic.experiments.output.results import Results
+from rtdic.experiments.output.runfolder import check_name
 from rtdic.model.ik import solve_ik, task_velocity_to_joint
 from rtdic.model.limits import limit_violations
 from rtdic.model.robot import Robot
@@ -186,7 +189,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     top.string("description")
     duration = top.number("duration")
 
-    robot = _robot(top.section("robot"), ef.base)
+    robot = read_robot(top.section("robot"), ef.base)
     task = robot.task
     m = task.dim
 
@@ -205,9 +208,9 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     origin_q = q_explicit if q_explicit is not None else robot.q_neutral
     origin = robot.placement(origin_q)
 
-    trajectory = _trajectory(top.section("trajectory"), task, origin)
+    trajectory = read_trajectory(top.section("trajectory"), task, origin)
     plant_sec = top.section("plant")
-    environment = _environment(top.section("environment"), task, origin)
+    environment = read_environment(top.section("environment"), task, origin)
     dist_sec = top.section("disturbance")
     dist_kind = dist_sec.string("type")
     extra = [k for k in ("amplitude", "omega", "phase") if dist_sec.has(k)
@@ -244,7 +247,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
     else:
         v0 = np.asarray(init.vector("v", robot.nv), float)
 
-    plant = _plant(plant_sec, robot, environment, disturbance)
+    plant = read_plant(plant_sec, robot, environment, disturbance)
 
     controllers: dict[str, Controller] = {}
     info: dict[str, dict[str, Any]] = {}
@@ -290,7 +293,7 @@ def build_experiment(ef: ExperimentFile) -> Experiment:
         return 0.5 * (M + M.T)
 
     for i, raw in enumerate(raw_ctrls):
-        ctrl, cinfo, csec = _controller(raw, i, robot, impedance, plant.settings.dt, lag_of,
+        ctrl, cinfo, csec = read_controller(raw, i, robot, impedance, plant.settings.dt, lag_of,
                                         inertia_at_q0, q0)
         if ctrl.name in controllers:
             raise ConfigError(f"controllers[{i}].name",

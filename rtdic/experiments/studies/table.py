@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from rtdic.errors import RtdicError
-from rtdic.experiments.runfolder import replace_file
-from rtdic.experiments.study import METRICS
+from rtdic.experiments.output.runfolder import replace_file
+from rtdic.experiments.studies.study import METRICS
 
 #: Components of a vector label (payload position, wall offset), by length.
 _XYZ = ("x", "y", "z")

@@ -1,11 +1,11 @@
 """The schema of experiment files: every key, its type, default, unit and allowed values.
 
 This is the one description of the YAML format. The loader reads each section through a
-:class:`~rtdic.experiments.section.Section` built from a :class:`SectionSpec` here: an unknown
+:class:`~rtdic.experiments.config.reader.Section` built from a :class:`SectionSpec` here: an unknown
 key is refused against this list, and every accessor takes its default, bounds and choices from
 the :class:`Key` (a key the loader reads that is not declared here is a programming error). The
 key reference (``docs/config.md``, ``rtdic keys``) is rendered from the same objects by
-:mod:`rtdic.experiments.reference`; ``tests/experiments/test_schema.py`` checks the committed
+:mod:`rtdic.experiments.config.reference`; ``tests/experiments/test_schema.py`` checks the committed
 page against it and that the loader reads every declared key, so the reference cannot drift.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from rtdic.controllers.base import AUTO_BANDWIDTH_HZ, AUTO_DAMPING_RATIO, AUTO_MAX_SAG_RAD
 from rtdic.controllers.registry import CONTROLLER_TYPES
-from rtdic.experiments.schema_types import (
+from rtdic.experiments.config.keys import (
     KIND_TEXT,
     REQUIRED,
     Computed,
@@ -21,7 +21,7 @@ from rtdic.experiments.schema_types import (
     Required,
     SectionSpec,
 )
-from rtdic.experiments.schema_uncertainty import UNCERTAINTY_SECTIONS
+from rtdic.experiments.config.uncertainty_keys import UNCERTAINTY_SECTIONS
 from rtdic.jit import BACKENDS
 from rtdic.law.sta import DISCRETIZATIONS
 from rtdic.law.tde import ESTIMATORS

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from rtdic.controllers.safety import SafeController
-from rtdic.experiments.nullspace import free_joints
+from rtdic.experiments.experiment.nullspace import free_joints
 from rtdic.sim.fusion import fusable
 
 if TYPE_CHECKING:

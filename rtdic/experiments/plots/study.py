@@ -21,8 +21,8 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from rtdic.experiments.montecarlo import controller_stats, norm_of
-from rtdic.experiments.style import controller_styles
+from rtdic.experiments.plots.style import controller_styles
+from rtdic.experiments.studies.montecarlo import controller_stats, norm_of
 
 #: The metrics drawn, with their colour-bar / axis labels.
 STUDY_METRICS = {

@@ -1,13 +1,13 @@
 """The ``uncertainty`` section of the schema: what a Monte Carlo study draws, and how.
 
-Declared here, beside :mod:`rtdic.experiments.schema` (which adds these specs to its
-``SECTIONS``; the classes are in :mod:`rtdic.experiments.schema_types`), and read by
-:mod:`rtdic.experiments.uncertainty`.
+Declared here, beside :mod:`rtdic.experiments.config.schema` (which adds these specs to its
+``SECTIONS``; the classes are in :mod:`rtdic.experiments.config.keys`), and read by
+:mod:`rtdic.experiments.experiment.uncertainty`.
 """
 
 from __future__ import annotations
 
-from rtdic.experiments.schema_types import Computed, Key, SectionSpec
+from rtdic.experiments.config.keys import Computed, Key, SectionSpec
 
 
 def _uncertain(name: str, doc: str, unit: str, shape: str) -> Key:

@@ -3,7 +3,7 @@
 ``rtdic sweep CONFIG --vary KEYS=V1,V2,... [--vary ...]`` runs every combination (``KEYS`` may
 be several comma-separated key paths that take the same value, e.g.
 ``controllers.*.period,controllers.proposed.delay``) as a study
-(:mod:`rtdic.experiments.study`): resumable, on a local pool or a Dask cluster, one table.
+(:mod:`rtdic.experiments.studies.study`): resumable, on a local pool or a Dask cluster, one table.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from rtdic.errors import ConfigError, shown
-from rtdic.experiments.config import apply_overrides, load_yaml, read_experiment_file
-from rtdic.experiments.study import Point, Study, nominal_facts
+from rtdic.experiments.config.document import apply_overrides, load_yaml, read_experiment_file
+from rtdic.experiments.studies.study import Point, Study, nominal_facts
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """Reading one mapping of an experiment file against its schema section.
 
 A :class:`Section` accepts exactly the keys of its
-:class:`~rtdic.experiments.schema.SectionSpec` (an unknown key names the closest valid one) and
-reads each with the schema's type, default, bounds and choices, recording the value used in
+:class:`~rtdic.experiments.config.schema.SectionSpec` (an unknown key names the closest valid
+one) and reads each with the schema's type, default, bounds and choices, recording the value used in
 :attr:`Section.resolved` (what ``summary.json`` shows as the resolved config).
 """
 
@@ -15,8 +15,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from rtdic.errors import ConfigError, shown
-from rtdic.experiments import schema
-from rtdic.experiments.schema import SectionSpec
+from rtdic.experiments.config import schema
+from rtdic.experiments.config.schema import SectionSpec
 
 _MISSING = object()
 
@@ -27,21 +27,21 @@ def type_name(value: object) -> str:
 
 
 class SchemaError(RuntimeError):
-    """The loader read a key in a way :mod:`rtdic.experiments.schema` does not declare (a bug)."""
+    """The loader read a key in a way the schema does not declare (a bug)."""
 
 
 class Section:
     """Reader of one mapping of the document; every key must be consumed or is an error.
 
     The keys, their defaults, bounds and choices come from the section's
-    :class:`~rtdic.experiments.schema.SectionSpec`; an accessor may pass a default only for a
-    key whose schema default is :class:`~rtdic.experiments.schema.Computed` (known at build
+    :class:`~rtdic.experiments.config.schema.SectionSpec`; an accessor may pass a default only for a
+    key whose schema default is :class:`~rtdic.experiments.config.schema.Computed` (known at build
     time only).
 
     Args:
         data: the mapping (``None`` reads as empty).
         path: dotted path of the mapping, for messages.
-        spec: the section's spec, or its name in :data:`~rtdic.experiments.schema.SECTIONS`.
+        spec: the section's spec, or its name in :data:`~rtdic.experiments.config.schema.SECTIONS`.
         controller_type: for a controller section, the type whose keys are accepted.
     """
 

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from rtdic.experiments.montecarlo import controller_stats, norm_of
-from rtdic.experiments.study import load_study
-from rtdic.experiments.studyplots import montecarlo_figure, sweep_heatmaps
-from rtdic.experiments.table import study_rows, write_tables
+from rtdic.experiments.plots.study import montecarlo_figure, sweep_heatmaps
+from rtdic.experiments.studies.montecarlo import controller_stats, norm_of
+from rtdic.experiments.studies.study import load_study
+from rtdic.experiments.studies.table import study_rows, write_tables
 
 
 @dataclass(frozen=True)

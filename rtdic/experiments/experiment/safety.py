@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from rtdic.controllers.safety import SafetyLimits
 from rtdic.errors import ConfigError, ParameterError
-from rtdic.experiments.section import Section
+from rtdic.experiments.config.reader import Section
 from rtdic.model.robot import Robot
 
 

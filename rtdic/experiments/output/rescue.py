@@ -14,10 +14,10 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rtdic.experiments import phase
+from rtdic.experiments.output import phase
 
 if TYPE_CHECKING:
-    from rtdic.experiments.results import Results
+    from rtdic.experiments.output.results import Results
 
 
 def save_after_signal(results: Results, out: str | os.PathLike[str],

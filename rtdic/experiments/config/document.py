@@ -1,7 +1,7 @@
 """YAML experiment files: parsing, bounds of the document, ``--set`` overrides, paths.
 
-Each section is then read with :class:`~rtdic.experiments.section.Section` against the schema
-(:mod:`rtdic.experiments.schema`): an unknown key is an error naming the closest valid key, a
+Each section is then read with :class:`~rtdic.experiments.config.reader.Section` against the schema
+(:mod:`rtdic.experiments.config.schema`): an unknown key is an error naming the closest valid key, a
 wrong type or vector length names the key path (``controllers[tdic].gamma1``). Paths resolve
 relative to the config file. ``--set`` overrides (``controllers.proposed.period=0.001``) are
 applied to the raw document before validation.
@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 
 from rtdic.errors import MAX_SHOWN, ConfigError, shown
-from rtdic.experiments.section import type_name
+from rtdic.experiments.config.reader import type_name
 
 #: Bounds of a document: nesting depth and anchors/aliases (an alias bomb expands them).
 MAX_DEPTH = 64

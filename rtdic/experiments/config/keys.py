@@ -1,7 +1,7 @@
 """The types of the schema: a :class:`Key`, a :class:`SectionSpec`, and default markers.
 
-:mod:`rtdic.experiments.schema` declares every section of experiment files with them
-(re-exporting them); :mod:`rtdic.experiments.schema_uncertainty` the ``uncertainty`` sections.
+:mod:`rtdic.experiments.config.schema` declares every section of experiment files with them
+(re-exporting them); :mod:`rtdic.experiments.config.uncertainty_keys` the ``uncertainty`` sections.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ class Computed:
 
 REQUIRED = Required()
 
-#: How each accessor of :class:`~rtdic.experiments.config.Section` is described.
+#: How each accessor of :class:`~rtdic.experiments.config.reader.Section` is described.
 KIND_TEXT = {
     "number": "number",
     "integer": "integer",
