@@ -16,7 +16,9 @@ backend); :attr:`Controller.backend` says which backend runs the law and why.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -29,6 +31,7 @@ from rtdic.errors import (
     TaskSpaceError,
     shown,
 )
+from rtdic.jit import Kernel, choose_backend
 from rtdic.jit.backend import BackendChoice
 from rtdic.law.guard import BAD_INPUT, BAD_SHAPE, OK
 from rtdic.model.robot import Robot
@@ -148,6 +151,25 @@ class NullSpaceGains:
         return not (np.any(self.stiffness) or np.any(self.damping))
 
 
+class LawBuffers(NamedTuple):
+    """The law's state and what a loop that runs the law itself needs (:mod:`rtdic.sim.fused`).
+
+    Attributes:
+        W, iw, meta: the buffers the law's step advances (``meta`` empty for a law without).
+        posture: the null-space posture ``q_n`` of the last :meth:`reset`.
+        redundant: whether the null-space term runs.
+        R_d_fixed: the identity for position tasks (their reference orientation is unused),
+            ``None`` for pose tasks (the reference's own).
+    """
+
+    W: np.ndarray
+    iw: np.ndarray
+    meta: np.ndarray
+    posture: np.ndarray
+    redundant: bool
+    R_d_fixed: np.ndarray | None
+
+
 class Controller:
     """Base class: timing, references, the null-space posture and the backend record.
 
@@ -190,6 +212,47 @@ class Controller:
         #: Whether :meth:`_compute` checks the input lengths itself (the compiled laws do;
         #: a subclass's Python law, or the python backend, gets every input checked first).
         self._law_checks_shapes = False
+
+    def _use_kernel(self, law_kernel: Kernel, backend: object) -> None:
+        """Run the law as ``law_kernel`` on the chosen backend (the one switch of every law).
+
+        Records the :class:`BackendChoice`; the python backend calls the plain function, the
+        compiled one swaps its dispatcher in on the first step (compiled or loaded then, not at
+        construction), and the compiled law checks the input lengths itself.
+        """
+        self._backend = choose_backend(backend, f"controller {self.name!r}")
+        self._kernel = law_kernel
+        self._law_checks_shapes = self._backend.used == "compiled"
+        self._step_fn: Callable[..., Any] = (law_kernel.python if self._backend.used == "python"
+                                             else self._first_compiled_step)
+
+    def _first_compiled_step(self, *args: object) -> Any:
+        """Swap in the compiled kernel (compiled or loaded now, not at construction)."""
+        self._step_fn = self._kernel.dispatcher
+        return self._step_fn(*args)
+
+    #: The fused closed loop of :mod:`rtdic.sim.fused` that can run this class's law in place
+    #: of :meth:`step` (``None``: none; see :meth:`fused_law`).
+    FUSED_LAW: str | None = None
+
+    def fused_law(self) -> str | None:
+        """Which fused closed loop may run this controller's law instead of :meth:`step`.
+
+        ``FUSED_LAW`` of the class that declares it, when the law runs compiled and no subclass
+        changed how a step is computed (a subclass's own law must run through :meth:`step`);
+        else ``None``. What :func:`rtdic.sim.loop.simulate` asks before fusing a run.
+        """
+        if self.FUSED_LAW is None or self._backend.used != "compiled":
+            return None
+        cls = type(self)
+        owner = next(c for c in cls.__mro__ if "FUSED_LAW" in vars(c))
+        unchanged = (cls.step is Controller.step and cls._advance is Controller._advance
+                     and cls._compute is owner._compute)  # type: ignore[attr-defined]
+        return self.FUSED_LAW if unchanged else None
+
+    def law_buffers(self) -> LawBuffers:
+        """The law's buffers, for a loop that runs the law itself (see :meth:`fused_law`)."""
+        raise NotImplementedError(f"{type(self).__name__} has no fused law")
 
     @property
     def signals(self) -> TdeSignals | ImpedanceSignals:

@@ -13,12 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from rtdic.controllers.base import Controller, NullSpaceGains
+from rtdic.controllers.base import Controller, LawBuffers, NullSpaceGains
 from rtdic.controllers.gains import Sampling, TargetImpedance
 from rtdic.controllers.signals import ImpedanceSignals
-from rtdic.controllers.tde import LawBuffers
 from rtdic.errors import ParameterError, SingularityError
-from rtdic.jit import Backend, choose_backend, kernel
+from rtdic.jit import Backend, kernel
 from rtdic.law import model_based as law
 from rtdic.law.guard import OK
 from rtdic.model.cartesian import jacobian6
@@ -42,6 +41,7 @@ class ModelBasedImpedanceController(Controller):
     """
 
     type_name = "impedance"
+    FUSED_LAW = "model_based"
 
     def __init__(
         self,
@@ -58,7 +58,7 @@ class ModelBasedImpedanceController(Controller):
             raise ParameterError(f"impedance has {impedance.dim} axes, the task has {self.dim}")
         self.impedance = impedance
         self.sampling = sampling
-        self._backend = choose_backend(backend, f"controller {self.name!r}")
+        self._use_kernel(MODEL_BASED_STEP, backend)
         m, nv, task = self.dim, robot.nv, robot.task
         nf, _ = law.model_based_sizes(m, nv)
         self._W = np.zeros(nf)
@@ -75,14 +75,6 @@ class ModelBasedImpedanceController(Controller):
         placement = robot.data.oMf[robot.frame_id]  # views of Data (see tde._frame_views)
         self._view_data, self._p_view, self._R_view = robot.data, placement.translation, \
             placement.rotation
-        self._law_checks_shapes = self._backend.used == "compiled"
-        self._step_fn = (MODEL_BASED_STEP.python if self._backend.used == "python"
-                         else self._first_compiled_step)
-
-    def _first_compiled_step(self, *args: object) -> float:
-        """Swap in the compiled kernel (compiled or loaded now, not at construction)."""
-        self._step_fn = MODEL_BASED_STEP.dispatcher
-        return self._step_fn(*args)
 
     def law_buffers(self) -> LawBuffers:
         """The law's buffers (a loop that runs the law itself, :mod:`rtdic.sim.fused`)."""

@@ -9,16 +9,14 @@ uncompiled). Per sample: one Pinocchio call (``computeFrameJacobian``) and one c
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import pinocchio as pin
 
-from rtdic.controllers.base import Controller, NullSpaceGains
+from rtdic.controllers.base import Controller, LawBuffers, NullSpaceGains
 from rtdic.controllers.gains import GfteGains, Sampling, StaGains, TargetImpedance
 from rtdic.controllers.signals import TdeSignals
 from rtdic.errors import ParameterError, shown
-from rtdic.jit import Backend, choose_backend, kernel
+from rtdic.jit import Backend, kernel
 from rtdic.law import proposed as law
 from rtdic.law.gfte import filter_coefficients
 from rtdic.law.tde import ESTIMATORS, FU_HEAD, lowpass_coefficient
@@ -52,6 +50,7 @@ class TdeImpedanceController(Controller):
 
     #: ``"rtdic"`` (the proposed law); an instance without ``sta`` is ``"tdic"``.
     type_name = "rtdic"
+    FUSED_LAW = "tde"
 
     def __init__(
         self,
@@ -89,7 +88,7 @@ class TdeImpedanceController(Controller):
         self.sta = sta
         self.estimator = estimator
         self.cutoff_hz = cutoff_hz
-        self._backend = choose_backend(backend, f"controller {self.name!r}")
+        self._use_kernel(TDE_STEP, backend)
         self._allocate()
 
     # ------------------------------------------------------------------------- state buffers
@@ -136,14 +135,6 @@ class TdeImpedanceController(Controller):
             lambda2=cfg[law.LAMBDA2:law.LAMBDA2 + 1],
         )
         self._view_data, self._p_view, self._R_view = _frame_views(robot)
-        self._law_checks_shapes = self._backend.used == "compiled"
-        self._step_fn = (TDE_STEP.python if self._backend.used == "python"
-                         else self._first_compiled_step)
-
-    def _first_compiled_step(self, *args: object) -> int:
-        """Swap in the compiled kernel (compiled or loaded now, not at construction)."""
-        self._step_fn = TDE_STEP.dispatcher
-        return self._step_fn(*args)
 
     @property
     def signals(self) -> TdeSignals:
@@ -213,25 +204,6 @@ class TdeImpedanceController(Controller):
             self._posture_error(q, self._perr)
         return self._step_fn(J6, self._p_view, self._R_view, q, v, self._perr, f_e, x, xdot,
                              xddot, R_d, self._W, self._iw, self._meta, tau)
-
-
-class LawBuffers(NamedTuple):
-    """The law's state and what a loop that runs the law itself needs (:mod:`rtdic.sim.fused`).
-
-    Attributes:
-        W, iw, meta: the buffers :func:`rtdic.law.proposed.tde_step` advances.
-        posture: the null-space posture ``q_n`` of the last :meth:`reset`.
-        redundant: whether the null-space term runs.
-        R_d_fixed: the identity for position tasks (their reference orientation is unused),
-            ``None`` for pose tasks (the reference's own).
-    """
-
-    W: np.ndarray
-    iw: np.ndarray
-    meta: np.ndarray
-    posture: np.ndarray
-    redundant: bool
-    R_d_fixed: np.ndarray | None
 
 
 def _frame_views(robot: Robot) -> tuple[pin.Data, np.ndarray, np.ndarray]:

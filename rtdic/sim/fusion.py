@@ -7,8 +7,6 @@ from collections.abc import Callable
 import numpy as np
 
 from rtdic.controllers.base import Controller
-from rtdic.controllers.impedance import ModelBasedImpedanceController
-from rtdic.controllers.tde import TdeImpedanceController
 from rtdic.errors import RtdicError
 from rtdic.jit import kernel
 from rtdic.sim.chain import ChainModel, pack_chain
@@ -18,27 +16,22 @@ from rtdic.sim.trajectory import TaskTrajectory
 
 _TDE_CHUNK = kernel(tde_chunk)
 _MODEL_BASED_CHUNK = kernel(model_based_chunk)
+#: The fused loops, by the name a controller's :meth:`~Controller.fused_law` gives.
+FUSED_CHUNKS = ("tde", "model_based")
 
 
 def fusable(plant: Plant, controller: Controller) -> bool:
     """Whether :func:`simulate` runs ``controller`` fused (:mod:`rtdic.sim.fused`).
 
-    True for rtdic's own compiled :class:`TdeImpedanceController` and
-    :class:`ModelBasedImpedanceController` on a compiled plant.
+    True on a compiled plant for a controller whose :meth:`~Controller.fused_law` names one of
+    :data:`FUSED_CHUNKS` (rtdic's own compiled TDE and model-based laws).
     """
     return _fusable_chain(plant, controller) is not None
 
 
 def _fusable_chain(plant: Plant, controller: Controller) -> ChainModel | None:
     """The controller's nominal chain when the run can be fused, else ``None``."""
-    cls = type(controller)
-    if (plant.backend.used != "compiled" or controller.backend.used != "compiled"
-            or cls.step is not Controller.step or cls._advance is not Controller._advance):
-        return None
-    if not ((isinstance(controller, TdeImpedanceController)
-             and cls._compute is TdeImpedanceController._compute)
-            or (isinstance(controller, ModelBasedImpedanceController)
-                and cls._compute is ModelBasedImpedanceController._compute)):
+    if plant.backend.used != "compiled" or controller.fused_law() not in FUSED_CHUNKS:
         return None
     try:
         return ChainModel.from_robot(controller.robot)
@@ -54,8 +47,7 @@ def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: 
             fuse: bool = True) -> tuple[Runner | None, str]:
     """The runner of this loop's fused chunk and the kernel's name, or ``(None, "")``."""
     chain = _fusable_chain(plant, controller) if fuse else None
-    if chain is None or not isinstance(controller, TdeImpedanceController
-                                       | ModelBasedImpedanceController):
+    if chain is None:
         return None, ""
     robot = controller.robot
     buf = controller.law_buffers()
@@ -67,7 +59,7 @@ def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: 
     scratch, out = np.zeros(24 + 9 * nv + 2 * nv * nv), np.zeros(3, dtype=np.int64)
     tau = scratch[18 + 6 * nv : 18 + 7 * nv]
     R_d = np.ascontiguousarray(R_d, dtype=float)
-    if isinstance(controller, TdeImpedanceController):
+    if controller.fused_law() == "tde":
         chunk = _TDE_CHUNK.dispatcher
 
         def run(k0: int, ks: int, k1: int, G: np.ndarray, RF: np.ndarray,

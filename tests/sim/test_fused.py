@@ -101,9 +101,12 @@ def test_only_rtdic_compiled_controllers_are_fused(tuned):
     slow_mb = ModelBasedImpedanceController(base.robot, base.impedance, base.sampling,
                                             name="slow-impedance", backend="python")
     for ctrl in (custom, slow, slow_mb):
+        assert ctrl.fused_law() is None, ctrl.name  # the public question the loop asks
         log = simulate(tuned.plant, ctrl, tuned.trajectory, tuned.impedance, 0.05, tuned.q0,
                        tuned.v0)
         assert log.info["loop"] == PER_SAMPLE, ctrl.name
+    assert base.fused_law() == "tde"
+    assert tuned.controllers["impedance"].fused_law() == "model_based"
 
 
 @pytest.mark.parametrize(("config", "duration", "tol"), [
