@@ -22,7 +22,7 @@ ALLOWED = {
     "cli": {"experiments", "viz", "jit", "model", "robot_cli"},
     "robot_cli": {"experiments", "robot_io", "controllers"},
 }
-BASE = {"errors", "validation"}
+BASE = {"errors", "validation", "views"}
 
 
 def _module_name(path):

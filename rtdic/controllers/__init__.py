@@ -4,10 +4,11 @@ Stateful objects that validate their parameters once, hold the state the law adv
 the law of :mod:`rtdic.law` on a backend (``"auto" | "compiled" | "python"``).
 """
 
-from rtdic.controllers.base import Controller, NullSpaceGains
+from rtdic.controllers.base import Controller
 from rtdic.controllers.check import TdeConditionReport, tde_condition
 from rtdic.controllers.gains import GfteGains, Sampling, StaGains, TargetImpedance
 from rtdic.controllers.impedance import ModelBasedImpedanceController
+from rtdic.controllers.nullspace import NullSpaceGains
 from rtdic.controllers.registry import CONTROLLER_TYPES, ControllerType
 from rtdic.controllers.signals import ImpedanceSignals, TdeSignals
 from rtdic.controllers.tde import TdeImpedanceController

@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from rtdic.controllers.base import Controller, LawBuffers, NullSpaceGains
+from rtdic.controllers.base import Controller, LawBuffers
 from rtdic.controllers.gains import Sampling, TargetImpedance
+from rtdic.controllers.nullspace import NullSpaceGains
 from rtdic.controllers.signals import ImpedanceSignals
 from rtdic.errors import ParameterError, SingularityError
 from rtdic.jit import Backend, kernel

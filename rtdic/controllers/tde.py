@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from rtdic.controllers.base import Controller, LawBuffers, NullSpaceGains
+from rtdic.controllers.base import Controller, LawBuffers
 from rtdic.controllers.gains import GfteGains, Sampling, StaGains, TargetImpedance
+from rtdic.controllers.nullspace import NullSpaceGains
 from rtdic.controllers.signals import TdeSignals
 from rtdic.errors import ParameterError, shown
 from rtdic.jit import Backend, kernel

@@ -5,8 +5,8 @@
 * :mod:`~rtdic.jit.compile` — :func:`kernel` compiles a function of :mod:`rtdic.law` or
   :mod:`rtdic.sim` on first call, with its callees compiled from the same source;
 * :mod:`~rtdic.jit.cache` — the kernel cache, keyed by a hash of the kernel sources;
-* :mod:`~rtdic.jit.borrow` — reference-count-free views for the plant's hot loops (identity in
-  plain Python);
+* :mod:`~rtdic.jit.intrinsics` — the compiled side of :mod:`rtdic.views` (reference-count-free
+  views, the identity in plain Python) and of :mod:`~rtdic.jit.ccall` (MuJoCo's C functions);
 * :mod:`~rtdic.jit.twins` — the registry of the few second implementations (Pinocchio against
   the compiled plant), each tested pairwise by ``tests/jit/test_twins.py``.
 

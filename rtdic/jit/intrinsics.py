@@ -1,4 +1,4 @@
-"""The compiled side of :mod:`rtdic.jit.borrow` and :mod:`rtdic.jit.ccall`: intrinsics.
+"""The compiled side of :mod:`rtdic.views` and :mod:`rtdic.jit.ccall`: intrinsics.
 
 Imported only when kernels are compiled. Uses numba internals (``make_array``,
 ``populate_array``): numba is pinned to a tested range in ``pyproject.toml``.
@@ -12,8 +12,8 @@ from numba.core import cgutils
 from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 
-from rtdic.jit.borrow import block, borrowed
 from rtdic.jit.ccall import call_md, call_md_i, call_md_jac, call_md_jacdot
+from rtdic.views import block, borrowed
 
 
 @intrinsic

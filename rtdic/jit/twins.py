@@ -84,9 +84,6 @@ TWINS: tuple[Twin, ...] = (
          "the fused model-based loop cannot call Pinocchio's computeMinverse, "
          "nonLinearEffects and getFrameJacobianTimeVariation; the chain's CRBA and RNEA "
          "(rtdic.sim.aba) compute them in the loop"),
-    Twin("a held argument", "rtdic.law.proposed.held", "rtdic.jit.borrow.borrowed",
-         "compiled, the law's views of its buffers skip reference counting (an intrinsic, "
-         "rtdic.jit.intrinsics); in Python both are the identity"),
     Twin("log3", "pinocchio.log3", "rtdic.law.rotation.log3",
          "TaskSpace works on Pinocchio SE3 objects in Python (IK, checks, plots); the law needs "
          "log3 inside compiled code"),

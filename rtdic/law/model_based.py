@@ -22,8 +22,8 @@ from rtdic.law.guard import (
     finite_vector,
     rotation_matrix,
 )
-from rtdic.law.proposed import held
 from rtdic.law.rotation import task_coordinates, task_error
+from rtdic.views import borrowed
 
 #: Rows of the signal block (each of length ``m``).
 SIGNAL_ROWS = ("e", "e_dot", "x", "xdot", "a", "F_u")
@@ -58,11 +58,11 @@ def model_based_step(
     nothing written in either case) or −2 (``BAD_RESULT``, the torques overflowed). The law
     keeps no state between samples.
     """
-    Minv_upper, J6, jdv6, nle, p, R = held(Minv_upper), held(J6), held(jdv6), held(nle), \
-        held(p), held(R)
-    v, q, posture_error, f_e = held(v), held(q), held(posture_error), held(f_e)
-    x_d, xdot_d, xddot_d, R_d = held(x_d), held(xdot_d), held(xddot_d), held(R_d)
-    W, iw, tau = held(W), held(iw), held(tau)
+    Minv_upper, J6, jdv6, nle = borrowed(Minv_upper), borrowed(J6), borrowed(jdv6), borrowed(nle)
+    p, R = borrowed(p), borrowed(R)
+    v, q, posture_error, f_e = borrowed(v), borrowed(q), borrowed(posture_error), borrowed(f_e)
+    x_d, xdot_d, xddot_d, R_d = borrowed(x_d), borrowed(xdot_d), borrowed(xddot_d), borrowed(R_d)
+    W, iw, tau = borrowed(W), borrowed(iw), borrowed(tau)
     m, nv, npos, orientation = iw[0], iw[1], iw[2], iw[3] == 1
     rows, axes = iw[4:4 + m], iw[4 + m:4 + m + npos]
     kp, kd, inv_mm = W[0:m], W[m:2 * m], W[2 * m:3 * m]

@@ -42,6 +42,7 @@ from rtdic.law.tde import (
     push_velocity_sample,
     tde_estimate,
 )
+from rtdic.views import borrowed
 
 #: Rows of the signal/state matrix ``st`` (each of length ``m``), see :class:`TdeSignals
 #: <rtdic.controllers.signals.TdeSignals>` for units.
@@ -66,17 +67,6 @@ META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
 #: Inlined by the compiled backend into :func:`tde_step` (see rtdic.jit.compile).
 INLINE = ("tde_views", "save_step", "restore_step")
 
-#: Compiled, :func:`held` is :func:`rtdic.jit.borrow.borrowed` (see :mod:`rtdic.jit.compile`).
-COMPILED = {"held": "rtdic.jit.borrow.borrowed"}
-
-
-def held(a: np.ndarray) -> np.ndarray:
-    """``a`` itself: an argument the caller holds for the whole step.
-
-    Compiled, a view of it without reference counting (a step makes some forty views of its
-    buffers; counting them cost as much as the arithmetic of a small arm).
-    """
-    return a
 
 
 def tde_sizes(m: int, nv: int, d: int) -> tuple[int, int]:
@@ -211,11 +201,15 @@ def tde_step(
         meta: sizes (see ``META_*``).
         tau: joint torques, written.
     """
-    J6, p, R, q, v, posture_error, f_e = held(J6), held(p), held(R), held(q), held(v), \
-        held(posture_error), held(f_e)
-    x_d, xdot_d, xddot_d, R_d, tau = held(x_d), held(xdot_d), held(xddot_d), held(R_d), held(tau)
+    # arguments the caller holds for the whole step: compiled, views without reference counts
+    # (a step makes some forty views of its buffers; counting them cost as much as the
+    # arithmetic of a small arm)
+    J6, p, R, q, v, posture_error, f_e = borrowed(J6), borrowed(p), borrowed(R), borrowed(q), \
+        borrowed(v), borrowed(posture_error), borrowed(f_e)
+    x_d, xdot_d, xddot_d, R_d, tau = borrowed(x_d), borrowed(xdot_d), borrowed(xddot_d), \
+        borrowed(R_d), borrowed(tau)
     (st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes, backup,
-     ist_backup) = tde_views(held(W), held(iw), held(meta))
+     ist_backup) = tde_views(borrowed(W), borrowed(iw), borrowed(meta))
     m, nv = rows.shape[0], v.shape[0]
     orientation = meta[META_ORIENT] == 1
     if not (v.shape[0] == meta[META_NV] and f_e.shape[0] == m and x_d.shape[0] == m

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from rtdic.errors import RtdicError
-from rtdic.jit.borrow import block
+from rtdic.views import block
 
 if TYPE_CHECKING:
     from rtdic.model.robot import Robot

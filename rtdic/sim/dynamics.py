@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtdic.jit.borrow import borrowed
 from rtdic.law.linalg import spd_inverse
 from rtdic.sim.aba import (
     apply_wrench,
@@ -41,6 +40,7 @@ from rtdic.sim.chain import (
     pack_chain,
     spatial_inertia,
 )
+from rtdic.views import borrowed
 
 __all__ = ["ALIGNED_JOINTS", "CONTINUOUS_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle",
            "ChainModel", "Work", "chain_advance", "chain_difference", "chain_engine",

@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from rtdic.jit.borrow import block, borrowed
 from rtdic.law.guard import OK as LAW_OK
 from rtdic.law.model_based import model_based_step
 from rtdic.law.proposed import S, tde_step, tde_views
@@ -51,6 +50,7 @@ from rtdic.sim.interval import (
     log_layout,
     log_row,
 )
+from rtdic.views import block, borrowed
 
 #: How :func:`tde_chunk` ended (``out[1]``): every sample done, the law refused sample
 #: ``out[0]``, or the interval of sample ``out[0]`` returned the stop code ``out[2]``.

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtdic.jit.borrow import borrowed
 from rtdic.law.impedance import target_error_acceleration
 from rtdic.sim.contact import SCENE, ContactParams, wall_force
 from rtdic.sim.interval import (
@@ -32,6 +31,7 @@ from rtdic.sim.interval import (
     log_row,
     loop_views,
 )
+from rtdic.views import borrowed
 
 #: Inlined by the compiled backend into :func:`ideal_chunk` (see rtdic.jit.compile).
 INLINE = ("ideal_acceleration",)

@@ -30,7 +30,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from rtdic.jit.borrow import block, borrowed
 from rtdic.law.impedance import impedance_error
 from rtdic.law.linalg import gram_solve
 from rtdic.law.rotation import task_coordinates, task_error
@@ -48,6 +47,7 @@ from rtdic.sim.engine import (
     open_engine,
 )
 from rtdic.sim.friction import friction_torque
+from rtdic.views import block, borrowed
 
 #: Log fields the loop writes, in the order of their offsets in ``iw``.
 FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", "xddot", "eta",

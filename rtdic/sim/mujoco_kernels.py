@@ -21,8 +21,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rtdic.jit.borrow import block, borrowed
 from rtdic.jit.ccall import call_md, call_md_i, call_md_jac, call_md_jacdot
+from rtdic.views import block, borrowed
 
 #: The int64 table of a compiled MuJoCo engine: MuJoCo functions' addresses, then objects.
 PTR_FIELDS = ("fwd_position", "fwd_velocity", "fwd_actuation", "fwd_acceleration",

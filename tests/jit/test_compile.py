@@ -9,7 +9,7 @@ import pytest
 
 from rtdic.errors import BackendError, ParameterError
 from rtdic.jit import choose_backend
-from rtdic.jit.borrow import block, borrowed
+from rtdic.views import block, borrowed
 from rtdic.jit.cache import source_digest
 from rtdic.jit.compile import SOURCE_MODULES, _make_dispatcher
 

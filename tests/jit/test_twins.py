@@ -218,7 +218,7 @@ def test_log3_twin_agrees_with_pinocchio_everywhere():
 
 def test_every_twin_resolves_and_is_tested():
     """Every registry entry names two importable objects and has a test above."""
-    tested = set(CASES) | {"configuration integration", "log3", "a held argument",
+    tested = set(CASES) | {"configuration integration", "log3",
                            "configuration difference (q1 ⊖ q0)",
                            "engine contact wrench",
                            "the nominal model's M⁻¹, C q̇ + g and J̇ q̇ (model-based law)"}
@@ -249,16 +249,15 @@ def test_every_compiled_interface_function_has_a_twin():
                 assert path in listed, f"{module_name}.{name} compiles as {path}, not a twin"
 
 
-def test_a_held_argument_is_the_array_itself():
-    """``held`` and ``borrowed`` return the array itself in plain Python.
+def test_a_borrowed_view_is_the_array_itself():
+    """``borrowed`` returns the array itself in plain Python (no twin: the law uses it as is).
 
     Compiled, see ``test_borrowed_views_compiled_equal_plain_python`` (tests/jit).
     """
-    from rtdic.jit.borrow import borrowed
-    from rtdic.law.proposed import held
+    from rtdic.views import borrowed
 
     a = np.arange(3.0)
-    assert held(a) is a and borrowed(a) is a
+    assert borrowed(a) is a
 
 
 def test_every_kernel_is_compiled_from_a_source_module():

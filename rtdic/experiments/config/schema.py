@@ -11,7 +11,7 @@ page against it and that the loader reads every declared key, so the reference c
 
 from __future__ import annotations
 
-from rtdic.controllers.base import AUTO_BANDWIDTH_HZ, AUTO_DAMPING_RATIO, AUTO_MAX_SAG_RAD
+from rtdic.controllers.nullspace import AUTO_BANDWIDTH_HZ, AUTO_DAMPING_RATIO, AUTO_MAX_SAG_RAD
 from rtdic.controllers.registry import CONTROLLER_TYPES
 from rtdic.experiments.config.keys import (
     KIND_TEXT,

@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
-from rtdic.controllers.base import NullSpaceGains
+from rtdic.controllers.nullspace import NullSpaceGains
 from rtdic.errors import ConfigError, RtdicError, shown
 from rtdic.experiments.config.reader import Section
 from rtdic.model.robot import Robot

@@ -1,4 +1,6 @@
-"""Views without reference counts, for the hot loops of the compiled plant and closed loop.
+"""Views without reference counts, for the hot loops of the laws, the plant and the closed loop.
+
+A base module (like :mod:`rtdic.errors`): every layer may use it, the laws included.
 
 numba counts references to every array view and alias it creates (an atomic increment and
 decrement on the owner's memory record). In the compiled ABA, whose helpers take the model and
@@ -6,10 +8,10 @@ scratch as named tuples of arrays, those counts cost about three times the arith
 arm. A *borrowed* view carries no memory record, so numba's counting reduces to a null check.
 
 :func:`borrowed` is the identity in plain Python (the ``"python"`` backend runs the same source)
-and an intrinsic when compiled (:mod:`rtdic.jit.intrinsics`). That relies on numba internals
-(``make_array``,
-``populate_array``), which is why ``pyproject.toml`` pins numba to a tested range and
-``tests/jit/test_borrow.py`` checks it on the installed version.
+and an intrinsic when compiled (:mod:`rtdic.jit.intrinsics` overloads it and :func:`block`).
+That relies on numba internals
+(``make_array``, ``populate_array``), which is why ``pyproject.toml`` pins numba to a tested
+range and ``tests/jit/test_compile.py`` checks it on the installed version.
 
 Rule: borrow only arrays the caller keeps alive for the whole call (a kernel's arguments), and
 never let a borrowed view escape (return it or store it).
