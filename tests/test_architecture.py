@@ -21,6 +21,8 @@ ALLOWED = {
     "viz": {"model", "experiments"},
     "cli": {"experiments", "viz", "jit", "model", "robot_cli"},
     "robot_cli": {"experiments", "robot_io", "controllers"},
+    # the registry of second implementations names both sides of each pair (in strings)
+    "twins": {"jit", "law", "model", "controllers", "sim"},
 }
 BASE = {"errors", "validation", "views"}
 
@@ -126,3 +128,49 @@ def test_modules_stay_short():
 def test_package_ships_type_information():
     """``py.typed`` marks the package as typed (PEP 561)."""
     assert (PACKAGE / "py.typed").exists()
+
+
+def _non_doc_strings(tree):
+    """The string constants of a module that are not docstrings."""
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                docs.add(id(body[0].value))
+    return [n.value for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
+
+
+def test_no_module_names_a_layer_it_may_not_import_in_a_string():
+    """A dotted name in a string is a dependency the import graph cannot see: same rules.
+
+    (Kernel source modules mark themselves, ``KERNEL_SOURCE = True``; ``rtdic.jit`` finds
+    them without naming them.)
+    """
+    import re
+
+    bad = []
+    for path in PACKAGE.rglob("*.py"):
+        mod = _module_name(path)
+        layer = _layer(mod)
+        if layer not in ALLOWED:
+            continue
+        for text in _non_doc_strings(ast.parse(path.read_text())):
+            for other in re.findall(r"\brtdic\.([a-z_]+)", text):
+                if other not in ({layer} | BASE | ALLOWED[layer]):
+                    bad.append(f"{mod}: {text[:60]!r}")
+    assert not bad, "\n".join(sorted(set(bad)))
+
+
+def test_every_kernel_source_is_found():
+    """Every module that says ``KERNEL_SOURCE = True`` is one ``rtdic.jit`` finds."""
+    from importlib import import_module
+
+    from rtdic.jit import source_modules
+
+    marked = {_module_name(p) for p in PACKAGE.rglob("*.py")
+              if "\nKERNEL_SOURCE = True" in p.read_text()}
+    assert marked == set(source_modules())
+    for name in marked:
+        assert import_module(name).KERNEL_SOURCE is True

@@ -7,14 +7,12 @@
 * :mod:`~rtdic.jit.cache` — the kernel cache, keyed by a hash of the kernel sources;
 * :mod:`~rtdic.jit.intrinsics` — the compiled side of :mod:`rtdic.views` (reference-count-free
   views, the identity in plain Python) and of :mod:`~rtdic.jit.ccall` (MuJoCo's C functions);
-* :mod:`~rtdic.jit.twins` — the registry of the few second implementations (Pinocchio against
-  the compiled plant), each tested pairwise by ``tests/jit/test_twins.py``.
 
 Importing this package does not import numba; compiling does.
 """
 
 from rtdic.jit.backend import BACKENDS, Backend, BackendChoice, choose_backend
-from rtdic.jit.compile import KERNELS, SOURCE_MODULES, Kernel, kernel
+from rtdic.jit.compile import KERNELS, Kernel, kernel, source_modules
 
-__all__ = ["BACKENDS", "KERNELS", "SOURCE_MODULES", "Backend", "BackendChoice", "Kernel",
+__all__ = ["BACKENDS", "KERNELS", "Backend", "BackendChoice", "Kernel", "source_modules",
            "choose_backend", "kernel"]

@@ -3,7 +3,7 @@
 numba's own cache index checks only the modification time of the file that *defines* a kernel,
 so an edit to a function it calls from another module would leave a stale machine-code entry.
 rtdic therefore keys the whole cache folder by a hash of what every kernel source module
-(:data:`rtdic.jit.compile.SOURCE_MODULES`, all the modules a kernel can call into) holds as
+(:func:`rtdic.jit.compile.source_modules`, all the modules a kernel can call into) holds as
 imported — its functions' bytecode and its constants —, of this package's own files and of
 the Python, NumPy and numba versions (:func:`source_digest`)::
 

@@ -3,7 +3,7 @@
 A *kernel* is an entry point compiled with numba: :func:`kernel` wraps a plain function of
 :mod:`rtdic.law` or :mod:`rtdic.sim` (its Python source stays the one source) in a
 :class:`Kernel`, which compiles it on first call. Every function of the
-:data:`SOURCE_MODULES` gets a numba dispatcher made from its own code object, in a copy of its
+:func:`source_modules` gets a numba dispatcher made from its own code object, in a copy of its
 module's namespace (:func:`_register_sources`), so that the kernel's callees are compiled from
 the same functions that the ``"python"`` backend calls.
 Nothing is compiled on import; the first call of a kernel announces the compilation on
@@ -15,42 +15,45 @@ from __future__ import annotations
 import functools
 import inspect
 import os
+import re
 import sys
 import threading
 import time
 import types
 from collections.abc import Callable
 from importlib import import_module
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rtdic.jit.cache import cache_dir
 
-#: Modules whose functions kernels may call: all of them are compiled from their one source.
-SOURCE_MODULES = (
-    "rtdic.law.linalg",
-    "rtdic.law.guard",
-    "rtdic.law.rotation",
-    "rtdic.law.gfte",
-    "rtdic.law.tde",
-    "rtdic.law.sta",
-    "rtdic.law.command",
-    "rtdic.law.proposed",
-    "rtdic.law.model_based",
-    "rtdic.law.cartesian",
-    "rtdic.law.impedance",
-    "rtdic.sim.contact",
-    "rtdic.sim.friction",
-    "rtdic.sim.chain",
-    "rtdic.sim.aba",
-    "rtdic.sim.dynamics",
-    "rtdic.sim.mujoco_kernels",
-    "rtdic.sim.engine",
-    "rtdic.sim.interval",
-    "rtdic.sim.ideal",
-    "rtdic.sim.fused",
-)
+#: How a module says it is a kernel source, at its top level: its functions are compiled from
+#: their one source (and it may name ``INLINE`` functions and ``COMPILED`` stand-ins).
+SOURCE_MARKER = "KERNEL_SOURCE = True"
+#: ... within the first this many bytes of the file (below its docstring and imports).
+MARKER_WITHIN = 8192
+
+
+@functools.lru_cache(maxsize=1)
+def source_modules() -> tuple[str, ...]:
+    """The kernel source modules: every module of the package that carries the marker.
+
+    Found by reading the package's files (not by importing them, nor by naming them here: the
+    laws and the simulator mark themselves where they are defined), in a fixed order, so
+    that every process keys the kernel cache alike.
+    """
+    package = Path(__file__).resolve().parents[1]
+    marker = re.compile(rf"^{re.escape(SOURCE_MARKER)}\b".encode(), re.MULTILINE)
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        with path.open("rb") as f:  # the marker sits below the imports, in the module's head
+            head = f.read(MARKER_WITHIN)
+        if marker.search(head):
+            found.append(".".join(path.relative_to(package.parent).with_suffix("").parts))
+    return tuple(found)
+
 
 #: Set (to anything) to keep the compile messages off stderr (background compilation).
 QUIET_ENV = "RTDIC_QUIET_COMPILE"
@@ -96,7 +99,7 @@ def _register_sources() -> None:
 
     import rtdic.jit.intrinsics  # noqa: F401 - compiled borrowed() and block()
 
-    modules = {name: import_module(name) for name in SOURCE_MODULES}
+    modules = {name: import_module(name) for name in source_modules()}
     for name, module in modules.items():
         _NAMESPACES[name] = dict(vars(module))
     for name, module in modules.items():
@@ -124,7 +127,7 @@ def _register_sources() -> None:
     from numba.core import config
 
     previous = config.CACHE_DIR
-    config.CACHE_DIR = str(cache_dir(SOURCE_MODULES))
+    config.CACHE_DIR = str(cache_dir(source_modules()))
     try:
         for (name, fname), disp in _DISPATCHERS.items():
             if fname not in getattr(modules[name], "INLINE", ()):
@@ -233,8 +236,8 @@ class Kernel:
 
 
 def kernel(fn: Callable[..., Any]) -> Kernel:
-    """The compiled entry point of ``fn`` (a function of one of :data:`SOURCE_MODULES`)."""
-    if fn.__module__ not in SOURCE_MODULES:
+    """The compiled entry point of ``fn`` (a function of one of :func:`source_modules`)."""
+    if not getattr(sys.modules.get(fn.__module__), "KERNEL_SOURCE", False):
         raise ValueError(f"{fn.__module__}.{fn.__qualname__} is not in a kernel source module")
     return Kernel(fn)
 
@@ -244,7 +247,7 @@ def _make_dispatcher(fn: Callable[..., Any]) -> Any:
     from numba.core import config
 
     _register_sources()
-    folder = cache_dir(SOURCE_MODULES)
+    folder = cache_dir(source_modules())
     previous = config.CACHE_DIR
     config.CACHE_DIR = str(folder)  # read once, when the dispatcher's cache is created
     namespace = _NAMESPACES.get(fn.__module__)
@@ -306,11 +309,11 @@ _WARM_MARK = "complete"
 
 def is_warm() -> bool:
     """Whether this install's kernels were all compiled into the cache by an earlier run."""
-    return (cache_dir(SOURCE_MODULES) / _WARM_MARK).exists()
+    return (cache_dir(source_modules()) / _WARM_MARK).exists()
 
 
 def mark_warm() -> None:
     """Record that a run compiled (or loaded) every kernel it needed (see :func:`is_warm`)."""
-    folder = cache_dir(SOURCE_MODULES)
+    folder = cache_dir(source_modules())
     folder.mkdir(parents=True, exist_ok=True)
     (folder / _WARM_MARK).write_text("compiled by a complete run\n")

@@ -21,6 +21,8 @@ import numpy as np
 
 from rtdic.law.linalg import matmul, matvec, spd_inverse, symmetric_eigenvalues
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 
 def symmetric_from_upper(A: np.ndarray) -> np.ndarray:
     """The full symmetric matrix whose upper triangle is that of ``A`` (Pinocchio's M, M⁻¹)."""

@@ -12,6 +12,8 @@ import numpy as np
 
 from rtdic.law.linalg import gram_solve
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
 INLINE = ("task_force", "joint_torque", "posture_torque", "add_nullspace_moore_penrose",
           "add_nullspace_dynamically_consistent")

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
 INLINE = ("gfte_sample",)
 

@@ -16,6 +16,8 @@ import numpy as np
 
 from rtdic.validation import INPUT_LIMIT, ROTATION_TOLERANCE
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Step status: done; an input was NaN, infinite or beyond ±INPUT_LIMIT (nothing changed); the
 #: result overflowed (the state was restored); an input had the wrong length (nothing changed).
 OK, BAD_INPUT, BAD_RESULT, BAD_SHAPE = 0, 1, 2, 3

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into their callers (see rtdic.jit.compile).
 INLINE = ("impedance_error", "target_error_acceleration")
 

@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 
 def gram_solve(J6: np.ndarray, rows: np.ndarray, b: np.ndarray, out: np.ndarray) -> bool:
     """``out = (J Jᵀ)⁻¹ J b`` with ``J`` the ``rows`` of ``J6`` (Cholesky of ``J Jᵀ``).

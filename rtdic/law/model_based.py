@@ -25,6 +25,8 @@ from rtdic.law.guard import (
 from rtdic.law.rotation import task_coordinates, task_error
 from rtdic.views import borrowed
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Rows of the signal block (each of length ``m``).
 SIGNAL_ROWS = ("e", "e_dot", "x", "xdot", "a", "F_u")
 E, E_DOT, X, XDOT, A, F_U = range(len(SIGNAL_ROWS))

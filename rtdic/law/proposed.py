@@ -44,6 +44,8 @@ from rtdic.law.tde import (
 )
 from rtdic.views import borrowed
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Rows of the signal/state matrix ``st`` (each of length ``m``), see :class:`TdeSignals
 #: <rtdic.controllers.signals.TdeSignals>` for units.
 STATE_ROWS = ("e_f", "int_alpha", "alpha0", "alpha_prev", "y", "N_hat", "F_u", "delta_a", "s",

@@ -2,7 +2,7 @@
 
 Written in the array subset that numba compiles; every backend runs this source. Pinocchio's
 :func:`pinocchio.log3` (used by :class:`~rtdic.model.task_space.TaskSpace`) is its registered
-twin (:mod:`rtdic.jit.twins`).
+twin (:mod:`rtdic.twins`).
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
 _EPS = float(np.finfo(np.float64).eps)
 _PREC = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()

@@ -43,6 +43,8 @@ import math
 
 import numpy as np
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into the step that calls them (see rtdic.jit.compile).
 INLINE = ("sta_gains", "theta_norm", "super_twisting", "super_twisting_implicit")
 

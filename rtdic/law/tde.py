@@ -27,6 +27,8 @@ import numpy as np
 
 from rtdic.law.rotation import log3, relative_rotation
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Entries of the integer state of the TDE law.
 IST_FIELDS = ("k", "fu_head", "fu_count", "u_head", "u_count", "filtered", "has_prev")
 K, FU_HEAD, FU_COUNT, U_HEAD, U_COUNT, FILTERED, HAS_PREV = range(len(IST_FIELDS))

@@ -54,13 +54,13 @@ def set_args(overrides: Sequence[str]) -> list[str]:
 def start_robot(config: str | os.PathLike[str], overrides: Sequence[str] = (),
                 *extra: str, timeout: float = 240,
                 env: dict[str, str] | None = None) -> RobotProcess:
-    """``python -m rtdic.cli robot CONFIG --set ... EXTRA``, returned once it is ready.
+    """``python -m rtdic robot CONFIG --set ... EXTRA``, returned once it is ready.
 
     Raises:
         RobotIOError: it exited or did not print ``ready`` within ``timeout`` seconds (with
             what it printed).
     """
-    cmd = [sys.executable, "-m", "rtdic.cli", "robot", str(config), *set_args(list(overrides)),
+    cmd = [sys.executable, "-m", "rtdic", "robot", str(config), *set_args(list(overrides)),
            *extra]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env=env)

@@ -18,6 +18,8 @@ import numpy as np
 
 from rtdic.sim.chain import CIRCLE, ChainModel, Work
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into the engine functions (see rtdic.jit.compile).
 INLINE = ("kinematics_pass", "ee_state", "apply_wrench", "dynamics_passes", "ee_acceleration",
           "bias_pass", "mass_matrix_pass")

@@ -24,6 +24,8 @@ import numpy as np
 from rtdic.errors import RtdicError
 from rtdic.views import block
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 if TYPE_CHECKING:
     from rtdic.model.robot import Robot
 

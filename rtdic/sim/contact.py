@@ -20,6 +20,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 NO_CONTACT, SPRING_WALL, PLANE_WALL, SCENE = 0, 1, 2, 3
 """Contact kinds. :data:`SCENE`: geometric contact computed by the engine (no force law here:
 :func:`wall_force` gives zero, the engine's constraint forces act inside its dynamics)."""

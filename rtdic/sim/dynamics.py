@@ -1,6 +1,6 @@
 """The compiled plant engine: the engine interface of :mod:`rtdic.sim.engine` on the chain ABA.
 
-The twin of :class:`~rtdic.sim.engine.PinocchioEngine` (registered in :mod:`rtdic.jit.twins`
+The twin of :class:`~rtdic.sim.engine.PinocchioEngine` (registered in :mod:`rtdic.twins`
 and compared with it on random states): Pinocchio's conventions (spatial vectors
 ``[linear; angular]`` in each joint's local frame, armature included), for fixed-base kinematic
 trees whose joints are all 1-DoF revolute, continuous (``q = (cos θ, sin θ)``, ``nq = 2``,
@@ -41,6 +41,8 @@ from rtdic.sim.chain import (
     spatial_inertia,
 )
 from rtdic.views import borrowed
+
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
 __all__ = ["ALIGNED_JOINTS", "CONTINUOUS_JOINTS", "UNALIGNED_JOINTS", "ChainEngine", "ChainHandle",
            "ChainModel", "Work", "chain_advance", "chain_difference", "chain_engine",

@@ -12,7 +12,7 @@ robot's dynamics only through the functions below, whose first argument is an *e
   a :class:`~rtdic.sim.dynamics.ChainEngine` opened from packed buffers; with ``plant.engine:
   mujoco``, MuJoCo's C functions called from the kernels, :mod:`rtdic.sim.mujoco_kernels`).
 
-The two implementations are twins, registered in :mod:`rtdic.jit.twins` and compared on
+The two implementations are twins, registered in :mod:`rtdic.twins` and compared on
 random states by ``tests/jit/test_twins.py``.
 """
 
@@ -25,6 +25,8 @@ import pinocchio as pin
 
 from rtdic.errors import RtdicError
 from rtdic.model.cartesian import jacobian6
+
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
 #: The compiled implementation of each interface function, per compiled engine: the chain ABA
 #: (:mod:`rtdic.sim.dynamics`, ``engine`` an integer) or MuJoCo's C functions

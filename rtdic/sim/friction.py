@@ -24,6 +24,8 @@ import math
 
 import numpy as np
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into its callers (see rtdic.jit.compile).
 INLINE = ("friction_torque",)
 

@@ -52,6 +52,8 @@ from rtdic.sim.interval import (
 )
 from rtdic.views import block, borrowed
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: How :func:`tde_chunk` ended (``out[1]``): every sample done, the law refused sample
 #: ``out[0]``, or the interval of sample ``out[0]`` returned the stop code ``out[2]``.
 DONE, LAW_REFUSED, STOPPED = 0, 1, 2

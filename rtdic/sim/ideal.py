@@ -33,6 +33,8 @@ from rtdic.sim.interval import (
 )
 from rtdic.views import borrowed
 
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
+
 #: Inlined by the compiled backend into :func:`ideal_chunk` (see rtdic.jit.compile).
 INLINE = ("ideal_acceleration",)
 

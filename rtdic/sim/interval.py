@@ -17,10 +17,9 @@ Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
    the controller then reads.
 
 The robot enters only through :mod:`rtdic.sim.engine` (compiled, the chain ABA; in plain
-Python, Pinocchio) and its configuration layout (``q ⊖ q0``, :mod:`rtdic.sim.chain`). The
-buffers: ``W``/``iw`` (parameters and scratch, cut into views by :func:`loop_views`), ``LOG``
-(every logged field, rows of samples), ``G`` (exogenous inputs on the half-step grid), ``RF``
-(reference velocity and acceleration per sample).
+Python, Pinocchio) and its configuration layout (``q ⊖ q0``, :mod:`rtdic.sim.chain`). Buffers:
+``W``/``iw`` (parameters, scratch: :func:`loop_views`), ``LOG`` (logged fields, rows of
+samples), ``G`` (inputs on the half-step grid), ``RF`` (reference ẋ, ẍ per sample).
 """
 
 from __future__ import annotations
@@ -48,6 +47,8 @@ from rtdic.sim.engine import (
 )
 from rtdic.sim.friction import friction_torque
 from rtdic.views import block, borrowed
+
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
 #: Log fields the loop writes, in the order of their offsets in ``iw``.
 FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", "xddot", "eta",

@@ -1,7 +1,7 @@
 """The MuJoCo plant engine of the compiled loop: the engine interface on MuJoCo's C functions.
 
 The compiled twin of :class:`~rtdic.sim.mujoco_engine.MujocoEngine` (registered in
-:mod:`rtdic.jit.twins`, compared with it on random states by ``tests/sim/test_mujoco_engine.py``):
+:mod:`rtdic.twins`, compared with it on random states by ``tests/sim/test_mujoco_engine.py``):
 the same MuJoCo passes on the same ``mjModel``/``mjData``, called by address through
 :mod:`rtdic.jit.ccall`, so the closed loop (:mod:`rtdic.sim.interval`), the fused loop
 (:mod:`rtdic.sim.fused`) and MuJoCo's own integrators run in one compiled call per chunk with no
@@ -23,6 +23,8 @@ import numpy as np
 
 from rtdic.jit.ccall import call_md, call_md_i, call_md_jac, call_md_jacdot
 from rtdic.views import block, borrowed
+
+KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
 #: The int64 table of a compiled MuJoCo engine: MuJoCo functions' addresses, then objects.
 PTR_FIELDS = ("fwd_position", "fwd_velocity", "fwd_actuation", "fwd_acceleration",

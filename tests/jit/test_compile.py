@@ -9,9 +9,9 @@ import pytest
 
 from rtdic.errors import BackendError, ParameterError
 from rtdic.jit import choose_backend
-from rtdic.views import block, borrowed
 from rtdic.jit.cache import source_digest
-from rtdic.jit.compile import SOURCE_MODULES, _make_dispatcher
+from rtdic.jit.compile import _make_dispatcher, source_modules
+from rtdic.views import block, borrowed
 
 
 def _views(buf, k):
@@ -40,7 +40,7 @@ def test_cache_key_changes_with_any_kernel_source(tmp_path, monkeypatch):
     module = tmp_path / "rtdic_probe_source.py"
     module.write_text("LIMIT = 3\n\n\ndef f(x):\n    return x\n")
     monkeypatch.syspath_prepend(str(tmp_path))
-    names = (*SOURCE_MODULES, "rtdic_probe_source")
+    names = (*source_modules(), "rtdic_probe_source")
     probe = importlib.import_module("rtdic_probe_source")
     before = source_digest(names)
     assert before == source_digest(names)
@@ -57,7 +57,7 @@ def test_cache_key_changes_with_any_kernel_source(tmp_path, monkeypatch):
 def test_cache_key_is_the_same_in_every_process():
     """Two processes compute the same key (no hash seed, no reference counts in it)."""
     code = ("from rtdic.jit.cache import source_digest;"
-            "from rtdic.jit.compile import SOURCE_MODULES; print(source_digest(SOURCE_MODULES))")
+            "from rtdic.jit.compile import source_modules; print(source_digest(source_modules()))")
     keys = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            env={**os.environ, "PYTHONHASHSEED": seed}).stdout
             for seed in ("1", "2")}

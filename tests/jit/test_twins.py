@@ -12,12 +12,12 @@ import rtdic
 import rtdic.controllers  # noqa: F401 - creates the controllers' kernels
 import rtdic.model.cartesian  # noqa: F401
 import rtdic.sim.loop  # noqa: F401
-from rtdic.jit import KERNELS, SOURCE_MODULES
-from rtdic.jit.twins import TWINS
+from rtdic.jit import KERNELS, source_modules
 from rtdic.law.rotation import log3
 from rtdic.sim import dynamics, engine
 from rtdic.sim.chain import CIRCLE, joint_difference, joint_layout
 from rtdic.sim.dynamics import ChainHandle, ChainModel, pack_chain
+from rtdic.twins import TWINS
 
 PACKAGE = Path(rtdic.__file__).parent
 RTOL = 1e-12
@@ -240,7 +240,7 @@ def test_every_twin_resolves_and_is_tested():
 def test_every_compiled_interface_function_has_a_twin():
     """A function the kernels compile as something else is a twin, listed in the registry."""
     listed = {t.implementation for t in TWINS}
-    for module_name in SOURCE_MODULES:
+    for module_name in source_modules():
         compiled_as = getattr(importlib.import_module(module_name), "COMPILED", {})
         for name, target in compiled_as.items():
             if name == "open_engine":  # opens the packed buffers: no algorithm
@@ -264,7 +264,7 @@ def test_every_kernel_is_compiled_from_a_source_module():
     """Every compiled entry point is a function of a kernel source module (one source)."""
     assert KERNELS, "no kernels were created"
     for k in KERNELS:
-        assert k.py_func.__module__ in SOURCE_MODULES, k.name
+        assert k.py_func.__module__ in source_modules(), k.name
 
 
 def test_numba_is_imported_only_by_rtdic_jit():

@@ -1,7 +1,9 @@
 """The registry of twins: the only places where one algorithm has two implementations.
 
+A top-level module (it names functions of every layer, by dotted path, and imports none).
+
 Every equation and algorithm of rtdic has one source that every backend runs
-(:data:`rtdic.jit.compile.SOURCE_MODULES`). A second implementation exists only where a
+(:func:`rtdic.jit.compile.source_modules`). A second implementation exists only where a
 backend cannot run the first: the compiled plant cannot call Pinocchio, and the plain-Python
 plant should not run an ABA written for the compiler. Each such pair is listed here, and
 ``tests/jit/test_twins.py`` runs every pair on random inputs and states (≤ 1e-12 relative).
