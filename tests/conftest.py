@@ -1,14 +1,12 @@
-"""Shared fixtures: the robots every test module uses, loaded once per session."""
+"""Shared fixtures: the robots every test module uses, loaded once per session.
 
-from pathlib import Path
+Plain shared names (paths, documents, input samples) are in :mod:`tests.helpers`.
+"""
 
 import pytest
 
 import rtdic
-
-ROOT = Path(__file__).resolve().parents[1]
-TWO_LINK_URDF = ROOT / "robots" / "two_link" / "two_link.urdf"
-CONFIGS = ROOT / "configs"
+from tests.helpers import TWO_LINK_URDF
 
 
 @pytest.fixture(scope="session")

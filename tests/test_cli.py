@@ -9,10 +9,8 @@ import pytest
 
 from rtdic.cli import main
 from rtdic.experiments.output.results import load_run
+from tests.helpers import PAPER_CONTACT, TWO_LINK_URDF
 
-ROOT = Path(__file__).parents[1]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
-PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 SHORT = ["--set", "duration=0.5", "--set", "metrics.steady_from=0.25"]
 CONTROLLERS = ["proposed", "tdic", "impedance"]
 M, NQ, NV = 2, 2, 2  # task axes, joint positions, joint velocities of the two-link arm
@@ -80,7 +78,7 @@ def test_summary_config_is_the_resolved_config_with_overrides(summary):
     config = summary["config"]
     assert config["duration"] == 0.5
     assert config["metrics"]["steady_from"] == 0.25
-    assert config["robot"]["urdf"] == str(TWO_LINK.resolve())
+    assert config["robot"]["urdf"] == str(TWO_LINK_URDF.resolve())
     assert config["plant"]["integrator"] == "rk4"
     assert [c["name"] for c in config["controllers"]] == CONTROLLERS
 

@@ -14,7 +14,9 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+from tests.helpers import ROOT
+
+NOTEBOOKS = ROOT / "notebooks"
 NAMES = ["01_paper_reproduction.ipynb", "02_bring_your_own_robot.ipynb"]
 MARKER = "RTDIC_NOTEBOOK_TEST"
 TIMEOUT_S = 600

@@ -42,7 +42,8 @@ _PANDA = ExampleDefaults("panda_hand_tcp", ("panda_finger_joint1", "panda_finger
 
 #: Defaults for example-robot-data robots whose end-effector frame, locked joints or
 #: reference posture cannot be guessed from the model (grippers, tool frames, singular SRDF
-#: postures); see ``tests/test_zoo.py`` for every loader and what it gives.
+#: postures); ``rtdic robots`` (:mod:`rtdic.model.zoo`, checked by ``tests/model/test_zoo.py``)
+#: lists every loader and what it gives.
 EXAMPLE_DEFAULTS: dict[str, ExampleDefaults] = {
     "panda": _PANDA,
     "panda_collision": _PANDA._replace(  # its loader's posture is all zeros: Panda's q_neutral

@@ -1,7 +1,6 @@
 """One control interval of the closed loop, and the measurement of a sample (one source).
 
-Per control sample the Python driver (:func:`rtdic.sim.loop.simulate`) calls
-``controller.step`` and then :func:`interval`, which:
+Per control sample :func:`rtdic.sim.loop.simulate` calls ``controller.step``, then :func:`interval`:
 
 1. checks the torque (NaN or above ``max_torque`` stops the run before row ``k`` is logged);
 2. evaluates the plant's first integrator stage at ``(q_k, v_k, τ_k)``, which *is* the true

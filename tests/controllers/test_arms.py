@@ -28,22 +28,20 @@ The slow tests run the configs as shipped (5 s, window ``t ≥ 2 s``) with tight
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import rtdic
+from tests.helpers import CONFIGS
 
-ROOT = Path(__file__).parents[2]
-CONFIGS = {"ur5": ROOT / "configs" / "ur5_wall.yaml", "panda": ROOT / "configs" / "panda_wall.yaml"}
+ARM_CONFIGS = {"ur5": CONFIGS / "ur5_wall.yaml", "panda": CONFIGS / "panda_wall.yaml"}
 FAST = ["duration=3.0", "metrics.steady_from=1.5"]
 TDE = ("proposed", "tdic")
 G = 9.81
 
 
 def _run(name: str, overrides: list[str]):
-    exp = rtdic.load_experiment(CONFIGS[name], overrides)
+    exp = rtdic.load_experiment(ARM_CONFIGS[name], overrides)
     return exp, exp.run()
 
 
@@ -172,7 +170,7 @@ def test_full_studies_as_shipped(study):
 
 def test_spectral_radius_is_the_generalized_eigenvalue_bound():
     """ρ = max|1 − μ|, μ from M̄ v = μ M_x v, is ≤ Ω; for M̄ = c M_x it is exactly |1 − c|."""
-    exp = rtdic.load_experiment(CONFIGS["ur5"], FAST)
+    exp = rtdic.load_experiment(ARM_CONFIGS["ur5"], FAST)
     robot, q0 = exp.robot, exp.q0
     m_x = robot.cartesian_model(q0, np.zeros(robot.nv)).M_x
     m_bar = exp.controllers["tdic"].m_bar

@@ -19,8 +19,17 @@ from rtdic.controllers import (
 )
 from rtdic.law import proposed
 from rtdic.law.rotation import log3
+from tests.helpers import (
+    CENTER,
+    OMEGA,
+    Q0,
+    RADIUS,
+    circle,
+    contact_force,
+    joint_trajectory,
+)
 
-# the two-link arm of tests/conftest.py (eq. 52-54): masses, lengths [kg, m]
+# the two-link arm of tests/helpers.py (TWO_LINK_URDF, eq. 52-54): masses, lengths [kg, m]
 M1, M2, L1, L2 = 0.8, 0.7, 0.6, 0.5
 TABLE1_STA = StaGains(15.0, 0.1, 0.03, 0.03)
 
@@ -31,30 +40,12 @@ def table1():
 
 
 # ----------------------------------------------------------------------------- helpers
-CENTER, RADIUS, OMEGA = np.array([0.6, 0.5]), 0.05, 2.0
-
-
-def circle(t):
-    """Reference: a circle of 5 cm radius at 2 rad/s about (0.6, 0.5) m."""
-    c, s = np.cos(OMEGA * t), np.sin(OMEGA * t)
-    return rtdic.Reference(
-        CENTER + RADIUS * np.array([c, s]),
-        RADIUS * OMEGA * np.array([-s, c]),
-        -RADIUS * OMEGA**2 * np.array([c, s]),
-    )
-
-
 def two_link_ik(p):
     """Elbow-up inverse kinematics of the two-link arm (eq. 52)."""
     c2 = (p @ p - L1**2 - L2**2) / (2 * L1 * L2)
     q2 = np.arccos(c2)
     q1 = np.arctan2(p[1], p[0]) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
     return np.array([q1, q2])
-
-
-def contact_force(t):
-    """A smooth measured interaction force [N] (task coordinates)."""
-    return np.array([2.0 * np.sin(3.0 * t), 1.5 * np.cos(2.0 * t)])
 
 
 def closed_loop(robot, ctrl, duration, period=1e-3, dt=1e-4):
@@ -83,16 +74,6 @@ def closed_loop(robot, ctrl, duration, period=1e-3, dt=1e-4):
             q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
             v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return np.array(taus), np.array(errors)
-
-
-# Known smooth joint trajectory q(t) = q0 + A sin(W t) and its task kinematics (eq. 52).
-Q0, AMP, FREQ = np.array([0.4, 1.2]), np.array([0.3, 0.25]), np.array([2.0, 3.0])
-
-
-def joint_trajectory(t):
-    t = np.asarray(t, float)[..., None]
-    phase = FREQ * t
-    return Q0 + AMP * np.sin(phase), AMP * FREQ * np.cos(phase), -AMP * FREQ**2 * np.sin(phase)
 
 
 def task_trajectory(t):

@@ -1,7 +1,6 @@
 """Tests of rtdic.controllers.gains: impedance, GFTE factorisation (eq. 14), sampling."""
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,15 +13,14 @@ from rtdic.controllers import (
     TdeImpedanceController,
 )
 from rtdic.validation import as_spd_matrix, as_vector
+from tests.helpers import TWO_LINK_URDF
 
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 ULP_RTOL = 4 * np.finfo(float).eps
 
 
 @pytest.fixture(scope="module")
 def two_link():
-    return rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -9.8, 0])
+    return rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", ["x", "y"], gravity=[0, -9.8, 0])
 
 
 @pytest.fixture(scope="module")

@@ -13,34 +13,13 @@ import pytest
 
 import rtdic
 from rtdic.controllers import (
-    ModelBasedImpedanceController,
     Sampling,
     StaGains,
     TargetImpedance,
     TdeImpedanceController,
 )
 from rtdic.errors import DimensionError, NumericalError, ParameterError, TaskSpaceError
-from tests.controllers.test_controllers import circle, contact_force, joint_trajectory
-
-KINDS = ("rtdic", "tdic", "impedance")
-PERIOD = 1e-3
-
-
-def make(kind, robot, backend="auto"):
-    m = robot.task.dim
-    imp = TargetImpedance.create(1.0, 35.0, 60.0, m)
-    if kind == "impedance":
-        return ModelBasedImpedanceController(robot, imp, Sampling.create(PERIOD), backend=backend)
-    sta = StaGains(15.0, 0.1, 0.03, 0.03) if kind == "rtdic" else None
-    return TdeImpedanceController(robot, imp, Sampling.create(PERIOD, 2 * PERIOD), 0.5, sta=sta,
-                                  estimator="position_difference", backend=backend)
-
-
-def samples(n=12):
-    t = np.arange(n) * PERIOD
-    q, v, _ = joint_trajectory(t)
-    return [(float(t[k]), q[k].copy(), v[k].copy(), contact_force(t[k]), circle(t[k]))
-            for k in range(n)]
+from tests.helpers import KINDS, PERIOD, input_samples, make_controller
 
 
 def clean_run(ctrl, inputs):
@@ -113,9 +92,9 @@ GRID_ERRORS = ("step called at t =", "expected")
                          ids=[b[0] for b in BAD_CALLS])
 def test_bad_input_raises_and_changes_nothing(two_link_robot, kind, edit, error, fragment):
     """Each bad call raises its typed error; the next valid samples are as if it never happened."""
-    inputs = samples()
-    expected = clean_run(make(kind, two_link_robot), inputs)
-    ctrl = make(kind, two_link_robot)
+    inputs = input_samples()
+    expected = clean_run(make_controller(kind, two_link_robot), inputs)
+    ctrl = make_controller(kind, two_link_robot)
     ctrl.reset(inputs[0][1], inputs[0][2])
     got = []
     for k, x in enumerate(inputs):
@@ -130,9 +109,9 @@ def test_bad_input_raises_and_changes_nothing(two_link_robot, kind, edit, error,
 @pytest.mark.parametrize("kind", KINDS)
 def test_lists_tuples_and_integers_are_converted(two_link_robot, kind):
     """Lists, tuples, integer and float32 arrays give the torques of float64 arrays."""
-    inputs = samples(4)
-    expected = clean_run(make(kind, two_link_robot), inputs)
-    ctrl = make(kind, two_link_robot)
+    inputs = input_samples(4)
+    expected = clean_run(make_controller(kind, two_link_robot), inputs)
+    ctrl = make_controller(kind, two_link_robot)
     ctrl.reset(list(inputs[0][1]), tuple(inputs[0][2]))
     got = []
     for k, (t, q, v, f, ref) in enumerate(inputs):
@@ -146,9 +125,9 @@ def test_lists_tuples_and_integers_are_converted(two_link_robot, kind):
 @pytest.mark.parametrize("kind", KINDS)
 def test_python_backend_checks_the_same_way(two_link_robot, kind):
     """The uncompiled law refuses non-finite input identically and keeps its state."""
-    inputs = samples(6)
-    expected = clean_run(make(kind, two_link_robot, "python"), inputs)
-    ctrl = make(kind, two_link_robot, "python")
+    inputs = input_samples(6)
+    expected = clean_run(make_controller(kind, two_link_robot, "python"), inputs)
+    ctrl = make_controller(kind, two_link_robot, "python")
     ctrl.reset(inputs[0][1], inputs[0][2])
     got = []
     for k, x in enumerate(inputs):
@@ -164,7 +143,7 @@ def test_python_backend_checks_the_same_way(two_link_robot, kind):
 @pytest.mark.parametrize("kind", KINDS)
 def test_pose_reference_rotation_is_checked(panda_robot, kind):
     """A pose task needs a finite 3x3 rotation; a bad one is named and changes nothing."""
-    ctrl = make(kind, panda_robot)
+    ctrl = make_controller(kind, panda_robot)
     q, v = panda_robot.q_neutral.copy(), np.zeros(panda_robot.nv)
     ctrl.reset(q, v)
     pl = panda_robot.placement(q)
@@ -180,7 +159,7 @@ def test_pose_reference_rotation_is_checked(panda_robot, kind):
     with pytest.raises(DimensionError, match="ref.rotation"):
         ctrl.step(0.0, q, v, f, ref._replace(rotation=np.eye(2)))
     tau = ctrl.step(0.0, q, v, f, ref)
-    fresh = make(kind, panda_robot)
+    fresh = make_controller(kind, panda_robot)
     fresh.reset(q, v)
     np.testing.assert_array_equal(tau, fresh.step(0.0, q, v, f, ref))
 
@@ -196,7 +175,7 @@ def test_reset_and_model_queries_refuse_complex_and_nan(two_link_robot):
     with pytest.raises(ParameterError, match="v contains NaN"):
         robot.kinematics(q, np.array([0.0, np.inf]))
     assert np.all(np.isfinite(robot.kinematics(q, np.zeros(2)).x))
-    ctrl = make("rtdic", robot)
+    ctrl = make_controller("rtdic", robot)
     with pytest.raises(ParameterError, match="q must hold real numbers"):
         ctrl.reset(q.astype(complex), np.zeros(2))
     with pytest.raises(ParameterError, match="v contains NaN"):
@@ -214,7 +193,7 @@ def test_overflow_of_finite_inputs_restores_the_state(two_link_robot, backend):
         return TdeImpedanceController(robot, imp, Sampling.create(PERIOD, 2 * PERIOD), 1e250,
                                       sta=StaGains(15.0, 0.1, 0.03, 0.03), backend=backend)
 
-    inputs = samples(8)
+    inputs = input_samples(8)
     expected = clean_run(ctrl(), inputs)
     c = ctrl()
     c.reset(inputs[0][1], inputs[0][2])

@@ -1,6 +1,5 @@
 """Tests of the YAML reader: strict YAML, errors naming the key, --set overrides."""
 
-import copy
 import re
 import shutil
 from pathlib import Path
@@ -13,30 +12,9 @@ from rtdic.experiments.config.document import apply_overrides, read_experiment_f
 from rtdic.experiments.config.reader import Section, check_vector
 from rtdic.experiments.config.schema import SECTIONS
 from rtdic.experiments.experiment import load_experiment
+from tests.helpers import PAPER_CONTACT, ROOT, STA, TWO_LINK_URDF, two_link_experiment
 
 TOP_KEYS = SECTIONS[""].names()
-
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
-PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
-STA = {"gamma01": 15, "gamma02": 0.1, "gamma11": 0.03, "gamma12": 0.03}
-BASE = {
-    "name": "cfg",
-    "duration": 1.0,
-    "robot": {"urdf": str(TWO_LINK), "ee_frame": "tip", "task": ["x", "y"],
-              "gravity": [0, -9.8, 0]},
-    "plant": {"dt": 0.001},
-    "trajectory": {"type": "constant", "value": [0.3, 0.4]},
-    "environment": {"type": "spring_wall", "stiffness": 50,
-                    "location": {"type": "constant", "value": [0.25, 0.35]}},
-    "impedance": {"M_m": 1, "D_m": 35, "K_m": 60},
-    "controllers": [
-        {"name": "proposed", "type": "rtdic", "period": 0.001, "delay": 0.001, "m_bar": 0.5,
-         "sta": STA},
-        {"name": "tdic", "type": "tdic", "period": 0.001, "m_bar": 0.5},
-        {"name": "impedance", "type": "impedance", "period": 0.001},
-    ],
-}
 
 
 def write(tmp_path, doc, name="exp.yaml"):
@@ -47,8 +25,8 @@ def write(tmp_path, doc, name="exp.yaml"):
 
 
 def load_with(tmp_path, edit):
-    """Load BASE after ``edit(doc)`` has modified a deep copy of it."""
-    doc = copy.deepcopy(BASE)
+    """Load the two-link experiment after ``edit(doc)`` has modified a fresh copy of it."""
+    doc = two_link_experiment()
     edit(doc)
     return load_experiment(write(tmp_path, doc))
 
@@ -281,7 +259,7 @@ def test_invalid_wall_direction_is_a_config_error(tmp_path):
 
 def test_scientific_notation_without_a_dot_is_a_number(tmp_path):
     """``dt: 5e-4`` in a file is read as 0.0005 s, like ``dt: 0.0005``."""
-    text = write(tmp_path, BASE).read_text().replace("dt: 0.001", "dt: 5e-4")
+    text = write(tmp_path, two_link_experiment()).read_text().replace("dt: 0.001", "dt: 5e-4")
     path = tmp_path / "sci.yaml"
     path.write_text(text)
     assert load_experiment(path).plant.settings.dt == 0.0005
@@ -299,8 +277,8 @@ def test_relative_urdf_resolves_against_the_config_folder(tmp_path, monkeypatch)
     """A relative robot.urdf is found next to the YAML file, whatever the working directory."""
     folder = tmp_path / "study"
     (folder / "robots").mkdir(parents=True)
-    shutil.copy(TWO_LINK, folder / "robots" / "arm.urdf")
-    doc = copy.deepcopy(BASE)
+    shutil.copy(TWO_LINK_URDF, folder / "robots" / "arm.urdf")
+    doc = two_link_experiment()
     doc["robot"]["urdf"] = "robots/arm.urdf"
     path = write(folder, doc)
     elsewhere = tmp_path / "elsewhere"
@@ -315,12 +293,12 @@ def test_bundled_config_resolves_its_parent_relative_urdf(tmp_path, monkeypatch)
     """configs/paper_contact.yaml's ``../robots/...`` path works from any directory."""
     monkeypatch.chdir(tmp_path)
     exp = load_experiment(PAPER_CONTACT)
-    assert exp.resolved["robot"]["urdf"] == str(TWO_LINK.resolve())
+    assert exp.resolved["robot"]["urdf"] == str(TWO_LINK_URDF.resolve())
 
 
 def test_missing_relative_urdf_names_the_resolved_path(tmp_path, monkeypatch):
     """A missing URDF is reported with the path resolved against the config folder."""
-    doc = copy.deepcopy(BASE)
+    doc = two_link_experiment()
     doc["robot"]["urdf"] = "nope.urdf"
     path = write(tmp_path, doc)
     monkeypatch.chdir(ROOT)
@@ -408,7 +386,7 @@ def test_override_with_unparsable_value():
 
 def test_overrides_are_validated_like_the_file(tmp_path):
     """An override is applied before validation: a misspelt key gets the same suggestion."""
-    path = write(tmp_path, BASE)
+    path = write(tmp_path, two_link_experiment())
     exp = load_experiment(path, ["controllers.proposed.period=0.002",
                                  "controllers.proposed.delay=0.006", "controllers.1.delay=0.004"])
     assert exp.controllers["proposed"].period == 0.002
@@ -422,7 +400,7 @@ def test_overrides_are_validated_like_the_file(tmp_path):
 
 def test_overrides_do_not_change_the_file(tmp_path):
     """Loading with overrides leaves the YAML file as it was."""
-    path = write(tmp_path, BASE)
+    path = write(tmp_path, two_link_experiment())
     before = path.read_text()
     load_experiment(path, ["duration=0.5"])
     assert path.read_text() == before

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import re
 import time
 
@@ -12,12 +11,11 @@ import yaml
 from rtdic.cli import main
 from rtdic.errors import ConfigError
 from rtdic.experiments import load_experiment
-from tests.conftest import CONFIGS
-from tests.experiments.test_config import BASE, TWO_LINK
+from tests.helpers import CONFIGS, TWO_LINK_URDF, two_link_experiment
 
 
 def _load(tmp_path, edit):
-    doc = copy.deepcopy(BASE)
+    doc = two_link_experiment()
     edit(doc)
     path = tmp_path / "exp.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
@@ -44,7 +42,7 @@ CASES = [
     ("seed-float", _set("plant", "seed", 1.5), "plant.seed: must be an integer, got float"),
     ("package-dirs-missing", _set("robot", "package_dirs", ["/no/such/folder"]),
      "robot.package_dirs[0]: folder not found: /no/such/folder"),
-    ("package-dirs-file", _set("robot", "package_dirs", [str(TWO_LINK)]),
+    ("package-dirs-file", _set("robot", "package_dirs", [str(TWO_LINK_URDF)]),
      "robot.package_dirs[0]: is not a folder: "),
     ("package-dirs-not-string", _set("robot", "package_dirs", [42]),
      "robot.package_dirs[0]: must be a path (a non-empty string), got 42"),
@@ -84,7 +82,7 @@ def test_robot_task_defaults_to_pose_as_in_the_python_api(tmp_path):
     """Without robot.task an example arm gets the API's default, the 6-D pose task."""
     import rtdic
 
-    doc = yaml.safe_load((TWO_LINK.parents[2] / "configs" / "ur5_wall.yaml").read_text())
+    doc = yaml.safe_load((CONFIGS / "ur5_wall.yaml").read_text())
     del doc["robot"]["task"]
     path = tmp_path / "ur5.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
@@ -95,7 +93,7 @@ def test_robot_task_defaults_to_pose_as_in_the_python_api(tmp_path):
 
 def test_payload_errors_use_the_yaml_key(tmp_path):
     """An unknown payload link names plant.payload.link, not the Python argument or <string>."""
-    ur5 = TWO_LINK.parents[2] / "configs" / "ur5_wall.yaml"
+    ur5 = CONFIGS / "ur5_wall.yaml"
     with pytest.raises(ConfigError, match=r"^plant\.payload\.link: unknown link 'nolink'; the "
                                           r"links are: base_link, "):
         load_experiment(ur5, ["plant.payload.link=nolink"])

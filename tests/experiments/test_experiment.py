@@ -1,7 +1,6 @@
 """Tests of rtdic.experiments.experiment: a YAML file turned into a runnable experiment."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -11,29 +10,21 @@ import yaml
 from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.environment import Disturbance, NoContact, SpringWall
-
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
-PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
-PAPER_FREE = ROOT / "configs" / "paper_free.yaml"
+from tests.helpers import PAPER_CONTACT, PAPER_FREE, two_link_experiment
 
 
 def small_doc(**sections):
-    """A two-link experiment with one TDIC controller; ``sections`` replace top-level keys."""
-    doc = {
-        "name": "small",
-        "duration": 1.0,
-        "robot": {"urdf": str(TWO_LINK), "ee_frame": "tip", "task": ["x", "y"],
-                  "gravity": [0, -9.8, 0]},
-        "plant": {"dt": 0.001},
-        "trajectory": {"type": "cosine", "offset": [0.1, 0.35], "amplitude": [-0.1, -0.1],
-                       "omega": 2.0, "phase": 0.5},
-        "environment": {"type": "none"},
-        "impedance": {"M_m": 1, "D_m": 35, "K_m": 60},
-        "controllers": [{"name": "tdic", "type": "tdic", "period": 0.001, "m_bar": 0.5}],
-    }
-    doc.update(sections)
-    return doc
+    """The two-link experiment with one TDIC controller, in free motion along a cosine.
+
+    ``sections`` replace top-level keys.
+    """
+    return two_link_experiment(
+        name="small",
+        trajectory={"type": "cosine", "offset": [0.1, 0.35], "amplitude": [-0.1, -0.1],
+                    "omega": 2.0, "phase": 0.5},
+        environment={"type": "none"},
+        controllers=[{"name": "tdic", "type": "tdic", "period": 0.001, "m_bar": 0.5}],
+    ) | sections
 
 
 def load_doc(tmp_path, doc):
@@ -184,7 +175,7 @@ def test_summary_is_typed_and_serialises_to_the_run_folder_document(tmp_path):
     """``Results.run_summary()`` is typed; its JSON is ``summary.json`` (contract keys first)."""
     from rtdic.experiments.output.summary import ControllerSummary, RunSummary
 
-    exp = load_experiment(ROOT / "configs" / "paper_contact.yaml",
+    exp = load_experiment(PAPER_CONTACT,
                           ["duration=0.2", "metrics.steady_from=0.1"])
     results = exp.run()
     typed = results.run_summary()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import re
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -15,15 +14,13 @@ import rtdic
 from rtdic.cli import main
 from rtdic.errors import ConfigError
 from rtdic.experiments import load_experiment
-from tests.conftest import CONFIGS
-
-ROOT = Path(__file__).resolve().parents[2]
+from tests.helpers import CONFIGS
 
 
 @pytest.fixture(scope="module")
 def kinova_doc():
     """The UR5 wall study with the Kinova Jaco 2 (three continuous joints) in its place."""
-    doc = yaml.safe_load((ROOT / "configs" / "ur5_wall.yaml").read_text())
+    doc = yaml.safe_load((CONFIGS / "ur5_wall.yaml").read_text())
     doc["robot"] = {"example": "kinova", "task": "pose"}
     doc["controllers"] = [{"name": "tdic", "type": "tdic", "period": 0.001, "m_bar": "auto"}]
     doc["environment"] = {"type": "none"}

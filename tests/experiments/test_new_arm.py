@@ -23,7 +23,7 @@ from example_robot_data.robots_loader import getModelPath
 from rtdic.cli import main
 from rtdic.experiments.config.reference import MINIMAL_EXAMPLE, render_reference
 from rtdic.experiments.experiment import load_experiment
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 FINAL_POS_M, FINAL_ROT_RAD = 10e-6, 0.2e-3
 MAX_POS_M, MAX_ROT_RAD = 2e-3, 50e-3

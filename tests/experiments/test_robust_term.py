@@ -6,16 +6,14 @@ in the comments are what this machine measured (README, "The robust term").
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import rtdic
 from rtdic.controllers import StaGains
 from rtdic.controllers.gains import TABLE_I_STA
+from tests.helpers import CONFIGS, PAPER_CONTACT, PAPER_TUNED
 
-ROOT = Path(__file__).resolve().parents[2]
 TABLE_I = "{gamma01: 15, gamma02: 0.1, gamma11: 0.03, gamma12: 0.03}"
 
 
@@ -30,7 +28,7 @@ def _metrics(exp, log):
 @pytest.fixture(scope="module")
 def tuned():
     """The tuned contact study (implicit, auto gains) and its Table I explicit variant, 10 s."""
-    cfg = ROOT / "configs" / "paper_contact_tuned.yaml"
+    cfg = PAPER_TUNED
     auto = rtdic.load_experiment(cfg)
     explicit = rtdic.load_experiment(cfg, [f"controllers.proposed.sta={TABLE_I}"])
     return auto, auto.run(["proposed", "tdic"]), explicit, explicit.run(["proposed"])
@@ -63,7 +61,7 @@ def test_implicit_auto_beats_tdic_and_the_explicit_law(tuned):
 
 def test_implicit_law_on_the_panda_is_no_worse_than_explicit():
     """Panda pose task pressing a wall, 2 s: the implicit law's η is below the explicit one's."""
-    cfg = ROOT / "configs" / "panda_wall.yaml"
+    cfg = CONFIGS / "panda_wall.yaml"
     over = ["duration=2.0", "metrics.steady_from=1.0"]
     imp = rtdic.load_experiment(cfg, over)
     exp_ = rtdic.load_experiment(cfg, [*over, "controllers.proposed.sta.discretization=explicit"])
@@ -86,13 +84,13 @@ def test_implicit_law_on_the_panda_is_no_worse_than_explicit():
 def test_sta_keys_are_checked(sta, message):
     """Contradictory or misspelt sta keys are ConfigErrors naming the key."""
     with pytest.raises(rtdic.ConfigError, match=message):
-        rtdic.load_experiment(ROOT / "configs" / "paper_contact_tuned.yaml",
+        rtdic.load_experiment(PAPER_TUNED,
                               [f"controllers.proposed.sta={sta}"])
 
 
 def test_explicit_discretization_is_bit_for_bit_the_default():
     """Writing discretization: explicit changes nothing: the Table I configs stay literal."""
-    cfg = ROOT / "configs" / "paper_contact.yaml"
+    cfg = PAPER_CONTACT
     over = ["duration=1.0", "metrics.steady_from=0.5"]
     a = rtdic.load_experiment(cfg, over).run(["proposed"])["proposed"].arrays
     b = rtdic.load_experiment(cfg, [*over, "controllers.proposed.sta.discretization=explicit"]

@@ -1,7 +1,6 @@
 """Run folders are written safely: safe names, a checked output, an atomic whole-folder swap."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,9 +9,8 @@ from rtdic.cli import main
 from rtdic.errors import ConfigError, RtdicError
 from rtdic.experiments import load_experiment, load_run
 from rtdic.experiments.output.runfolder import check_name, prepare_output
+from tests.helpers import PAPER_CONTACT
 
-ROOT = Path(__file__).resolve().parents[2]
-CONFIG = ROOT / "configs" / "paper_contact.yaml"
 SHORT = ["duration=0.05", "metrics.steady_from=0.0"]
 
 
@@ -27,17 +25,17 @@ def test_unsafe_names_are_config_errors(name):
 def test_unsafe_controller_and_experiment_names_fail_at_load():
     """Controller and experiment names are checked when the config is loaded."""
     with pytest.raises(ConfigError, match=r"controllers\[0\]\.name: '\.\./\.\./x' is not a safe"):
-        load_experiment(CONFIG, [*SHORT, "controllers.proposed.name=../../x"])
+        load_experiment(PAPER_CONTACT, [*SHORT, "controllers.proposed.name=../../x"])
     with pytest.raises(ConfigError, match=r"^name: '\.\./\.\./\.\./x' is not a safe name"):
-        load_experiment(CONFIG, [*SHORT, "name=../../../x"])
+        load_experiment(PAPER_CONTACT, [*SHORT, "name=../../../x"])
 
 
 def test_a_run_replaces_an_earlier_run_folder_whole(tmp_path):
     """Saving into a run folder replaces it: nothing of the earlier run stays beside the new."""
     out = tmp_path / "run"
-    load_experiment(CONFIG, SHORT).run().save(out, figures=False)
+    load_experiment(PAPER_CONTACT, SHORT).run().save(out, figures=False)
     (out / "stale.png").write_text("old figure")
-    load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False, replace=True)
+    load_experiment(PAPER_CONTACT, SHORT).run(["tdic"]).save(out, figures=False, replace=True)
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "tdic"]
     assert list(json.loads((out / "summary.json").read_text())["controllers"]) == ["tdic"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
@@ -57,7 +55,7 @@ def test_bad_out_fails_before_the_simulation(tmp_path, capsys):
     f.write_text("x")
     for out in (f, f / "below", tmp_path / ("n" * 300)):
         sets = [a for kv in SHORT for a in ("--set", kv)]
-        assert main(["run", str(CONFIG), *sets, "--out", str(out), "--quiet"]) == 2
+        assert main(["run", str(PAPER_CONTACT), *sets, "--out", str(out), "--quiet"]) == 2
         err = capsys.readouterr()
         assert "exists and is not a folder" in err.err or "cannot be created" in err.err, err.err
         assert "[1/3]" not in err.out
@@ -66,7 +64,7 @@ def test_bad_out_fails_before_the_simulation(tmp_path, capsys):
 def test_an_incomplete_folder_is_reported(tmp_path):
     """A missing or truncated log makes load_run raise an RtdicError naming the file."""
     out = tmp_path / "run"
-    load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False)
+    load_experiment(PAPER_CONTACT, SHORT).run(["tdic"]).save(out, figures=False)
     log = out / "tdic" / "log.npz"
     log.write_bytes(log.read_bytes()[:100])
     with pytest.raises(RtdicError, match="incomplete run folder: .*log.npz is damaged"):
@@ -79,7 +77,7 @@ def test_an_incomplete_folder_is_reported(tmp_path):
 def test_a_failed_save_leaves_the_previous_run(tmp_path, monkeypatch):
     """An exception while writing (an interrupted save) leaves the earlier folder intact."""
     out = tmp_path / "run"
-    load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False)
+    load_experiment(PAPER_CONTACT, SHORT).run(["tdic"]).save(out, figures=False)
     before = (out / "summary.json").read_text()
     import rtdic.experiments.output.results as results
 
@@ -88,7 +86,8 @@ def test_a_failed_save_leaves_the_previous_run(tmp_path, monkeypatch):
 
     monkeypatch.setattr(results, "_savez", boom)
     with pytest.raises(KeyboardInterrupt):
-        load_experiment(CONFIG, SHORT).run(["impedance"]).save(out, figures=False, replace=True)
+        load_experiment(PAPER_CONTACT, SHORT).run(["impedance"]).save(out, figures=False,
+                                                                       replace=True)
     assert (out / "summary.json").read_text() == before
     assert np.load(out / "tdic" / "log.npz")["t"].size > 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

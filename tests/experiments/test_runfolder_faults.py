@@ -11,7 +11,6 @@ import os
 import stat
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -19,9 +18,8 @@ from rtdic.cli import main
 from rtdic.errors import RtdicError
 from rtdic.experiments import load_experiment, load_run
 from rtdic.experiments.output.runfolder import _host_tag, clean_stale, prepare_output
+from tests.helpers import PAPER_CONTACT
 
-ROOT = Path(__file__).resolve().parents[2]
-CONFIG = ROOT / "configs" / "paper_contact.yaml"
 SHORT = ["duration=0.05", "metrics.steady_from=0.0"]
 SETS = [a for kv in SHORT for a in ("--set", kv)]
 
@@ -29,7 +27,7 @@ SETS = [a for kv in SHORT for a in ("--set", kv)]
 @pytest.fixture(scope="module")
 def results():
     """A short run of the three controllers of the paper's contact study."""
-    return load_experiment(CONFIG, SHORT).run()
+    return load_experiment(PAPER_CONTACT, SHORT).run()
 
 
 def _dead_pid() -> int:
@@ -103,7 +101,7 @@ def test_fewer_controllers_into_a_run_folder_is_refused_without_force(results, t
     out = tmp_path / "run"
     results.save(out, figures=False)
     before = (out / "summary.json").read_text()
-    assert main(["run", str(CONFIG), *SETS, "--controller", "tdic", "--out", str(out),
+    assert main(["run", str(PAPER_CONTACT), *SETS, "--controller", "tdic", "--out", str(out),
                  "--quiet", "--no-plots"]) == 2
     err = capsys.readouterr().err
     assert (f"rtdic: error: output {out} holds a run of controller(s) proposed, impedance that "
@@ -111,8 +109,8 @@ def test_fewer_controllers_into_a_run_folder_is_refused_without_force(results, t
             "folder, or pass --force to replace it") in err
     assert (out / "summary.json").read_text() == before
     with pytest.raises(RtdicError, match="pass --force to replace it"):
-        load_experiment(CONFIG, SHORT).run(["tdic"]).save(out, figures=False)
-    assert main(["run", str(CONFIG), *SETS, "--controller", "tdic", "--out", str(out),
+        load_experiment(PAPER_CONTACT, SHORT).run(["tdic"]).save(out, figures=False)
+    assert main(["run", str(PAPER_CONTACT), *SETS, "--controller", "tdic", "--out", str(out),
                  "--quiet", "--no-plots", "--force"]) == 0
     assert list(load_run(out).logs) == ["tdic"]
     prepare_output(out, ["tdic", "proposed"])  # more controllers than the folder: no question
@@ -123,8 +121,8 @@ def test_empty_out_is_an_error(command, tmp_path, monkeypatch, capsys):
     """Issue 20 item 9: --out '' exits 2 naming the option, and writes nothing (not ./runs)."""
     monkeypatch.chdir(tmp_path)
     extra = {"run": [], "sweep": ["--vary", "duration=0.05"], "montecarlo": ["--samples", "1"]}
-    config = CONFIG.with_name("paper_contact_robustness.yaml") if command == "montecarlo" \
-        else CONFIG
+    config = PAPER_CONTACT.with_name("paper_contact_robustness.yaml") if command == "montecarlo" \
+        else PAPER_CONTACT
     assert main([command, str(config), *SETS, *extra[command], "--out", "", "--quiet"]) == 2
     assert "rtdic: error: --out is empty ('' names no folder)" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
@@ -135,7 +133,7 @@ def test_a_closed_pipe_ends_quietly_with_status_141():
     read, write = os.pipe()
     os.close(read)  # the reader is gone before the first line: every write meets EPIPE
     try:
-        done = subprocess.run([sys.executable, "-m", "rtdic.cli", "check", str(CONFIG)],
+        done = subprocess.run([sys.executable, "-m", "rtdic.cli", "check", str(PAPER_CONTACT)],
                               stdout=write, stderr=subprocess.PIPE, text=True, timeout=300)
     finally:
         os.close(write)
@@ -147,7 +145,7 @@ def test_progress_of_a_diverged_controller_ends_where_it_stopped(tmp_path, capsy
     """Issue 20 item 13: the bar of a run that diverged at 0.055 s of 2 s shows 2 %, DIVERGED."""
     sets = ["--set", "duration=2", "--set", "metrics.steady_from=0", "--set",
             "plant.max_velocity=1"]
-    assert main(["run", str(CONFIG), *sets, "--controller", "proposed", "--out",
+    assert main(["run", str(PAPER_CONTACT), *sets, "--controller", "proposed", "--out",
                  str(tmp_path / "run"), "--no-plots"]) == 1
     err = capsys.readouterr().err
     line = next(ln for ln in err.splitlines() if "[1/1] proposed" in ln)

@@ -14,7 +14,7 @@ from rtdic.experiments.config.reference import render_reference
 from rtdic.experiments.config.schema import REQUIRED, SECTIONS, Computed
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.plant import PlantSettings
-from tests.conftest import CONFIGS, ROOT
+from tests.helpers import CONFIGS, ROOT
 
 #: Overrides of bundled configs that reach the keys no bundled config reads.
 VARIANTS = [

@@ -26,9 +26,8 @@ import numpy as np
 import pytest
 
 from rtdic.experiments import load_run
+from tests.helpers import PAPER_CONTACT
 
-ROOT = Path(__file__).resolve().parents[2]
-CONFIG = ROOT / "configs" / "paper_contact.yaml"
 # long enough to be mid-simulation for seconds (fine plant step), short log (5 ms period)
 SLOW = ["duration=40", "plant.dt=0.0001", "metrics.steady_from=0.0"]
 SHORT = ["duration=0.2", "metrics.steady_from=0.0"]
@@ -37,7 +36,7 @@ EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -signal.SIGKILL
 
 def _command(out: Path, overrides: list[str], *extra: str) -> list[str]:
     sets = [a for kv in overrides for a in ("--set", kv)]
-    return [sys.executable, "-m", "rtdic.cli", "run", str(CONFIG), *sets, "--out", str(out),
+    return [sys.executable, "-m", "rtdic.cli", "run", str(PAPER_CONTACT), *sets, "--out", str(out),
             *extra]
 
 

@@ -17,7 +17,7 @@ from rtdic.experiments.studies.report import report_study
 from rtdic.experiments.studies.study import load_study, run_point, run_study
 from rtdic.experiments.studies.sweep import grid_study, parse_vary
 from rtdic.experiments.studies.table import arrow_table, study_rows
-from tests.conftest import CONFIGS, ROOT
+from tests.helpers import CONFIGS, ROOT
 
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")

@@ -19,7 +19,7 @@ from rtdic.experiments.studies.executors import DaskExecutor, SerialExecutor
 from rtdic.experiments.studies.report import report_study
 from rtdic.experiments.studies.study import load_study, lost_point, run_point, run_study
 from rtdic.experiments.studies.sweep import grid_study, parse_vary
-from tests.conftest import CONFIGS, ROOT
+from tests.helpers import CONFIGS, ROOT
 
 CONTACT = CONFIGS / "paper_contact.yaml"
 SHORT = ["duration=0.2", "metrics.steady_from=0.1"]

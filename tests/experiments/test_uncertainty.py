@@ -6,7 +6,7 @@ import pytest
 from rtdic.errors import ConfigError
 from rtdic.experiments.experiment import load_experiment
 from rtdic.experiments.studies.montecarlo import wilson_interval
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 ROBUST = CONFIGS / "paper_contact_robustness.yaml"
 

@@ -1,15 +1,14 @@
 """Hostile YAML ends in a typed ConfigError, quickly, with a bounded message."""
 
 import time
-from pathlib import Path
 
 import pytest
 
 from rtdic.errors import ConfigError
 from rtdic.experiments import load_experiment
+from tests.helpers import PAPER_CONTACT, ROBOTS
 
-ROOT = Path(__file__).resolve().parents[2]
-CONFIG = (ROOT / "configs" / "paper_contact.yaml").read_text()
+PAPER_CONTACT_TEXT = PAPER_CONTACT.read_text()
 
 
 def _load(tmp_path, text=None, data=None):
@@ -23,7 +22,7 @@ def _load(tmp_path, text=None, data=None):
 
 @pytest.mark.parametrize("data", [
     "name: caf\xe9\n".encode("latin-1"),
-    CONFIG.encode("utf-16"),
+    PAPER_CONTACT_TEXT.encode("utf-16"),
     bytes(range(256)),
 ])
 def test_text_that_is_not_utf8_is_a_config_error(tmp_path, data):
@@ -35,13 +34,13 @@ def test_text_that_is_not_utf8_is_a_config_error(tmp_path, data):
 def test_duplicate_keys_are_refused(tmp_path):
     """A key given twice is an error with its line (YAML would keep the last silently)."""
     with pytest.raises(ConfigError, match=r"key 'duration' given twice \(line \d+\)"):
-        _load(tmp_path, CONFIG + "duration: 3.0\n")
+        _load(tmp_path, PAPER_CONTACT_TEXT + "duration: 3.0\n")
 
 
 def test_sexagesimal_is_not_a_number(tmp_path):
     """``1:30`` is a string (YAML 1.2), not 90 s (YAML 1.1)."""
     with pytest.raises(ConfigError, match="^duration: must be a number, got str '1:30'"):
-        _load(tmp_path, CONFIG.replace("duration: 10.0", "duration: 1:30"))
+        _load(tmp_path, PAPER_CONTACT_TEXT.replace("duration: 10.0", "duration: 1:30"))
 
 
 def test_deep_nesting_and_alias_bombs_fail_fast(tmp_path):
@@ -61,7 +60,8 @@ def test_deep_nesting_and_alias_bombs_fail_fast(tmp_path):
 def test_messages_show_values_cut_short(tmp_path):
     """A huge value in a wrong place is shown cut to 80 characters, not whole."""
     with pytest.raises(ConfigError) as info:
-        _load(tmp_path, CONFIG.replace("duration: 10.0", "duration: " + "x" * 5_000_000))
+        _load(tmp_path, PAPER_CONTACT_TEXT.replace("duration: 10.0",
+                                                   "duration: " + "x" * 5_000_000))
     assert len(str(info.value)) < 300 and "..." in str(info.value)
 
 
@@ -69,8 +69,9 @@ def test_a_64_alias_bomb_gives_a_short_message_at_once(tmp_path):
     """Issue 20 item 4: 64 aliases (the limit) expanding to 8⁹ strings: a ≤ 2 kB message, fast."""
     levels = ["&a0 [lol, lol, lol, lol, lol, lol, lol, lol]"]
     levels += [f"&a{i} [" + ", ".join([f"*a{i - 1}"] * 8) + "]" for i in range(1, 9)]
-    text = CONFIG.replace("task: [x, y]", "task: [[" + ", ".join(levels) + "]]").replace(
-        "urdf: ../robots", f"urdf: {ROOT}/robots")
+    text = PAPER_CONTACT_TEXT.replace(
+        "task: [x, y]", "task: [[" + ", ".join(levels) + "]]").replace(
+        "urdf: ../robots", f"urdf: {ROBOTS}")
     assert text.count("*a") == 64
     start = time.perf_counter()
     with pytest.raises(ConfigError, match=r"^robot.task: unknown task axis \[\['lol'") as e:

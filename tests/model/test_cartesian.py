@@ -9,7 +9,6 @@ import ast
 import dataclasses
 import inspect
 import re
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -17,9 +16,8 @@ import pytest
 
 import rtdic
 import rtdic.model.cartesian
+from tests.helpers import TWO_LINK_URDF
 
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 EPS = 1e-6
 FD_TOL = 1e-7
 N_STATES = 6
@@ -27,7 +25,7 @@ N_STATES = 6
 
 def _load(name, task):
     if name == "two_link":
-        return rtdic.Robot.from_urdf(TWO_LINK, "tip", task, gravity=[0, -9.8, 0])
+        return rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", task, gravity=[0, -9.8, 0])
     return rtdic.Robot.from_example(name, task=task)
 
 

@@ -1,21 +1,19 @@
 """Tests of rtdic.model.robot: loading, the two-link model against its closed form, input errors."""
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rtdic
+from tests.helpers import TWO_LINK_URDF
 
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 M1, M2, L1, L2, G = 0.8, 0.7, 0.6, 0.5, 9.8
 
 
 @pytest.fixture(scope="module")
 def two_link():
-    return rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -G, 0])
+    return rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", ["x", "y"], gravity=[0, -G, 0])
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +105,7 @@ def test_unknown_frame_lists_frames(two_link):
     frames = ", ".join(two_link.frame_names)
     msg = f"unknown end-effector frame 'hand'; the model has: {frames}"
     with pytest.raises(rtdic.FrameError, match=f"^{re.escape(msg)}$") as info:
-        rtdic.Robot.from_urdf(TWO_LINK, "hand", ["x", "y"], gravity=[0, -G, 0])
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "hand", ["x", "y"], gravity=[0, -G, 0])
     assert info.value.frame == "hand"
     assert info.value.available == two_link.frame_names
 
@@ -116,13 +114,13 @@ def test_unknown_task_axis():
     """A task axis other than x, y, z raises TaskSpaceError listing the valid axes."""
     msg = "unknown task axis 'w': valid axes are ['x', 'y', 'z'] (or use task 'position' / 'pose')"
     with pytest.raises(rtdic.TaskSpaceError, match=f"^{re.escape(msg)}$"):
-        rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "w"], gravity=[0, -G, 0])
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", ["x", "w"], gravity=[0, -G, 0])
 
 
 def test_unknown_task_name():
     """A task string other than 'position' or 'pose' raises TaskSpaceError."""
     with pytest.raises(rtdic.TaskSpaceError, match=re.escape("unknown task 'orientation'")):
-        rtdic.Robot.from_urdf(TWO_LINK, "tip", "orientation")
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", "orientation")
 
 
 @pytest.mark.parametrize(
@@ -150,20 +148,20 @@ def test_nan_state_rejected(two_link):
 def test_repeated_task_axis():
     """A task that names an axis twice raises TaskSpaceError."""
     with pytest.raises(rtdic.TaskSpaceError, match=re.escape("task axes repeat: ['x', 'x']")):
-        rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "x"])
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", ["x", "x"])
 
 
 def test_empty_frame_name(two_link):
     """An empty end-effector frame name raises FrameError (not Pinocchio's first frame)."""
     with pytest.raises(rtdic.FrameError, match=r"^unknown end-effector frame ''; the model has: "):
-        rtdic.Robot.from_urdf(TWO_LINK, "", ["x", "y"])
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "", ["x", "y"])
 
 
 def test_gravity_wrong_shape():
     """A gravity vector that is not 3-D raises DimensionError with both shapes."""
     msg = "gravity must have shape (3,), got (2,)"
     with pytest.raises(rtdic.DimensionError, match=f"^{re.escape(msg)}$"):
-        rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -G])
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", ["x", "y"], gravity=[0, -G])
 
 
 def test_missing_file(tmp_path):
@@ -180,7 +178,7 @@ def test_task_larger_than_robot():
         "only 2 joints; choose fewer task axes"
     )
     with pytest.raises(rtdic.RtdicError, match=f"^{re.escape(msg)}$"):
-        rtdic.Robot.from_urdf(TWO_LINK, "tip", "pose", gravity=[0, -G, 0])
+        rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", "pose", gravity=[0, -G, 0])
 
 
 def test_unknown_example_robot_lists_robots():

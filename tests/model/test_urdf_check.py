@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -13,8 +12,7 @@ from example_robot_data.robots_loader import ROBOTS, UR3Loader, getModelPath
 
 from rtdic.errors import UrdfError
 from rtdic.model.urdf_check import check_inertia, validate_urdf, validate_urdf_string
-
-TWO_LINK = Path(__file__).resolve().parents[2] / "robots" / "two_link" / "two_link.urdf"
+from tests.helpers import TWO_LINK_URDF, WELDED_ROOT_URDF
 
 INERTIA = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
 BASE = f'<link name="base"><inertial><mass value="1"/>{INERTIA}</inertial></link>'
@@ -370,7 +368,7 @@ def test_check_inertia_returns_principal_moments():
 
 def test_bundled_two_link_validates():
     """The committed two-link URDF (point masses, zero tensors) passes."""
-    validate_urdf(TWO_LINK)
+    validate_urdf(TWO_LINK_URDF)
 
 
 def erd_urdf(loader: type) -> str:
@@ -445,21 +443,20 @@ def test_every_fixed_base_example_robot(name):
         validate_urdf(path)
 
 
-WELDED_ROOT = Path(__file__).resolve().parents[2] / "robots" / "welded_root" / "welded_root.urdf"
 MASSLESS_TENSOR = inertial(mass="0", inertia=tensor(0.05, 0.06, 0.03))
 
 
 def test_root_link_welded_to_the_world_accepts_any_inertial_with_a_note():
     """The pybullet iiwa root (mass 0, non-zero tensor) and a link fixed to it pass, with notes."""
-    notes = validate_urdf(WELDED_ROOT)
+    notes = validate_urdf(WELDED_ROOT_URDF)
     assert [n.split("'")[1] for n in notes] == ["lbr_iiwa_link_0", "lbr_iiwa_mount"]
     assert notes[0] == (
-        f"{WELDED_ROOT}: link 'lbr_iiwa_link_0' is welded to the world (the root link, or fixed "
-        "to it), so its inertial cannot affect the dynamics: accepted (on a moving link it would "
-        "be rejected: mass is 0 kg; it must be > 0 (or 0 with an all-zero inertia tensor for a "
-        "massless frame))"
+        f"{WELDED_ROOT_URDF}: link 'lbr_iiwa_link_0' is welded to the world (the root link, or "
+        "fixed to it), so its inertial cannot affect the dynamics: accepted (on a moving link it "
+        "would be rejected: mass is 0 kg; it must be > 0 (or 0 with an all-zero inertia tensor "
+        "for a massless frame))"
     )
-    pin.buildModelFromUrdf(str(WELDED_ROOT))
+    pin.buildModelFromUrdf(str(WELDED_ROOT_URDF))
 
 
 def test_welded_root_with_a_non_physical_tensor_is_accepted():

@@ -15,8 +15,8 @@ from example_robot_data.robots_loader import ROBOTS, getModelPath
 from rtdic.errors import DimensionError, UrdfError
 from rtdic.model.urdf_check import validate_urdf_string
 from rtdic.model.urdf_edit import perturb_urdf
+from tests.helpers import TWO_LINK_URDF
 
-TWO_LINK = Path(__file__).resolve().parents[2] / "robots" / "two_link" / "two_link.urdf"
 M1, M2, L1, L2, G = 0.8, 0.7, 0.6, 0.5, 9.8
 
 
@@ -53,14 +53,14 @@ def ur5():
 
 def test_unedited_two_link_matches_closed_form():
     """The bundled URDF reproduces the closed-form gravity torque (sanity of the reference)."""
-    xml = perturb_urdf(TWO_LINK)
+    xml = perturb_urdf(TWO_LINK_URDF)
     for q in configurations():
         np.testing.assert_allclose(gravity_torque(xml, q), two_link_gravity(q, M1, M2), atol=1e-12)
 
 
 def test_mass_scale_scales_gravity():
     """Scaling every mass by s scales both link masses in g(q) by s."""
-    xml = perturb_urdf(TWO_LINK, mass_scale=1.3)
+    xml = perturb_urdf(TWO_LINK_URDF, mass_scale=1.3)
     for q in configurations():
         expected = two_link_gravity(q, 1.3 * M1, 1.3 * M2)
         np.testing.assert_allclose(gravity_torque(xml, q), expected, atol=1e-12)
@@ -69,7 +69,8 @@ def test_mass_scale_scales_gravity():
 def test_payload_at_tip_adds_to_second_mass():
     """A payload m_p at the tip of link 2 adds m_p to m2 in g(q), also after scaling."""
     xml = perturb_urdf(
-        TWO_LINK, mass_scale=0.9, payload_kg=0.25, payload_link="link2", payload_xyz=(0.5, 0, 0)
+        TWO_LINK_URDF, mass_scale=0.9, payload_kg=0.25, payload_link="link2",
+        payload_xyz=(0.5, 0, 0),
     )
     for q in configurations():
         expected = two_link_gravity(q, 0.9 * M1, 0.9 * M2 + 0.25)
@@ -78,7 +79,7 @@ def test_payload_at_tip_adds_to_second_mass():
 
 def test_payload_on_tip_frame_link():
     """A payload on the massless tip link (no inertial) is the same as one at link 2's tip."""
-    xml = perturb_urdf(TWO_LINK, payload_kg=0.4, payload_link="tip")
+    xml = perturb_urdf(TWO_LINK_URDF, payload_kg=0.4, payload_link="tip")
     for q in configurations():
         np.testing.assert_allclose(
             gravity_torque(xml, q), two_link_gravity(q, M1, M2 + 0.4), atol=1e-12
@@ -88,7 +89,7 @@ def test_payload_on_tip_frame_link():
 def test_payload_off_axis_on_first_link():
     """A payload at (a, b) in link 1's frame adds m_p g (a cos q1 - b sin q1) to joint 1 only."""
     m_p, a, b = 0.3, 0.2, 0.1
-    xml = perturb_urdf(TWO_LINK, payload_kg=m_p, payload_link="link1", payload_xyz=[a, b, 0.0])
+    xml = perturb_urdf(TWO_LINK_URDF, payload_kg=m_p, payload_link="link1", payload_xyz=[a, b, 0.0])
     for q in configurations():
         extra = np.array([m_p * G * (a * np.cos(q[0]) - b * np.sin(q[0])), 0.0])
         expected = two_link_gravity(q, M1, M2) + extra
@@ -201,27 +202,27 @@ def test_unknown_payload_link_lists_links():
     with pytest.raises(
         UrdfError, match=re.escape("unknown payload_link 'hand'; the links are: base_link, link1,")
     ):
-        perturb_urdf(TWO_LINK, payload_kg=1.0, payload_link="hand")
+        perturb_urdf(TWO_LINK_URDF, payload_kg=1.0, payload_link="hand")
 
 
 def test_payload_needs_a_link():
     """A positive payload without payload_link is refused."""
     with pytest.raises(UrdfError, match="payload_kg > 0 needs a payload_link"):
-        perturb_urdf(TWO_LINK, payload_kg=1.0)
+        perturb_urdf(TWO_LINK_URDF, payload_kg=1.0)
 
 
 @pytest.mark.parametrize("payload", [-0.1, float("nan"), float("inf")])
 def test_bad_payload_mass(payload):
     """A negative or non-finite payload mass is refused."""
     with pytest.raises(UrdfError, match="payload_kg must be a finite mass >= 0 kg"):
-        perturb_urdf(TWO_LINK, payload_kg=payload, payload_link="tip")
+        perturb_urdf(TWO_LINK_URDF, payload_kg=payload, payload_link="tip")
 
 
 @pytest.mark.parametrize("scale", [0.0, -1.0, float("nan"), 1e300, 1e-300, "2", None])
 def test_bad_mass_scale(scale):
     """A mass_scale outside [1e-6, 1e6] (or not a number) is refused."""
     with pytest.raises(UrdfError, match="mass_scale must be a number from 1e-06 to 1e"):
-        perturb_urdf(TWO_LINK, mass_scale=scale)
+        perturb_urdf(TWO_LINK_URDF, mass_scale=scale)
 
 
 def test_bad_payload_offset_shape():
@@ -229,7 +230,7 @@ def test_bad_payload_offset_shape():
     with pytest.raises(
         DimensionError, match=re.escape("payload_xyz must have shape (3,), got (2,)")
     ):
-        perturb_urdf(TWO_LINK, payload_kg=0.1, payload_link="tip", payload_xyz=(0.1, 0.2))
+        perturb_urdf(TWO_LINK_URDF, payload_kg=0.1, payload_link="tip", payload_xyz=(0.1, 0.2))
 
 
 def test_invalid_input_urdf_is_reported():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 import time
-from pathlib import Path
 
 import pinocchio as pin
 import pytest
@@ -13,6 +12,7 @@ import rtdic
 from rtdic.errors import UrdfError
 from rtdic.model.urdf_check import MAX_URDF_LINKS, validate_urdf, validate_urdf_string
 from rtdic.model.urdf_text import MAX_URDF_BYTES, decode_urdf, read_urdf
+from tests.helpers import TWO_LINK_URDF
 
 INERTIA = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
 
@@ -128,6 +128,6 @@ def test_mimic_on_a_fixed_joint_is_inert(tmp_path):
 
 def test_bundled_urdf_reads_identically(tmp_path):
     """The bundled URDF reads to the same text as Python's own UTF-8 read (minus the prolog)."""
-    path = Path(rtdic.__file__).parents[1] / "robots" / "two_link" / "two_link.urdf"
+    path = TWO_LINK_URDF
     validate_urdf(path)
     assert read_urdf(path).strip() == re.sub(r"\A\s*<\?xml[^>]*\?>", "", path.read_text()).strip()

@@ -14,7 +14,8 @@ import pytest
 
 from rtdic.experiments import load_experiment, load_run
 from rtdic.sim.loop import simulate
-from tests.robot_io.conftest import SHORT, TUNED, run_drive, start_drive
+from tests.helpers import PAPER_TUNED
+from tests.robot_io.helpers import SHORT, run_drive, start_drive
 
 LONG = ["duration=3.0", "metrics.steady_from=1.0"]
 T = 0.001  # the tuned study's period [s]
@@ -30,8 +31,8 @@ def _realtime_fault(robot_factory, tmp_path, fault: str, tries: int = 2):
     """Drive the tuned study against a realtime robot that injects ``fault``; the summary."""
     for attempt in range(tries):
         out = tmp_path / f"drive{attempt}"
-        robot = robot_factory(TUNED, LONG, "--clock", "realtime", "--fault", fault)
-        done = run_drive(TUNED, robot, out, LONG, "--controller", "tdic")
+        robot = robot_factory(PAPER_TUNED, LONG, "--clock", "realtime", "--fault", fault)
+        done = run_drive(PAPER_TUNED, robot, out, LONG, "--controller", "tdic")
         robot.finish()
         run, c = _summary(out)
         t_fault = float(fault.split("@")[1])
@@ -67,8 +68,8 @@ def test_stale_sequence_trips_the_watchdog(robot_factory, tmp_path):
 
 def test_nan_state_trips_and_holds(robot_factory, tmp_path):
     """A NaN in the state: trip at that sample, safe stop (zero torque: no trustworthy state)."""
-    robot = robot_factory(TUNED, SHORT, "--fault", "nan@0.1")
-    done = run_drive(TUNED, robot, tmp_path / "d", SHORT, "--controller", "tdic")
+    robot = robot_factory(PAPER_TUNED, SHORT, "--fault", "nan@0.1")
+    done = run_drive(PAPER_TUNED, robot, tmp_path / "d", SHORT, "--controller", "tdic")
     robot.finish()
     assert done.returncode == 3, done.stderr
     run, c = _summary(tmp_path / "d")
@@ -81,8 +82,8 @@ def test_nan_state_trips_and_holds(robot_factory, tmp_path):
 @pytest.mark.parametrize("fault", ["reorder@0.1", "garbage@0.1"])
 def test_out_of_order_and_garbage_are_dropped_and_counted(robot_factory, tmp_path, fault):
     """An old state again, or garbage bytes: dropped, counted, the run goes on to the end."""
-    robot = robot_factory(TUNED, SHORT, "--fault", fault)
-    done = run_drive(TUNED, robot, tmp_path / "d", SHORT, "--controller", "tdic")
+    robot = robot_factory(PAPER_TUNED, SHORT, "--fault", fault)
+    done = run_drive(PAPER_TUNED, robot, tmp_path / "d", SHORT, "--controller", "tdic")
     robot.finish()
     assert done.returncode == 0, done.stderr
     run, c = _summary(tmp_path / "d")
@@ -96,7 +97,7 @@ def test_out_of_order_and_garbage_are_dropped_and_counted(robot_factory, tmp_pat
 
 def test_joint_approaching_its_limit_trips_the_position_limit(robot_factory, tmp_path):
     """A joint reaching limit − margin: position-limit trip naming it, then the hold stop."""
-    exp = load_experiment(TUNED, SHORT)
+    exp = load_experiment(PAPER_TUNED, SHORT)
     q = simulate(exp.plant, exp.controllers["tdic"], exp.trajectory, exp.impedance,
                  exp.duration, exp.q0, exp.v0).arrays["q"]
     j = int(np.argmax(np.abs(q - q[0]).max(axis=0)))  # the joint that moves most
@@ -104,8 +105,8 @@ def test_joint_approaching_its_limit_trips_the_position_limit(robot_factory, tmp
     reached = q[0, j] + 0.5 * (q[:, j] - q[0, j])[np.argmax(np.abs(q[:, j] - q[0, j]))]
     margin = [float(limit - abs(reached)) if i == j else 0.05 for i in range(2)]
     sets = [*SHORT, f"safety.position_margin={margin}"]
-    robot = robot_factory(TUNED, sets)
-    done = run_drive(TUNED, robot, tmp_path / "d", sets, "--controller", "tdic")
+    robot = robot_factory(PAPER_TUNED, sets)
+    done = run_drive(PAPER_TUNED, robot, tmp_path / "d", sets, "--controller", "tdic")
     robot.finish()
     assert done.returncode == 3, done.stderr
     _, c = _summary(tmp_path / "d")
@@ -118,8 +119,8 @@ def test_torque_rate_limit_holds_in_the_log(robot_factory, tmp_path):
     """A rate limit below what the law asks: every logged |Δτ|/T ≤ the limit."""
     rate = 20.0  # [N·m/s]: 0.02 N·m per 1 ms sample, far below the law's steps
     sets = [*SHORT, f"safety.torque_rate={rate}"]
-    robot = robot_factory(TUNED, sets)
-    done = run_drive(TUNED, robot, tmp_path / "d", sets, "--controller", "tdic")
+    robot = robot_factory(PAPER_TUNED, sets)
+    done = run_drive(PAPER_TUNED, robot, tmp_path / "d", sets, "--controller", "tdic")
     robot.finish()
     run, c = _summary(tmp_path / "d")
     log = run.logs["tdic"]
@@ -133,9 +134,9 @@ def test_torque_rate_limit_holds_in_the_log(robot_factory, tmp_path):
 
 def test_ctrl_c_during_drive_stops_safely_saves_and_exits_130(robot_factory, tmp_path):
     """SIGINT in the loop: the safe stop runs for its duration, the folder is saved, exit 130."""
-    robot = robot_factory(TUNED, LONG, "--clock", "realtime")
+    robot = robot_factory(PAPER_TUNED, LONG, "--clock", "realtime")
     out = tmp_path / "d"
-    proc, err = start_drive(TUNED, robot, out, LONG, "--controller", "tdic")
+    proc, err = start_drive(PAPER_TUNED, robot, out, LONG, "--controller", "tdic")
     proc.send_signal(signal.SIGINT)
     stdout, _ = proc.communicate(timeout=60)
     robot.finish()

@@ -14,7 +14,8 @@ import pytest
 
 from rtdic.experiments import load_experiment, load_run
 from rtdic.sim.loop import simulate
-from tests.robot_io.conftest import CONFIGS, SHORT, TUNED, run_drive
+from tests.helpers import CONFIGS, PAPER_TUNED
+from tests.robot_io.helpers import SHORT, run_drive
 
 #: What crosses the wire, what the controller commands and its own surface: to the last bit.
 EXACT = ("t", "q", "v", "tau", "F_e_measured", "F_e", "x_d", "s")
@@ -23,13 +24,13 @@ EXACT = ("t", "q", "v", "tau", "F_e_measured", "F_e", "x_d", "s")
 #: initial error so derived).
 DERIVED = ("x", "e", "e_dot", "x_ideal", "e_ideal")
 CASES = [
-    pytest.param(TUNED, SHORT, "tdic", id="two_link-tdic"),
-    pytest.param(TUNED, SHORT, "proposed", id="two_link-proposed"),
+    pytest.param(PAPER_TUNED, SHORT, "tdic", id="two_link-tdic"),
+    pytest.param(PAPER_TUNED, SHORT, "proposed", id="two_link-proposed"),
     pytest.param(CONFIGS / "panda_wall.yaml", ["duration=0.25", "metrics.steady_from=0.1"],
                  "proposed", id="panda-proposed"),
     pytest.param(CONFIGS / "panda_wall.yaml", ["duration=0.25", "metrics.steady_from=0.1"],
                  "tdic", id="panda-tdic"),
-    pytest.param(TUNED, [*SHORT, "plant.engine=mujoco"], "proposed", id="two_link-mujoco"),
+    pytest.param(PAPER_TUNED, [*SHORT, "plant.engine=mujoco"], "proposed", id="two_link-mujoco"),
 ]
 
 

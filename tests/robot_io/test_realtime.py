@@ -15,13 +15,14 @@ import pytest
 from rtdic.experiments import load_experiment, load_run
 from rtdic.robot_io.timing import cpu_busy_ms
 from rtdic.sim.loop import simulate
-from tests.robot_io.conftest import TUNED, run_drive
+from tests.helpers import PAPER_TUNED
+from tests.robot_io.helpers import run_drive
 
 TEN_S: list[str] = []  # the tuned study as written: 10 s, 1 ms period, metrics from 5 s
 
 
 def _offline_rms(name: str) -> np.ndarray:
-    exp = load_experiment(TUNED, TEN_S)
+    exp = load_experiment(PAPER_TUNED, TEN_S)
     log = simulate(exp.plant, exp.controllers[name], exp.trajectory, exp.impedance,
                    exp.duration, exp.q0, exp.v0)
     w = log.arrays["t"] >= exp.steady_from
@@ -59,9 +60,9 @@ def test_realtime_1khz_tracks_as_offline(robot_factory, tmp_path):
     tried = []
     for attempt in range(3):
         busy0, own0, wall0 = cpu_busy_ms(), _own_cpu_ms(), time.monotonic()
-        robot = robot_factory(TUNED, TEN_S, "--clock", "realtime")
+        robot = robot_factory(PAPER_TUNED, TEN_S, "--clock", "realtime")
         out = tmp_path / f"d{attempt}"
-        done = run_drive(TUNED, robot, out, TEN_S, "--controller", "proposed", timeout=300)
+        done = run_drive(PAPER_TUNED, robot, out, TEN_S, "--controller", "proposed", timeout=300)
         robot.finish()
         busy1, own1, wall = cpu_busy_ms(), _own_cpu_ms(), time.monotonic() - wall0
         others = (None if busy0 is None or busy1 is None

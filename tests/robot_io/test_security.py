@@ -11,18 +11,19 @@ import pytest
 from rtdic.errors import RobotIOError
 from rtdic.experiments import load_run
 from rtdic.robot_io import UdpDriver
-from tests.robot_io.conftest import SHORT, TUNED, _env, run_drive, sets, start_drive
+from tests.helpers import PAPER_TUNED
+from tests.robot_io.helpers import SHORT, child_env, run_drive, sets, start_drive
 
 
 def test_wrong_token_is_dropped_and_the_right_one_served(robot_factory, tmp_path):
     """A HELLO with a wrong token is dropped and logged; the robot then serves the right one."""
-    robot = robot_factory(TUNED, SHORT)
+    robot = robot_factory(PAPER_TUNED, SHORT)
     bad = type(robot)(robot.proc, robot.port, "0" * 32, robot.lines)
-    done = run_drive(TUNED, bad, tmp_path / "bad", SHORT, "--controller", "tdic",
+    done = run_drive(PAPER_TUNED, bad, tmp_path / "bad", SHORT, "--controller", "tdic",
                      "--connect-timeout", "1")
     assert done.returncode == 2
     assert "did not answer the handshake within 1 s" in done.stderr
-    ok = run_drive(TUNED, robot, tmp_path / "ok", SHORT, "--controller", "tdic")
+    ok = run_drive(PAPER_TUNED, robot, tmp_path / "ok", SHORT, "--controller", "tdic")
     text = robot.finish()
     assert ok.returncode == 0, ok.stderr
     assert "wrong token" in text
@@ -40,9 +41,9 @@ def test_a_second_drive_is_refused_while_one_runs(robot_factory, tmp_path):
     """A second client with the right token mid-session is never served; the first finishes."""
     # realtime, so that the first session lasts its 10 s of wall time: in lockstep it ended
     # (8 s simulated in < 1 s) before the second client's HELLO on a fast machine
-    robot = robot_factory(TUNED, HELD, "--clock", "realtime")
-    first, err = start_drive(TUNED, robot, tmp_path / "one", HELD, "--controller", "tdic")
-    second = run_drive(TUNED, robot, tmp_path / "two", HELD, "--controller", "tdic",
+    robot = robot_factory(PAPER_TUNED, HELD, "--clock", "realtime")
+    first, err = start_drive(PAPER_TUNED, robot, tmp_path / "one", HELD, "--controller", "tdic")
+    second = run_drive(PAPER_TUNED, robot, tmp_path / "two", HELD, "--controller", "tdic",
                        "--connect-timeout", "1")
     assert first.poll() is None, ("the first session ended before the second client was "
                                   "refused: the test did not test", "".join(err))
@@ -59,9 +60,9 @@ def test_a_second_drive_is_refused_while_one_runs(robot_factory, tmp_path):
 
 def test_robot_refuses_a_non_loopback_address_without_allow_remote(tmp_path):
     """``rtdic robot --host 0.0.0.0`` is refused unless --allow-remote (then warned)."""
-    done = subprocess.run([sys.executable, "-m", "rtdic.cli", "robot", str(TUNED), *sets(SHORT),
-                           "--host", "0.0.0.0"], capture_output=True, text=True, timeout=120,
-                          env=_env())
+    done = subprocess.run([sys.executable, "-m", "rtdic.cli", "robot", str(PAPER_TUNED),
+                           *sets(SHORT), "--host", "0.0.0.0"], capture_output=True, text=True,
+                          timeout=120, env=child_env())
     assert done.returncode == 2
     assert "not the loopback" in done.stderr and "--allow-remote" in done.stderr
 

@@ -17,6 +17,7 @@ from rtdic.robot_io.wire import (
     message_dtype,
     parse_address,
 )
+from tests.helpers import ROOT
 
 
 def test_sizes_follow_the_tables():
@@ -82,9 +83,7 @@ def test_joint_names_are_checked_in_order(two_link_robot):
 
 def test_the_wire_page_is_current():
     """docs/wire.md is what the tables render (python -m rtdic.robot_io.wire_doc)."""
-    from pathlib import Path
-
     from rtdic.robot_io.wire_doc import render
 
-    page = Path(__file__).resolve().parents[2] / "docs" / "wire.md"
+    page = ROOT / "docs" / "wire.md"
     assert page.read_text() == render()

@@ -11,7 +11,6 @@ near 3 s, 6.5 s and 9.5 s grow a 1e-15 perturbation of ``q0`` to 1e-3 rad by 10 
 over the full runs.
 """
 
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -20,10 +19,8 @@ import yaml
 
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.loop import simulate
+from tests.helpers import PAPER_CONTACT, PAPER_TUNED
 
-ROOT = Path(__file__).parents[2]
-PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
-PAPER_TUNED = ROOT / "configs" / "paper_contact_tuned.yaml"
 PYTHON = ("plant.backend=python", "controllers.*.backend=python")
 COMPARED = ("q", "v", "tau", "x", "e", "eta", "s", "x_ideal", "F_e", "F_e_measured", "x_e",
             "d_x", "nullspace_drift")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rtdic.experiments import load_experiment
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 MU, G = 0.5, 9.81
 BIG_TABLE = "environment.bodies=[{name: table, shape: box, size: [2.0, 2.0, 0.02], " \

@@ -7,7 +7,6 @@ a spherical one is not, and its robot runs on Pinocchio in the python loop.
 """
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -31,9 +30,8 @@ from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
 from rtdic.sim.loop import simulate
 from rtdic.sim.plant import OWN_INTEGRATORS, PYTHON_LOOP_COST, Plant, PlantSettings
 from rtdic.sim.trajectory import Constant, Cosine, TaskTrajectory
+from tests.helpers import TWO_LINK_URDF
 
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 TWO_LINK_Q0 = np.array([0.6, 1.9])
 #: The Bravo 7 study's posture (angles; the continuous joints' (cos, sin) from pin.integrate).
@@ -292,7 +290,7 @@ def test_compiled_plant_matches_pinocchio_plant(robots, name, env_kind, integrat
 @pytest.fixture(scope="module")
 def continuous_robot(tmp_path_factory):
     """The two-link arm with joint 2 continuous (nq = 3, nv = 2)."""
-    xml = TWO_LINK.read_text().replace(
+    xml = TWO_LINK_URDF.read_text().replace(
         '<joint name="joint2" type="revolute">', '<joint name="joint2" type="continuous">'
     )
     path = tmp_path_factory.mktemp("continuous") / "two_link_continuous.urdf"
@@ -355,7 +353,7 @@ def test_continuous_joint_is_a_chain_joint(continuous_robot):
 @pytest.mark.parametrize("backend", ["compiled", "python"])
 def test_continuous_joint_moves_as_the_revolute_arm(continuous_robot, backend):
     """The two-link arm with joint 2 as (cos, sin), on either plant, moves as the revolute arm."""
-    revolute = rtdic.Robot.from_urdf(TWO_LINK, "tip", ["x", "y"], gravity=[0, -9.8, 0])
+    revolute = rtdic.Robot.from_urdf(TWO_LINK_URDF, "tip", ["x", "y"], gravity=[0, -9.8, 0])
     p0 = revolute.placement(TWO_LINK_Q0).translation[:2].copy()
     env = _environment("spring_damped", p0)
     as_continuous = np.array([0.6, np.cos(1.9), np.sin(1.9)])

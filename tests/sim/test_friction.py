@@ -15,9 +15,8 @@ from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.environment import Disturbance, NoContact
 from rtdic.sim.loop import advance, simulate
 from rtdic.sim.plant import Plant, PlantSettings
+from tests.helpers import CONFIGS, PAPER_FREE, WELDED_ROOT_URDF
 
-ROOT = Path(__file__).parents[2]
-WELDED_ROOT = ROOT / "robots" / "welded_root" / "welded_root.urdf"
 INERTIA_Z = 0.1  # [kg m²] of the 1-DoF wheel about its axis
 BACKENDS = ("compiled", "python")
 
@@ -85,7 +84,7 @@ def test_coulomb_friction_decelerates_at_f_over_i_until_near_rest(tmp_path, back
 
 def test_both_engines_agree_on_a_friction_run(tmp_path):
     """Closed loop on the 3-DoF iiwa with damping and Coulomb friction: engines agree ≤ 1e-10."""
-    text = WELDED_ROOT.read_text().replace('damping="0.5"', 'damping="0.5" friction="0.8"')
+    text = WELDED_ROOT_URDF.read_text().replace('damping="0.5"', 'damping="0.5" friction="0.8"')
     urdf = tmp_path / "iiwa.urdf"
     urdf.write_text(text)
     doc = _iiwa_doc(urdf)
@@ -109,8 +108,8 @@ def test_both_engines_agree_on_a_friction_run(tmp_path):
 def test_joint_friction_none_reproduces_the_frictionless_plant_bit_for_bit(config):
     """``joint_friction: none`` runs exactly the loop without a friction term (zeros skipped)."""
     base = ["duration=0.05", "metrics.steady_from=0.01"]
-    frictionless = load_experiment(ROOT / "configs" / config, base)
-    ignored = load_experiment(ROOT / "configs" / config, [*base, "plant.joint_friction=none"])
+    frictionless = load_experiment(CONFIGS / config, base)
+    ignored = load_experiment(CONFIGS / config, [*base, "plant.joint_friction=none"])
     name = next(iter(frictionless.controllers))
     a, b = (simulate(e.plant, e.controllers[name], e.trajectory, e.impedance, e.duration, e.q0,
                      e.v0) for e in (frictionless, ignored))
@@ -135,7 +134,7 @@ def test_locked_joints_keep_the_damping_of_the_joints_that_remain():
 
 def test_locking_a_joint_removes_its_friction(tmp_path):
     """Locking the iiwa's joint 2 leaves joints 1 and 3 with their own d and F."""
-    text = WELDED_ROOT.read_text()
+    text = WELDED_ROOT_URDF.read_text()
     text = text.replace('<dynamics damping="0.5"/>\n  </joint>\n  <link name="lbr_iiwa_link_2">',
                         '<dynamics damping="0.7" friction="0.2"/>\n  </joint>\n'
                         '  <link name="lbr_iiwa_link_2">')
@@ -156,7 +155,7 @@ def test_locking_a_joint_removes_its_friction(tmp_path):
 
 def test_mass_scale_and_payload_keep_the_joint_dynamics(tmp_path):
     """The perturbed plant URDF (mass_scale, payload) keeps every ``<dynamics>`` element."""
-    doc = _iiwa_doc(WELDED_ROOT)
+    doc = _iiwa_doc(WELDED_ROOT_URDF)
     doc["plant"].update({"mass_scale": 1.2, "payload": {"mass": 0.5}})
     exp = _load(tmp_path, doc)
     np.testing.assert_array_equal(exp.plant.friction.urdf_damping, [0.5, 0.5, 0.5])
@@ -212,14 +211,15 @@ def test_check_header_and_summary_report_the_friction_and_the_welded_root(tmp_pa
     from rtdic.cli import main
 
     path = tmp_path / "exp.yaml"
-    path.write_text(yaml.safe_dump(_iiwa_doc(WELDED_ROOT) | {"duration": 0.02}))
+    path.write_text(yaml.safe_dump(_iiwa_doc(WELDED_ROOT_URDF) | {"duration": 0.02}))
     assert main(["check", str(path)]) == 0
     out = capsys.readouterr().out
     assert ("plant joint friction modelled by the plant (tau_f = -d qdot - F tanh(qdot/v_s), "
             "d [N m s/rad], F [N m]): lbr_iiwa_joint_1 d=0.5 F=0, lbr_iiwa_joint_2 d=0.5 F=0, "
             "lbr_iiwa_joint_3 d=0.5 F=0; stiffness dt*lambda = ") in out
     assert "model-based controller's nominal model leaves it out" in out
-    assert "NOTE " + str(WELDED_ROOT) + ": link 'lbr_iiwa_link_0' is welded to the world" in out
+    assert (f"NOTE {WELDED_ROOT_URDF}: link 'lbr_iiwa_link_0' is welded to the world"
+            in out)
     assert main(["check", str(path), "--set", "plant.joint_friction=none"]) == 0
     assert ("plant joint friction: IGNORED (plant.joint_friction: none); the URDF gives "
             "lbr_iiwa_joint_1 d=0.5 F=0") in capsys.readouterr().out
@@ -237,13 +237,13 @@ def test_a_urdf_without_dynamics_says_none_in_the_urdf(capsys):
     """The paper's two-link arm has no ``<dynamics>``: check says so."""
     from rtdic.cli import main
 
-    assert main(["check", str(ROOT / "configs" / "paper_free.yaml")]) == 0
+    assert main(["check", str(PAPER_FREE)]) == 0
     assert "  plant joint friction: none in the URDF\n" in capsys.readouterr().out
 
 
 def test_bad_joint_friction_key_is_a_config_error(tmp_path):
     """An unknown ``plant.joint_friction`` names the key and the choices."""
-    doc = _iiwa_doc(WELDED_ROOT)
+    doc = _iiwa_doc(WELDED_ROOT_URDF)
     doc["plant"]["joint_friction"] = "pinocchio"
     with pytest.raises(ConfigError, match="plant.joint_friction"):
         _load(tmp_path, doc)

@@ -7,7 +7,7 @@ import yaml
 from rtdic.controllers import ModelBasedImpedanceController, TdeImpedanceController
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.loop import simulate
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 FUSED = "fused chunks (rtdic.sim.fused.tde_chunk)"
 FUSED_MB = "fused chunks (rtdic.sim.fused.model_based_chunk)"

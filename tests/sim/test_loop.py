@@ -11,7 +11,6 @@ the bounds below are 1e-4 m and less.
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,11 +21,8 @@ from rtdic.controllers import Sampling, TdeImpedanceController
 from rtdic.errors import ParameterError
 from rtdic.experiments.experiment import load_experiment
 from rtdic.sim.loop import LOG_FIELDS, simulate
+from tests.helpers import PAPER_CONTACT, STA, two_link_experiment
 
-ROOT = Path(__file__).parents[2]
-TWO_LINK = ROOT / "robots" / "two_link" / "two_link.urdf"
-PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
-STA = {"gamma01": 15, "gamma02": 0.1, "gamma11": 0.03, "gamma12": 0.03}
 K_M, D_M, K_E = 60.0, 20.0, 50.0
 X_D = np.array([0.3, 0.4])
 #: x: the reference is 5 cm inside the wall; y: 5 cm outside it (no contact when unilateral).
@@ -35,25 +31,22 @@ STEADY_FROM = 1.5
 
 
 def experiment(tmp_path, **sections):
-    """A 2 s two-link experiment (plant dt = period = 1 ms); ``sections`` replace keys."""
-    doc = {
-        "name": "sim",
-        "duration": 2.0,
-        "robot": {"urdf": str(TWO_LINK), "ee_frame": "tip", "task": ["x", "y"],
-                  "gravity": [0, -9.8, 0]},
-        "plant": {"dt": 0.001},
-        "trajectory": {"type": "constant", "value": X_D.tolist()},
-        "environment": {"type": "spring_wall", "stiffness": K_E, "unilateral": True,
-                        "location": {"type": "constant", "value": X_E.tolist()}},
-        "impedance": {"M_m": 1, "D_m": D_M, "K_m": K_M},
-        "metrics": {"steady_from": STEADY_FROM},
-        "controllers": [
-            {"name": "proposed", "type": "rtdic", "period": 0.001, "delay": 0.001,
-             "m_bar": 0.5, "sta": STA},
-            {"name": "tdic", "type": "tdic", "period": 0.001, "delay": 0.001, "m_bar": 0.5},
-            {"name": "impedance", "type": "impedance", "period": 0.001},
-        ],
-    }
+    """A 2 s two-link experiment (plant dt = period = 1 ms); ``sections`` replace keys.
+
+    The shared two-link document with this module's numbers: reference ``X_D``, a unilateral
+    wall ``K_E`` at ``X_E``, damping ``D_M``, metrics from ``STEADY_FROM``, tdic delayed 1 ms
+    (one period) like proposed.
+    """
+    doc = two_link_experiment(
+        name="sim",
+        duration=2.0,
+        trajectory={"type": "constant", "value": X_D.tolist()},
+        environment={"type": "spring_wall", "stiffness": K_E, "unilateral": True,
+                     "location": {"type": "constant", "value": X_E.tolist()}},
+        impedance={"M_m": 1, "D_m": D_M, "K_m": K_M},
+        metrics={"steady_from": STEADY_FROM},
+    )
+    doc["controllers"][1]["delay"] = 0.001
     doc.update(sections)
     path = tmp_path / "exp.yaml"
     path.write_text(yaml.safe_dump(doc))

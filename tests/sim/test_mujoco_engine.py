@@ -13,7 +13,7 @@ from rtdic.sim.environment import Disturbance
 from rtdic.sim.loop import advance
 from rtdic.sim.mujoco_engine import MujocoEngine, load_mujoco, mujoco_urdf
 from rtdic.sim.mujoco_kernels import engine_floats
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 mujoco = pytest.importorskip("mujoco")
 

@@ -8,7 +8,7 @@ from rtdic.errors import ConfigError
 from rtdic.experiments import load_experiment
 from rtdic.sim.mujoco_engine import MujocoEngine
 from rtdic.sim.scene import Scene, SceneBody, Tool
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 mujoco = pytest.importorskip("mujoco")
 

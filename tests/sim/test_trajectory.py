@@ -20,7 +20,7 @@ from rtdic.errors import ParameterError
 from rtdic.sim.environment import NoContact, SpringWall
 from rtdic.sim.trajectory import Constant, Cosine, TaskTrajectory
 from rtdic.validation import ROTATION_TOLERANCE
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 NOT_TIMES = ["0", None, object(), [0.0], np.array([1.0, 2.0]), True, np.nan, np.inf, 1e300]
 

@@ -8,7 +8,7 @@ import pytest
 
 from rtdic.experiments import load_experiment
 from rtdic.sim import mujoco_kernels
-from tests.conftest import CONFIGS
+from tests.helpers import CONFIGS
 
 FAR = ("environment.bodies=[{name: table, shape: box, size: [0.3, 0.3, 0.02], "
        "position: [0.0, 0.0, -0.5]}]")  # the table far below: the tool in free space

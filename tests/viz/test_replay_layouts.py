@@ -14,15 +14,7 @@ import pytest
 import rtdic
 from rtdic import viz
 from rtdic.experiments.plots.style import hex_to_rgb
-from tests.viz.test_viz import (
-    CHROMIUM,
-    HEIGHT,
-    WIDTH,
-    _image,
-    _pixels,
-    _screenshot,
-    empty_scene_png,  # noqa: F401 - a fixture
-)
+from tests.viz.helpers import CHROMIUM, HEIGHT, WIDTH, link_pixels, read_image, screenshot
 
 UR5_WALL_YAML = """\
 name: ur5-three
@@ -147,12 +139,12 @@ def test_browser_side_by_side_shows_each_controller_in_its_colour(
     colours = [s.shade for s in viz.replay_styles(replays).values()]
     side = views.views["side"]["robot"]
     png = ur5_three_html.with_name("side.png")
-    _screenshot(ur5_three_html, png, fragment="layout=side&view=robot")
-    shot, empty = _image(png), empty_scene_png(side)
+    screenshot(ur5_three_html, png, fragment="layout=side&view=robot")
+    shot, empty = read_image(png), empty_scene_png(side)
     drawn = np.abs(shot - empty).max(axis=2) > 20
     classes = _classes(shot, colours)
     for i, r in enumerate(replays):
-        uv = _pixels(r, -1, side, views.offsets[r.controller])
+        uv = link_pixels(r, -1, side, views.offsets[r.controller])
         own = classes[uv[:, 1], uv[:, 0]]
         share = [(own == j).mean() for j in range(len(replays))]
         print(f"{r.controller}: drawn {drawn[uv[:, 1], uv[:, 0]].mean():.0%}, colours "
@@ -162,9 +154,9 @@ def test_browser_side_by_side_shows_each_controller_in_its_colour(
 
     overlaid = views.views["overlay"]["robot"]
     png = ur5_three_html.with_name("overlay.png")
-    _screenshot(ur5_three_html, png, fragment="layout=overlay&view=robot")
-    drawn = np.abs(_image(png) - empty_scene_png(overlaid)).max(axis=2) > 20
-    first = _pixels(replays[0], -1, overlaid)
+    screenshot(ur5_three_html, png, fragment="layout=overlay&view=robot")
+    drawn = np.abs(read_image(png) - empty_scene_png(overlaid)).max(axis=2) > 20
+    first = link_pixels(replays[0], -1, overlaid)
     assert drawn[first[:, 1], first[:, 0]].mean() > 0.6
     for r in replays[1:]:
         uv = viz.screen_coordinates(_pixel_points(r) + views.offsets[r.controller],

@@ -8,18 +8,14 @@ seen from the same camera. Every meshcat server and browser started here is stop
 
 import base64
 import contextlib
-import io
 import json
 import os
 import re
-import shutil
-import signal
 import socket
 import subprocess
 import tempfile
 import threading
 import time
-import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -31,9 +27,18 @@ import rtdic
 from rtdic import viz
 from rtdic.cli import main
 from rtdic.errors import RtdicError
+from tests.helpers import CONFIGS, PAPER_CONTACT
+from tests.viz.helpers import (
+    CHROMIUM,
+    HEIGHT,
+    PROFILE_PREFIX,
+    WIDTH,
+    link_pixels,
+    meshcat_server,
+    read_image,
+    screenshot,
+)
 
-ROOT = Path(__file__).resolve().parents[2]
-PAPER_CONTACT = ROOT / "configs" / "paper_contact.yaml"
 SHORT = ["duration=0.2", "metrics.steady_from=0.1"]
 UR5_YAML = """\
 name: ur5-hold
@@ -46,10 +51,6 @@ impedance: {M_m: 1, D_m: 40, K_m: 300}
 environment: {type: none}
 controllers: [{name: imp, type: impedance, period: 0.002}]
 """
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-PROFILE_PREFIX = "rtdic-viz-test-"
-WIDTH, HEIGHT = 800, 600
-BROWSER_TIMEOUT_S = 45  # a good screenshot takes ~6 s; a hung one is killed and retried
 _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
 
@@ -112,15 +113,6 @@ def _commands(html: str) -> list[dict]:
     import umsgpack
 
     return [umsgpack.unpackb(base64.b64decode(b)) for b in _COMMAND.findall(html)]
-
-
-def _meshcat_server() -> object:
-    """A meshcat Visualizer on a server subprocess started by the test."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", category=DeprecationWarning)
-        import meshcat
-    with contextlib.redirect_stdout(io.StringIO()):
-        return meshcat.Visualizer()
 
 
 def _processes() -> list[tuple[int, int, str, str]]:
@@ -375,7 +367,7 @@ def test_serve_replay_waits_for_a_browser(two_link_run: Path, capsys: pytest.Cap
 
 def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
     """With zmq_url the scene goes to that server, which is left running."""
-    vis = _meshcat_server()
+    vis = meshcat_server()
     try:
         viz.serve_replay(two_link_run, zmq_url=vis.window.zmq_url, loops=0, hold=False)
         assert capsys.readouterr().out == f"meshcat viewer: {vis.url()}\n"
@@ -387,78 +379,6 @@ def test_serve_replay_draws_in_a_running_server(two_link_run: Path, capsys):
 
 
 # ----------------------------------------------------------------------------- browser
-def _screenshot(html: Path, png: Path, attempts: int = 4, fragment: str = "") -> None:
-    """Render ``html`` in headless Chromium and save a screenshot (its process group killed).
-
-    Headless Chromium with a virtual-time budget occasionally hangs on a loaded machine; a hung
-    attempt is killed after 45 s and retried (four attempts) in a fresh profile. ``fragment``:
-    the URL's, e.g. ``layout=side`` (the page reads it).
-    """
-    for attempt in range(attempts):
-        try:
-            _screenshot_once(html, png, fragment)
-            return
-        except pytest.fail.Exception:
-            if attempt == attempts - 1:
-                raise
-
-
-def _screenshot_once(html: Path, png: Path, fragment: str = "") -> None:
-    """One headless-Chromium screenshot attempt."""
-    png.unlink(missing_ok=True)
-    url = html.resolve().as_uri() + (f"#{fragment}" if fragment else "")
-    with tempfile.TemporaryDirectory(prefix=PROFILE_PREFIX) as profile:
-        cmd = [
-            CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-            "--enable-unsafe-swiftshader", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run",
-            f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
-            "--virtual-time-budget=5000", f"--screenshot={png}", url,
-        ]
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                start_new_session=True)
-        timed_out = False
-        try:
-            _, err = proc.communicate(timeout=BROWSER_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            timed_out = True
-        finally:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            if timed_out:
-                _, err = proc.communicate()  # reaps it and closes the pipe
-    if timed_out:
-        pytest.fail(f"chromium took more than {BROWSER_TIMEOUT_S} s")
-    if not png.is_file():
-        pytest.fail(f"chromium wrote no screenshot: {err.decode(errors='replace')[-2000:]}")
-
-
-def _image(png: Path) -> np.ndarray:
-    """The RGB pixels of a PNG file, as int16 (differences do not wrap)."""
-    from PIL import Image
-
-    with Image.open(png) as im:
-        return np.asarray(im.convert("RGB"), dtype=np.int16)
-
-
-@pytest.fixture(scope="module")
-def empty_scene_png(tmp_path_factory: pytest.TempPathFactory):
-    """Screenshot maker of an empty meshcat scene (background, grid) from a camera preset."""
-    folder = tmp_path_factory.mktemp("empty")
-
-    def make(view: viz.View) -> np.ndarray:
-        vis = _meshcat_server()
-        try:
-            html = viz.html.with_view(vis.static_html(), view)
-        finally:
-            viz.close_visualizer(vis)
-        (folder / "empty.html").write_text(html)
-        _screenshot(folder / "empty.html", folder / "empty.png")
-        return _image(folder / "empty.png")
-
-    return make
-
-
 @pytest.mark.browser
 @pytest.mark.skipif(CHROMIUM is None, reason="needs the chromium executable (headless browser)")
 @pytest.mark.parametrize(("robot", "moves"), [("two_link", True), ("ur5", False)])
@@ -472,8 +392,8 @@ def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.Fixtur
     replay: viz.Replay = request.getfixturevalue(f"{robot}_replay")
     view = viz.page_views([replay]).views["overlay"]["robot"]
     png = html.with_suffix(".png")
-    _screenshot(html, png, fragment="view=robot")
-    shot, empty = _image(png), empty_scene_png(view)
+    screenshot(html, png, fragment="view=robot")
+    shot, empty = read_image(png), empty_scene_png(view)
     assert shot.shape == empty.shape == (HEIGHT, WIDTH, 3)
     # the empty scene is meshcat's viewer, not a blank or error page: a sky-to-navy gradient
     assert empty[20, :, 2].mean() - empty[-20, :, 2].mean() > 50
@@ -484,8 +404,8 @@ def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.Fixtur
     for du in range(-2, 3):
         for dv in range(-2, 3):
             near[2:-2, 2:-2] |= changed[2 + dv:HEIGHT - 2 + dv, 2 + du:WIDTH - 2 + du]
-    last = _pixels(replay, -1, view)
-    first = _pixels(replay, 0, view)
+    last = link_pixels(replay, -1, view)
+    first = link_pixels(replay, 0, view)
     # pixels of the first pose farther than 10 px from the last one: where the arm was
     gone = first[np.min(np.linalg.norm(first[:, None] - last[None], axis=2), axis=1) > 10]
     on_robot = near[last[:, 1], last[:, 0]].mean()
@@ -498,31 +418,6 @@ def test_browser_draws_the_robot(robot: str, moves: bool, request: pytest.Fixtur
     assert (len(gone) > 20) == moves
     if moves:
         assert on_start < 0.3
-
-
-def _pixels(replay: viz.Replay, k: int, view: viz.View,
-            offset: np.ndarray | None = None) -> np.ndarray:
-    """Pixels ``(u, v)`` along the robot's links at frame ``k`` seen from ``view``, in the image.
-
-    ``offset``: where the page moved the robot (side by side) [m].
-
-    The links are the segments between successive joints and on to the end effector.
-    """
-    model = replay.robot.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, replay.q[k])
-    frame = model.frames[replay.robot.frame_id]
-    ends = [(data.oMi[model.parents[j]].translation, data.oMi[j].translation)
-            for j in range(1, model.njoints)]
-    ends.append((data.oMi[frame.parentJoint].translation,
-                 data.oMf[replay.robot.frame_id].translation))
-    s = np.linspace(0.0, 1.0, 40)[:, None]
-    points = np.concatenate([a + s * (b - a) for a, b in ends])
-    points = points + (0.0 if offset is None else offset)
-    uv = np.round(viz.screen_coordinates(points, view.position, WIDTH, HEIGHT, view.target))
-    keep = np.all((uv >= 2) & (uv < [WIDTH - 2, HEIGHT - 2]), axis=1)
-    assert keep.mean() > 0.9, "the robot is out of the camera's view"
-    return np.unique(uv[keep].astype(int), axis=0)
 
 
 # ----------------------------------------------------------------------------- every controller
@@ -603,7 +498,7 @@ def test_no_server_or_browser_left_running():
 def panda_table_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The 4-controller Panda table study (MuJoCo contact), 1 s."""
     out = tmp_path_factory.mktemp("panda_table") / "run"
-    exp = rtdic.load_experiment(ROOT / "configs" / "panda_table.yaml", ["duration=1.0",
+    exp = rtdic.load_experiment(CONFIGS / "panda_table.yaml", ["duration=1.0",
                                                                          "metrics.steady_from=0.5"])
     exp.run().save(out, figures=False)
     return out
@@ -643,8 +538,8 @@ def test_browser_draws_shared_meshes_as_the_copies_would(panda_table_run: Path,
     shots = []
     for page in (shared, copies):
         png = page.with_suffix(".png")
-        _screenshot(page, png)
-        shots.append(_image(png))
+        screenshot(page, png)
+        shots.append(read_image(png))
     replays = viz.load_replays(panda_table_run)
     empty = empty_scene_png(viz.page_views(replays).views["side"]["tool"])  # the default
     drawn = [np.abs(shot - empty).max(axis=2) > 20 for shot in shots]

@@ -170,7 +170,7 @@ class Experiment:
 
 
 def load_experiment(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> Experiment:
-    """Read, validate and build an experiment file (see ``../shared/DESIGN.md`` for the schema).
+    """Read, validate and build an experiment file (every key: ``docs/config.md``).
 
     Args:
         path: the YAML file.

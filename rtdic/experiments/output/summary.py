@@ -1,8 +1,8 @@
 """The typed summary of a run, which serialises to the run folder's ``summary.json`` (contract).
 
 :class:`RunSummary` holds the experiment's facts and one :class:`ControllerSummary` per
-controller; :meth:`RunSummary.to_json` gives the document that ``summary.json`` holds (the
-contract keys of ``../shared/DESIGN.md`` plus the extra metrics, the controller's resolved
+controller; :meth:`RunSummary.to_json` gives the document that ``summary.json`` holds
+(:data:`CONTRACT_KEYS`, which other tools rely on, plus the extra metrics, the controller's resolved
 parameters and which backend ran, and why).
 """
 

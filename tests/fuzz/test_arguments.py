@@ -4,7 +4,8 @@ For each public function or method that takes an array, each array argument in t
 replaced by ``None``, strings and arbitrary objects (and ragged or non-numeric lists); each
 scale (a factor, a stiffness, a gain, a mass) by 1e300. Every call must end in a typed
 :class:`~rtdic.errors.RtdicError` with a message under 2000 characters, or in a finite result:
-never a NumPy, Pinocchio, Boost or numba exception. The cases extend ``test_fuzz.py``.
+never a NumPy, Pinocchio, Boost or numba exception. The cases extend the seeded ones of the
+other modules of this package (configs, URDFs, controller calls, run folders).
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from rtdic.model.urdf_edit import perturb_urdf
 from rtdic.sim.environment import Disturbance, NoContact, PlaneWall, SpringWall
 from rtdic.sim.trajectory import Constant, Cosine, TaskTrajectory
 from rtdic.validation import as_real_array, as_spd_matrix, as_vector
-from tests.conftest import CONFIGS, TWO_LINK_URDF
+from tests.fuzz.cases import MAX_MESSAGE
+from tests.helpers import CONFIGS, TWO_LINK_URDF
 
 NOT_ARRAYS = [None, "0", "abc", "", object(), {"a": 1}, [None, None], ["1", "2"], [[1.0], 2.0],
               b"\x00", 1 + 2j, [1 + 2j, 0], np.array(["a", "b"]), np.array([None, None])]
@@ -38,8 +40,6 @@ NOT_ARRAYS = [None, "0", "abc", "", object(), {"a": 1}, [None, None], ["1", "2"]
 
 HUGE = 1e300
 """A scale no physical quantity has: a typed error or a finite result, never inf or NaN."""
-
-MAX_MESSAGE = 2000
 
 
 def outcome(call: Callable[[], Any], case: str) -> Any:
