@@ -174,3 +174,13 @@ def test_every_kernel_source_is_found():
     assert marked == set(source_modules())
     for name in marked:
         assert import_module(name).KERNEL_SOURCE is True
+
+
+def test_no_text_points_outside_the_repository():
+    """No module or test names a path outside the repository (the design notes, a home)."""
+    import re
+
+    outside = re.compile("|".join(("[.][.]/" + "shared", "/" + "work/", "/" + "home/")))
+    bad = [str(p) for folder in (PACKAGE, PACKAGE.parent / "tests")
+           for p in folder.rglob("*.py") if outside.search(p.read_text())]
+    assert not bad, bad
