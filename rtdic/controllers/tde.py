@@ -97,17 +97,16 @@ class TdeImpedanceController(Controller):
         """The law's buffers (:func:`rtdic.law.proposed.tde_views`) and the signal record."""
         robot, m, d = self.robot, self.dim, self.sampling.delay_steps
         task, nv = robot.task, robot.nv
-        nf, ni = law.tde_sizes(m, nv, d)
-        self._W = np.zeros(nf)
-        self._iw = np.zeros(ni - 3 + task.n_position, dtype=np.int64)
-        self._meta = np.array([m, nv, task.n_position, d, int(task.orientation)], dtype=np.int64)
-        (self._st, self._fu_buf, _, prm, m_bar, cfg, ns_k, ns_d, _, prev_R, self._ist, rows,
-         axes, _, _) = law.tde_views(self._W, self._iw, self._meta)
+        self._W, self._iw, self._meta = law.tde_buffers(m, nv, task.n_position, d,
+                                                         task.orientation)
+        lv = self._views = law.tde_views(self._W, self._iw, self._meta)
+        self._st, self._fu_buf, self._ist = lv.st, lv.fu_buf, lv.ist
+        prm, cfg, rows, axes = lv.prm, lv.cfg, lv.rows, lv.axes
         rows[:], axes[:] = task.rows, task.axes
         phi, ef_gain = filter_coefficients(self.gains.gamma2, self.period)
         prm[:] = np.vstack([self.gains.gamma1, self.gains.gamma2, phi, ef_gain,
                             1.0 / self.impedance.M_m])
-        m_bar[:] = self.m_bar
+        lv.m_bar[:] = self.m_bar
         cfg[law.PERIOD], cfg[law.DELAY] = self.period, d
         cfg[law.POSITION_EST] = 1.0 if self.estimator == "position_difference" else 0.0
         cfg[law.FU_MEAN] = cfg[law.POSITION_EST]  # the mean of two inputs pairs with it
@@ -123,17 +122,15 @@ class TdeImpedanceController(Controller):
             cfg[law.STA_IMPLICIT] = 1.0 if g.discretization == "implicit" else 0.0
         cfg[law.REDUNDANT] = 1.0 if self._redundant else 0.0
         if self._redundant:
-            ns_k[:], ns_d[:] = self.nullspace.stiffness, self.nullspace.damping  # type: ignore[union-attr]
-        prev_R[:] = np.eye(3)
-        self._cfg = cfg
-        self._state_len = len(law.STATE_ROWS) * m + 2 * (d + 1) * m  # zeroed by reset
+            lv.ns_k[:], lv.ns_d[:] = self.nullspace.stiffness, self.nullspace.damping  # type: ignore[union-attr]
+        lv.prev_R[:] = np.eye(3)
         st = self._st
         self._signals = TdeSignals(
             e=st[law.E], e_dot=st[law.E_DOT], x=st[law.X], xdot=st[law.XDOT],
             alpha=st[law.ALPHA], s=st[law.S], e_f=st[law.E_F_USED], a=st[law.A],
             delta_a=st[law.DELTA_A], N_hat=st[law.N_HAT], xddot_delayed=st[law.XDD],
-            F_u=st[law.F_U], y=st[law.Y], lambda1=cfg[law.LAMBDA1:law.LAMBDA1 + 1],
-            lambda2=cfg[law.LAMBDA2:law.LAMBDA2 + 1],
+            F_u=st[law.F_U], y=st[law.Y], lambda1=lv.lambdas[0:1],
+            lambda2=lv.lambdas[1:2],
         )
         self._view_data, self._p_view, self._R_view = _frame_views(robot)
 
@@ -166,9 +163,9 @@ class TdeImpedanceController(Controller):
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Zero ``e_f``, ``∫α``, ``y``, the delay lines and the estimator."""
         super().reset(q, v)
-        self._W[: self._state_len] = 0.0
-        self._cfg[law.LAMBDA1] = self._cfg[law.LAMBDA2] = 0.0
-        self._ist[:] = 0
+        lv = self._views
+        for state in (lv.st, lv.lambdas, lv.fu_buf, lv.u_buf, lv.ist):
+            state[:] = 0
 
     def applied_torque(self, q: np.ndarray, tau: np.ndarray) -> None:
         """The robot got ``tau`` [N·m], not this step's torque (a limit acted on it).

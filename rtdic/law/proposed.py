@@ -13,6 +13,8 @@ controller that owns them, so the layout has one source too.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from rtdic.law.command import add_nullspace_moore_penrose, joint_torque, posture_torque, task_force
@@ -42,7 +44,7 @@ from rtdic.law.tde import (
     push_velocity_sample,
     tde_estimate,
 )
-from rtdic.views import borrowed
+from rtdic.views import Layout, block, borrowed
 
 KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
@@ -53,71 +55,106 @@ STATE_ROWS = ("e_f", "int_alpha", "alpha0", "alpha_prev", "y", "N_hat", "F_u", "
 (E_F, INT_ALPHA, ALPHA0, ALPHA_PREV, Y, N_HAT, F_U, DELTA_A, S, ALPHA, E, E_DOT, A, XDD, X,
  XDOT, E_F_USED) = range(len(STATE_ROWS))
 
-#: Entries of the configuration block ``cfg`` (λ1, λ2 are written by each step).
+#: Entries of the configuration block ``cfg``.
 CFG_FIELDS = ("period", "delay_steps", "has_sta", "position_estimator", "beta", "gamma01",
-              "gamma02", "gamma11", "gamma12", "epsilon", "redundant", "fu_mean", "sta_implicit",
-              "lambda1", "lambda2")
+              "gamma02", "gamma11", "gamma12", "epsilon", "redundant", "fu_mean", "sta_implicit")
 (PERIOD, DELAY, HAS_STA, POSITION_EST, BETA, G01, G02, G11, G12, EPS, REDUNDANT, FU_MEAN,
- STA_IMPLICIT, LAMBDA1, LAMBDA2) = range(len(CFG_FIELDS))
+ STA_IMPLICIT) = range(len(CFG_FIELDS))
 
 #: Rows of the parameter block ``prm``: Γ1, Γ2, φ, (1−φ)/Γ2, M_m⁻¹ (see :func:`gfte_sample`).
 PRM_ROWS = 5
 
-#: Entries of ``meta``: task size, joints, position axes, delay in samples, pose task flag.
-META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(5)
+#: What one step overwrites besides one slot of each delay line, laid out as one region: the
+#: signals and state ``st``, the gains λ1, λ2 of eq. (22), the previous frame pose.
+STEP_FIELDS = (("st", (len(STATE_ROWS), "m")), ("lambdas", (2,)), ("prev_p", (3,)),
+               ("prev_R", (3, 3)))
+_STEP = Layout(*STEP_FIELDS)
+
+#: The float buffer ``W``: the step's region (first), what :func:`save_step` saves (that region,
+#: the two delay-line slots), the delay lines of ``F_u`` and of ``u`` (``d + 1`` slots each),
+#: the parameters, ``M̄_x``, the configuration and the null-space gains.
+TDE_W = Layout(*STEP_FIELDS, ("saved_step", ("step",)), ("saved_slots", (2, "m")),
+               ("fu_buf", ("slots", "m")), ("u_buf", ("slots", "m")), ("prm", (PRM_ROWS, "m")),
+               ("m_bar", ("m", "m")), ("cfg", (len(CFG_FIELDS),)), ("ns_k", ("nv",)),
+               ("ns_d", ("nv",)))
+(W_ST, W_LAMBDAS, W_PREV_P, W_PREV_R, W_SAVED_STEP, W_SAVED_SLOTS, W_FU_BUF, W_U_BUF, W_PRM,
+ W_M_BAR, W_CFG, W_NS_K, W_NS_D) = TDE_W.indices(
+    "st", "lambdas", "prev_p", "prev_R", "saved_step", "saved_slots", "fu_buf", "u_buf", "prm",
+    "m_bar", "cfg", "ns_k", "ns_d")
+
+#: The integer buffer ``iw``: the integer state, its saved copy, the task rows and position axes.
+TDE_I = Layout(("ist", (len(IST_FIELDS),)), ("saved_ist", (len(IST_FIELDS),)), ("rows", ("m",)),
+               ("axes", ("npos",)))
+I_IST, I_SAVED_IST, I_ROWS, I_AXES = TDE_I.indices("ist", "saved_ist", "rows", "axes")
+
+#: Entries at the head of ``meta``: task size, joints, position axes, delay in samples, pose
+#: task flag; then the tables of ``W`` and of ``iw`` (:meth:`~rtdic.views.Layout.table`).
+META_FIELDS = ("m", "nv", "npos", "d", "orientation")
+META_M, META_NV, META_NPOS, META_D, META_ORIENT = range(len(META_FIELDS))
+N_W, N_I = len(TDE_W.fields), len(TDE_I.fields)
+META_W = len(META_FIELDS)
+META_I = META_W + 3 * N_W
 
 #: Inlined by the compiled backend into :func:`tde_step` (see rtdic.jit.compile).
 INLINE = ("tde_views", "save_step", "restore_step")
 
 
+class TdeViews(NamedTuple):
+    """Named views of the packed buffers (the fields of :data:`TDE_W` and :data:`TDE_I`)."""
 
-def tde_sizes(m: int, nv: int, d: int) -> tuple[int, int]:
-    """Lengths of the float buffer ``W`` and of the integer buffer ``iw`` (with ``npos``)."""
-    nf = len(STATE_ROWS) * m + 2 * (d + 1) * m + PRM_ROWS * m + m * m + len(CFG_FIELDS) \
-        + 2 * nv + 3 + 9 + _backup_size(m)
-    return nf, 2 * len(IST_FIELDS) + m + 3
+    step: np.ndarray  # the region of STEP_FIELDS, as one vector
+    saved_step: np.ndarray
+    saved_slots: np.ndarray  # (2, m): the F_u and u slots the next pushes overwrite
+    st: np.ndarray  # (len(STATE_ROWS), m)
+    lambdas: np.ndarray  # λ1, λ2 of the last step
+    prev_p: np.ndarray
+    prev_R: np.ndarray
+    fu_buf: np.ndarray  # (d + 1, m)
+    u_buf: np.ndarray  # (d + 1, m)
+    prm: np.ndarray  # (PRM_ROWS, m)
+    m_bar: np.ndarray  # (m, m)
+    cfg: np.ndarray
+    ns_k: np.ndarray
+    ns_d: np.ndarray
+    ist: np.ndarray  # IST_FIELDS
+    saved_ist: np.ndarray
+    rows: np.ndarray  # task rows of a 6-row vector (m,)
+    axes: np.ndarray  # position axes (npos,)
 
 
-def _backup_size(m: int) -> int:
-    """Floats one step overwrites: ``st``, one slot of each delay line, ``prev_p, prev_R``, λ."""
-    return len(STATE_ROWS) * m + 2 * m + 12 + 2
+def tde_buffers(m: int, nv: int, npos: int, d: int,
+                orientation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zeroed ``W``, ``iw`` and the filled ``meta`` for a task of ``m`` axes and delay ``d``."""
+    sizes = dict(m=m, nv=nv, npos=npos, slots=d + 1, step=_STEP.size(m=m))
+    tw, ti = TDE_W.table(**sizes), TDE_I.table(**sizes)
+    meta = np.concatenate([[m, nv, npos, d, int(orientation)], tw.ravel(), ti.ravel()])
+    return (np.zeros(TDE_W.size(**sizes)), np.zeros(TDE_I.size(**sizes), dtype=np.int64),
+            meta.astype(np.int64))
 
 
-def tde_views(W: np.ndarray, iw: np.ndarray, meta: np.ndarray):  # noqa: ANN201 - a tuple of views
-    """Named views of the packed buffers.
-
-    Returns ``st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes,
-    backup, ist_backup`` (the last two hold what :func:`save_step` saves).
-    """
-    m, nv, npos, d = meta[META_M], meta[META_NV], meta[META_NPOS], meta[META_D]
-    n = len(STATE_ROWS)
-    o = 0
-    st = W[o:o + n * m].reshape((n, m))
-    o += n * m
-    fu_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
-    o += (d + 1) * m
-    u_buf = W[o:o + (d + 1) * m].reshape((d + 1, m))
-    o += (d + 1) * m
-    prm = W[o:o + PRM_ROWS * m].reshape((PRM_ROWS, m))
-    o += PRM_ROWS * m
-    m_bar = W[o:o + m * m].reshape((m, m))
-    o += m * m
-    cfg = W[o:o + len(CFG_FIELDS)]
-    o += len(CFG_FIELDS)
-    ns_k = W[o:o + nv]
-    ns_d = W[o + nv:o + 2 * nv]
-    o += 2 * nv
-    prev_p = W[o:o + 3]
-    prev_R = W[o + 3:o + 12].reshape((3, 3))
-    o += 12
-    backup = W[o:o + _backup_size(m)]
-    ni = len(IST_FIELDS)
-    ist = iw[0:ni]
-    rows = iw[ni:ni + m]
-    axes = iw[ni + m:ni + m + npos]
-    ist_backup = iw[ni + m + npos:2 * ni + m + npos]
-    return (st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes,
-            backup, ist_backup)
+def tde_views(W: np.ndarray, iw: np.ndarray, meta: np.ndarray) -> TdeViews:
+    """Named views of the packed buffers, cut where the tables in ``meta`` say."""
+    tw, ti = block(meta, META_W, (N_W, 3)), block(meta, META_I, (N_I, 3))
+    return TdeViews(
+        block(W, tw[W_ST, 0], (tw[W_SAVED_STEP, 1],)),
+        block(W, tw[W_SAVED_STEP, 0], (tw[W_SAVED_STEP, 1],)),
+        block(W, tw[W_SAVED_SLOTS, 0], (tw[W_SAVED_SLOTS, 1], tw[W_SAVED_SLOTS, 2])),
+        block(W, tw[W_ST, 0], (tw[W_ST, 1], tw[W_ST, 2])),
+        block(W, tw[W_LAMBDAS, 0], (tw[W_LAMBDAS, 1],)),
+        block(W, tw[W_PREV_P, 0], (tw[W_PREV_P, 1],)),
+        block(W, tw[W_PREV_R, 0], (tw[W_PREV_R, 1], tw[W_PREV_R, 2])),
+        block(W, tw[W_FU_BUF, 0], (tw[W_FU_BUF, 1], tw[W_FU_BUF, 2])),
+        block(W, tw[W_U_BUF, 0], (tw[W_U_BUF, 1], tw[W_U_BUF, 2])),
+        block(W, tw[W_PRM, 0], (tw[W_PRM, 1], tw[W_PRM, 2])),
+        block(W, tw[W_M_BAR, 0], (tw[W_M_BAR, 1], tw[W_M_BAR, 2])),
+        block(W, tw[W_CFG, 0], (tw[W_CFG, 1],)),
+        block(W, tw[W_NS_K, 0], (tw[W_NS_K, 1],)),
+        block(W, tw[W_NS_D, 0], (tw[W_NS_D, 1],)),
+        block(iw, ti[I_IST, 0], (ti[I_IST, 1],)),
+        block(iw, ti[I_SAVED_IST, 0], (ti[I_SAVED_IST, 1],)),
+        block(iw, ti[I_ROWS, 0], (ti[I_ROWS, 1],)),
+        block(iw, ti[I_AXES, 0], (ti[I_AXES, 1],)),
+    )
 
 
 def _slots(ist: np.ndarray, fsize: int, usize: int) -> tuple[int, int]:
@@ -125,52 +162,28 @@ def _slots(ist: np.ndarray, fsize: int, usize: int) -> tuple[int, int]:
     return (ist[FU_HEAD] + 1) % fsize, (ist[U_HEAD] + 1) % usize
 
 
-def save_step(st: np.ndarray, fu_buf: np.ndarray, u_buf: np.ndarray, prev_p: np.ndarray,
-              prev_R: np.ndarray, cfg: np.ndarray, ist: np.ndarray, backup: np.ndarray,
-              ist_backup: np.ndarray) -> None:
-    """Save everything one step overwrites into ``backup``/``ist_backup`` (see :mod:`.guard`)."""
-    n, m = st.shape[0], st.shape[1]
-    f, u = _slots(ist, fu_buf.shape[0], u_buf.shape[0])
-    o = 0
-    for r in range(n):
-        for i in range(m):
-            backup[o] = st[r, i]
-            o += 1
-    for i in range(m):
-        backup[o], backup[o + m] = fu_buf[f, i], u_buf[u, i]
-        o += 1
-    o += m
-    for i in range(3):
-        backup[o + i] = prev_p[i]
-        for j in range(3):
-            backup[o + 3 + 3 * i + j] = prev_R[i, j]
-    backup[o + 12], backup[o + 13] = cfg[LAMBDA1], cfg[LAMBDA2]
+def save_step(lv: TdeViews) -> None:
+    """Save what one step overwrites (the step's region, two delay-line slots, ``ist``)."""
+    step, saved, slots, ist = lv.step, lv.saved_step, lv.saved_slots, lv.ist
+    f, u = _slots(ist, lv.fu_buf.shape[0], lv.u_buf.shape[0])
+    for i in range(step.shape[0]):
+        saved[i] = step[i]
+    for i in range(slots.shape[1]):
+        slots[0, i], slots[1, i] = lv.fu_buf[f, i], lv.u_buf[u, i]
     for i in range(ist.shape[0]):
-        ist_backup[i] = ist[i]
+        lv.saved_ist[i] = ist[i]
 
 
-def restore_step(st: np.ndarray, fu_buf: np.ndarray, u_buf: np.ndarray, prev_p: np.ndarray,
-                 prev_R: np.ndarray, cfg: np.ndarray, ist: np.ndarray, backup: np.ndarray,
-                 ist_backup: np.ndarray) -> None:
+def restore_step(lv: TdeViews) -> None:
     """Undo a step: the state as :func:`save_step` saved it."""
+    step, saved, slots, ist = lv.step, lv.saved_step, lv.saved_slots, lv.ist
     for i in range(ist.shape[0]):
-        ist[i] = ist_backup[i]
-    n, m = st.shape[0], st.shape[1]
-    f, u = _slots(ist, fu_buf.shape[0], u_buf.shape[0])
-    o = 0
-    for r in range(n):
-        for i in range(m):
-            st[r, i] = backup[o]
-            o += 1
-    for i in range(m):
-        fu_buf[f, i], u_buf[u, i] = backup[o], backup[o + m]
-        o += 1
-    o += m
-    for i in range(3):
-        prev_p[i] = backup[o + i]
-        for j in range(3):
-            prev_R[i, j] = backup[o + 3 + 3 * i + j]
-    cfg[LAMBDA1], cfg[LAMBDA2] = backup[o + 12], backup[o + 13]
+        ist[i] = lv.saved_ist[i]
+    f, u = _slots(ist, lv.fu_buf.shape[0], lv.u_buf.shape[0])
+    for i in range(step.shape[0]):
+        step[i] = saved[i]
+    for i in range(slots.shape[1]):
+        lv.fu_buf[f, i], lv.u_buf[u, i] = slots[0, i], slots[1, i]
 
 
 def tde_step(
@@ -210,8 +223,9 @@ def tde_step(
         borrowed(v), borrowed(posture_error), borrowed(f_e)
     x_d, xdot_d, xddot_d, R_d, tau = borrowed(x_d), borrowed(xdot_d), borrowed(xddot_d), \
         borrowed(R_d), borrowed(tau)
-    (st, fu_buf, u_buf, prm, m_bar, cfg, ns_k, ns_d, prev_p, prev_R, ist, rows, axes, backup,
-     ist_backup) = tde_views(borrowed(W), borrowed(iw), borrowed(meta))
+    lv = tde_views(borrowed(W), borrowed(iw), borrowed(meta))
+    st, fu_buf, u_buf, prm, m_bar, cfg = lv.st, lv.fu_buf, lv.u_buf, lv.prm, lv.m_bar, lv.cfg
+    prev_p, prev_R, ist, rows, axes = lv.prev_p, lv.prev_R, lv.ist, lv.rows, lv.axes
     m, nv = rows.shape[0], v.shape[0]
     orientation = meta[META_ORIENT] == 1
     if not (v.shape[0] == meta[META_NV] and f_e.shape[0] == m and x_d.shape[0] == m
@@ -224,7 +238,7 @@ def tde_step(
             and (not orientation or rotation_matrix(R_d))
             and (cfg[REDUNDANT] == 0.0 or bounded_vector(posture_error))):
         return BAD_INPUT
-    save_step(st, fu_buf, u_buf, prev_p, prev_R, cfg, ist, backup, ist_backup)
+    save_step(lv)
     T, d, k = cfg[PERIOD], int(cfg[DELAY]), ist[K]
     # task coordinates, error, velocity
     x, e, xdot, e_dot = st[X], st[E], st[XDOT], st[E_DOT]
@@ -248,7 +262,7 @@ def tde_step(
     # robust term (eq. 21–22); TDIC keeps Δa = 0
     if cfg[HAS_STA] > 0.0:
         lam1, lam2 = sta_gains(cfg[G01], cfg[G02], cfg[G11], cfg[G12], theta_norm(e, e_dot))
-        cfg[LAMBDA1], cfg[LAMBDA2] = lam1, lam2
+        lv.lambdas[0], lv.lambdas[1] = lam1, lam2
         if cfg[STA_IMPLICIT] > 0.0:
             super_twisting_implicit(st[S], lam1, lam2, T, st[Y], st[DELTA_A])
         else:
@@ -258,7 +272,7 @@ def tde_step(
     joint_torque(J6, rows, st[F_U], tau)
     if cfg[REDUNDANT] > 0.0:
         tau0 = np.empty(nv)
-        posture_torque(ns_k, ns_d, posture_error, v, tau0)
+        posture_torque(lv.ns_k, lv.ns_d, posture_error, v, tau0)
         add_nullspace_moore_penrose(J6, rows, tau0, tau)
     # history for the next sample
     push_command(st[F_U], fu_buf, ist)
@@ -272,6 +286,6 @@ def tde_step(
         ist[HAS_PREV] = 1
     ist[K] = k + 1
     if not (finite_vector(tau) and finite_matrix(st)):
-        restore_step(st, fu_buf, u_buf, prev_p, prev_R, cfg, ist, backup, ist_backup)
+        restore_step(lv)
         return BAD_RESULT
     return OK

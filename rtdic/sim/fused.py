@@ -113,7 +113,7 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
     p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
     J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
     perr = block(scratch, 18 + 7 * nv, (nv,))
-    s = tde_views(LW, Liw, meta)[0][S]
+    s = tde_views(LW, Liw, meta).st[S]
     has_s = k0 >= 0  # True, typed bool (not a literal): the interval kernel's own signature
     out[0], out[1], out[2] = ks - 1, DONE, 0
     for k in range(ks, min(k1, iw[I_NSAMPLES])):

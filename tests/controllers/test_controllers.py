@@ -268,9 +268,9 @@ def test_no_history_grows_with_run_length(two_link_robot, table1, estimator):
             ctrl.step(tk[k], q[k], v[k], np.zeros(2), circle(tk[k]))
         shapes.append(_array_shapes(ctrl))
     # the whole state: one float and one integer buffer of fixed size, never reallocated
-    nf, ni = proposed.tde_sizes(2, 2, 3)
-    assert shapes[0]["ctrl._W"] == (nf,)
-    assert shapes[0]["ctrl._iw"] == (ni - 3 + 2,)  # with the task's two position axes
+    W0, iw0, _ = proposed.tde_buffers(2, 2, 2, 3, False)  # the task's two position axes
+    assert shapes[0]["ctrl._W"] == W0.shape
+    assert shapes[0]["ctrl._iw"] == iw0.shape
     assert "ctrl._signals.y" in shapes[0]  # the signal record is walked too
     assert ctrl._W is W and ctrl._iw is iw
     for name in ctrl.signals.keys():
