@@ -61,17 +61,16 @@ class ModelBasedImpedanceController(Controller):
         self.sampling = sampling
         self._use_kernel(MODEL_BASED_STEP, backend)
         m, nv, task = self.dim, robot.nv, robot.task
-        nf, _ = law.model_based_sizes(m, nv)
-        self._W = np.zeros(nf)
-        self._W[: 3 * m] = np.concatenate([impedance.K_p, impedance.K_d, 1.0 / impedance.M_m])
+        self._W, self._iw = law.model_based_buffers(m, nv, task.n_position, task.orientation)
+        lv = law.model_based_views(self._W, self._iw)
+        lv.kp[:], lv.kd[:], lv.inv_mm[:] = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
         if self._redundant:
             ns = self.nullspace
-            self._W[3 * m : 3 * m + 2 * nv] = np.concatenate([ns.stiffness, ns.damping])  # type: ignore[union-attr]
-        o = 3 * m + 2 * nv
-        sig = self._W[o : o + len(law.SIGNAL_ROWS) * m].reshape(len(law.SIGNAL_ROWS), m)
-        self._W[-2:] = [robot.cond_limit, 1.0 if self._redundant else 0.0]
-        self._iw = np.array([m, nv, task.n_position, int(task.orientation), *task.rows,
-                             *task.axes], dtype=np.int64)
+            lv.ns_k[:], lv.ns_d[:] = ns.stiffness, ns.damping  # type: ignore[union-attr]
+        lv.cfg[law.COND_LIMIT] = robot.cond_limit
+        lv.cfg[law.REDUNDANT] = 1.0 if self._redundant else 0.0
+        lv.rows[:], lv.axes[:] = task.rows, task.axes
+        sig = lv.sig
         self._signals = ImpedanceSignals(*(sig[i] for i in range(len(law.SIGNAL_ROWS))))
         placement = robot.data.oMf[robot.frame_id]  # views of Data (see tde._frame_views)
         self._view_data, self._p_view, self._R_view = robot.data, placement.translation, \

@@ -8,6 +8,8 @@ posture term is projected with the dynamically consistent inverse.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from rtdic.law.cartesian import symmetric_from_upper, task_inertia
@@ -23,13 +25,80 @@ from rtdic.law.guard import (
     rotation_matrix,
 )
 from rtdic.law.rotation import task_coordinates, task_error
-from rtdic.views import borrowed
+from rtdic.views import Layout, block, borrowed
 
 KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
 #: Rows of the signal block (each of length ``m``).
 SIGNAL_ROWS = ("e", "e_dot", "x", "xdot", "a", "F_u")
 E, E_DOT, X, XDOT, A, F_U = range(len(SIGNAL_ROWS))
+
+#: Entries of the configuration block ``cfg``: the limit of ``cond(J M⁻¹ Jᵀ)``, the redundancy
+#: flag.
+CFG_FIELDS = ("cond_limit", "redundant")
+COND_LIMIT, REDUNDANT = range(len(CFG_FIELDS))
+
+#: The float buffer ``W``: target stiffness, damping and inverse inertia, null-space gains, the
+#: signals, the configuration.
+MODEL_BASED_W = Layout(("kp", ("m",)), ("kd", ("m",)), ("inv_mm", ("m",)), ("ns_k", ("nv",)),
+                       ("ns_d", ("nv",)), ("sig", (len(SIGNAL_ROWS), "m")),
+                       ("cfg", (len(CFG_FIELDS),)))
+W_KP, W_KD, W_INV_MM, W_NS_K, W_NS_D, W_SIG, W_CFG = MODEL_BASED_W.indices(
+    "kp", "kd", "inv_mm", "ns_k", "ns_d", "sig", "cfg")
+
+#: Sizes at the head of ``iw``: task size, joints, position axes, pose task flag.
+HEAD_FIELDS = ("m", "nv", "npos", "orientation")
+H_M, H_NV, H_NPOS, H_ORIENT = range(len(HEAD_FIELDS))
+N_W, N_I = len(MODEL_BASED_W.fields), 5  # N_I: the fields of MODEL_BASED_I
+#: The integer buffer ``iw``: the sizes, the tables of ``W`` and of ``iw`` itself
+#: (:meth:`~rtdic.views.Layout.table`), the task rows and position axes.
+MODEL_BASED_I = Layout(("head", (len(HEAD_FIELDS),)), ("w_table", (N_W, 3)),
+                       ("i_table", (N_I, 3)), ("rows", ("m",)), ("axes", ("npos",)))
+I_HEAD, I_W_TABLE, I_I_TABLE, I_ROWS, I_AXES = MODEL_BASED_I.indices(
+    "head", "w_table", "i_table", "rows", "axes")
+TABLE_W, TABLE_I = len(HEAD_FIELDS), len(HEAD_FIELDS) + 3 * N_W  # where the tables lie in iw
+
+#: Inlined by the compiled backend into its callers (see rtdic.jit.compile).
+INLINE = ("model_based_views",)
+
+
+class ModelBasedViews(NamedTuple):
+    """Named views of the packed buffers (the fields of :data:`MODEL_BASED_W`, ``_I``)."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+    inv_mm: np.ndarray
+    ns_k: np.ndarray
+    ns_d: np.ndarray
+    sig: np.ndarray  # (len(SIGNAL_ROWS), m)
+    cfg: np.ndarray
+    rows: np.ndarray  # task rows of a 6-row vector (m,)
+    axes: np.ndarray  # position axes (npos,)
+
+
+def model_based_buffers(m: int, nv: int, npos: int,
+                        orientation: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Zeroed ``W`` and ``iw`` with its sizes and tables, for a task of ``m`` axes."""
+    sizes = dict(m=m, nv=nv, npos=npos)
+    ti = MODEL_BASED_I.table(**sizes)
+    iw = np.zeros(MODEL_BASED_I.size(**sizes), dtype=np.int64)
+    views = MODEL_BASED_I.views(iw, ti)
+    views["head"][:] = m, nv, npos, int(orientation)
+    views["w_table"][:], views["i_table"][:] = MODEL_BASED_W.table(**sizes), ti
+    return np.zeros(MODEL_BASED_W.size(**sizes)), iw
+
+
+def model_based_views(W: np.ndarray, iw: np.ndarray) -> ModelBasedViews:
+    """Named views of the packed buffers, cut where the tables in ``iw`` say."""
+    tw, ti = block(iw, TABLE_W, (N_W, 3)), block(iw, TABLE_I, (N_I, 3))
+    return ModelBasedViews(
+        block(W, tw[W_KP, 0], (tw[W_KP, 1],)), block(W, tw[W_KD, 0], (tw[W_KD, 1],)),
+        block(W, tw[W_INV_MM, 0], (tw[W_INV_MM, 1],)), block(W, tw[W_NS_K, 0], (tw[W_NS_K, 1],)),
+        block(W, tw[W_NS_D, 0], (tw[W_NS_D, 1],)),
+        block(W, tw[W_SIG, 0], (tw[W_SIG, 1], tw[W_SIG, 2])),
+        block(W, tw[W_CFG, 0], (tw[W_CFG, 1],)),
+        block(iw, ti[I_ROWS, 0], (ti[I_ROWS, 1],)), block(iw, ti[I_AXES, 0], (ti[I_AXES, 1],)),
+    )
 
 
 def impedance_acceleration(
@@ -52,9 +121,8 @@ def model_based_step(
     ``nle = C q̇ + g``: from Pinocchio per sample, or from the chain in the fused loop
     (:func:`rtdic.sim.dynamics.chain_model_terms`).
 
-    ``W`` holds ``K_p, K_d, M_m⁻¹`` (m each), ``K_n, D_n`` (nv each), the signal rows
-    (:data:`SIGNAL_ROWS`), ``cond_limit`` and the redundancy flag; ``iw`` holds ``m, nv, npos,
-    pose flag``, the task rows and the position axes. Returns ``cond(J M⁻¹ Jᵀ)`` (``tau``
+    ``W`` and ``iw`` are laid out as :data:`MODEL_BASED_W` and :data:`MODEL_BASED_I` say
+    (:func:`model_based_buffers`, :func:`model_based_views`). Returns ``cond(J M⁻¹ Jᵀ)`` (``tau``
     untouched when it exceeds the limit), or a :mod:`~rtdic.law.guard` status negated: −1
     (``BAD_INPUT``, an input not finite), −3 (``BAD_SHAPE``, an input of the wrong length;
     nothing written in either case) or −2 (``BAD_RESULT``, the torques overflowed). The law
@@ -65,14 +133,10 @@ def model_based_step(
     v, q, posture_error, f_e = borrowed(v), borrowed(q), borrowed(posture_error), borrowed(f_e)
     x_d, xdot_d, xddot_d, R_d = borrowed(x_d), borrowed(xdot_d), borrowed(xddot_d), borrowed(R_d)
     W, iw, tau = borrowed(W), borrowed(iw), borrowed(tau)
-    m, nv, npos, orientation = iw[0], iw[1], iw[2], iw[3] == 1
-    rows, axes = iw[4:4 + m], iw[4 + m:4 + m + npos]
-    kp, kd, inv_mm = W[0:m], W[m:2 * m], W[2 * m:3 * m]
-    o = 3 * m
-    ns_k, ns_d = W[o:o + nv], W[o + nv:o + 2 * nv]
-    o += 2 * nv
-    sig = W[o:o + len(SIGNAL_ROWS) * m].reshape((len(SIGNAL_ROWS), m))
-    cond_limit, redundant = W[W.shape[0] - 2], W[W.shape[0] - 1] > 0.0
+    lv = model_based_views(W, iw)
+    m, nv, orientation = iw[H_M], iw[H_NV], iw[H_ORIENT] == 1
+    rows, axes, kp, kd, inv_mm, sig = lv.rows, lv.axes, lv.kp, lv.kd, lv.inv_mm, lv.sig
+    cond_limit, redundant = lv.cfg[COND_LIMIT], lv.cfg[REDUNDANT] > 0.0
     if not (v.shape[0] == nv and nle.shape[0] == nv and jdv6.shape[0] == 6 and f_e.shape[0] == m
             and x_d.shape[0] == m and xdot_d.shape[0] == m and xddot_d.shape[0] == m
             and R_d.shape[0] == 3 and R_d.shape[1] == 3):
@@ -115,13 +179,9 @@ def model_based_step(
         tau[j] = acc
     if redundant:
         tau0 = np.empty(nv)
-        posture_torque(ns_k, ns_d, posture_error, v, tau0)
+        posture_torque(lv.ns_k, lv.ns_d, posture_error, v, tau0)
         add_nullspace_dynamically_consistent(J, J_bar, tau0, tau)
     if not finite_vector(tau):
         return -float(BAD_RESULT)
     return condition
 
-
-def model_based_sizes(m: int, nv: int) -> tuple[int, int]:
-    """Lengths of ``W`` and ``iw`` of :func:`model_based_step` (``iw`` with three axes)."""
-    return 3 * m + 2 * nv + len(SIGNAL_ROWS) * m + 2, 4 + m + 3  # iw: with up to 3 axes

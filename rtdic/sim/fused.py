@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from rtdic.law.guard import OK as LAW_OK
-from rtdic.law.model_based import model_based_step
+from rtdic.law.model_based import COND_LIMIT, model_based_step, model_based_views
 from rtdic.law.proposed import S, tde_step, tde_views
 from rtdic.sim.dynamics import (
     chain_difference,
@@ -157,7 +157,7 @@ def model_based_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray,
     o = 18 + 8 * nv
     M, Minv = block(scratch, o, (nv, nv)), block(scratch, o + nv * nv, (nv, nv))
     nle, jdv6 = block(scratch, o + 2 * nv * nv, (nv,)), block(scratch, o + 2 * nv * nv + nv, (6,))
-    cond_limit = LW[LW.shape[0] - 2]
+    cond_limit = model_based_views(LW, Liw).cfg[COND_LIMIT]
     has_s = k0 < 0  # False, typed bool: the interval's own signature (the law has no surface)
     out[0], out[1], out[2] = ks - 1, DONE, 0
     for k in range(ks, min(k1, iw[I_NSAMPLES])):
