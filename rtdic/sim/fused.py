@@ -30,6 +30,7 @@ import numpy as np
 from rtdic.law.guard import OK as LAW_OK
 from rtdic.law.model_based import COND_LIMIT, model_based_step, model_based_views
 from rtdic.law.proposed import S, tde_step, tde_views
+from rtdic.sim.buffers import F_FM, F_Q, F_V, F_XD, I_NSAMPLES, log_layout, log_row, scratch_views
 from rtdic.sim.dynamics import (
     chain_difference,
     chain_frame_jacobian,
@@ -37,20 +38,8 @@ from rtdic.sim.dynamics import (
     chain_model_terms,
     open_chain,
 )
-from rtdic.sim.interval import (
-    BAD_TORQUE,
-    F_FM,
-    F_Q,
-    F_V,
-    F_XD,
-    I_NSAMPLES,
-    I_NV,
-    OK,
-    interval,
-    log_layout,
-    log_row,
-)
-from rtdic.views import block, borrowed
+from rtdic.sim.interval import BAD_TORQUE, OK, interval
+from rtdic.views import borrowed
 
 KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
 
@@ -84,7 +73,7 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
         k0: the chunk's first sample (row 0 of ``G`` and ``RF``).
         ks: the first sample to run (``k0 ≤ ks``).
         k1: one past the last sample to run.
-        W: the loop's float buffer (:func:`~rtdic.sim.interval.loop_views`).
+        W: the loop's float buffer (:func:`~rtdic.sim.buffers.loop_views`).
         iw: the loop's integer buffer.
         LOG: the log (its rows of sample ``k`` are the measurement the law reads).
         G: the chunk's exogenous inputs on the half-step grid.
@@ -100,19 +89,16 @@ def tde_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray, LOG: np.
         R_d: the reference orientation ``(3, 3)`` (identity for position tasks).
         posture: the null-space posture ``q_n`` (read when ``redundant``).
         redundant: whether the law's null-space term runs.
-        scratch: ``18 + 8 nv`` floats: frame position, rotation, velocity, Jacobian, torque,
-            posture error.
+        scratch: the chunk's scratch (:data:`~rtdic.sim.buffers.FUSED_SCRATCH`, whose table
+            the loop's ``iw`` holds).
         out: ``[last sample done, how it ended (DONE, LAW_REFUSED, STOPPED), code]``.
     """
     W, iw, LOG, G, RF = borrowed(W), borrowed(iw), borrowed(LOG), borrowed(G), borrowed(RF)
     LW, Liw, meta, R_d = borrowed(LW), borrowed(Liw), borrowed(meta), borrowed(R_d)
     posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
     ctrl = open_chain(k0 - k0, CW, CI)  # 0, not a literal: open_chain's one specialisation
-    log = log_layout(iw)
-    nv = iw[I_NV]  # (posture: nq values)
-    p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
-    J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
-    perr = block(scratch, 18 + 7 * nv, (nv,))
+    log, sv = log_layout(iw), scratch_views(scratch, iw)
+    p, R, vel, J6, tau, perr = sv.p, sv.R, sv.vel, sv.J6, sv.tau, sv.perr
     s = tde_views(LW, Liw, meta).st[S]
     has_s = k0 >= 0  # True, typed bool (not a literal): the interval kernel's own signature
     out[0], out[1], out[2] = ks - 1, DONE, 0
@@ -140,23 +126,18 @@ def model_based_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray,
                       redundant: bool, scratch: np.ndarray, out: np.ndarray) -> None:
     """:func:`tde_chunk` for the model-based law (``LW``, ``Liw``: its ``W``, ``iw``).
 
-    ``scratch``: ``24 + 9 nv + 2 nv²`` floats (those of :func:`tde_chunk`, then ``M``,
-    ``M⁻¹``, ``nle``, ``J̇ q̇``). The law refuses a sample (``LAW_REFUSED``, the Python driver
-    then raises as :meth:`step` does) on a guard status, a condition number above the limit
+    ``scratch``: as for :func:`tde_chunk` (its ``M``, ``M⁻¹``, ``nle``, ``J̇ q̇`` used). The law
+    refuses a sample (``LAW_REFUSED``, the Python driver then raises as :meth:`step` does) on a
+    guard status, a condition number above the limit
     or a nominal ``M`` that is not positive definite.
     """
     W, iw, LOG, G, RF = borrowed(W), borrowed(iw), borrowed(LOG), borrowed(G), borrowed(RF)
     LW, Liw, R_d = borrowed(LW), borrowed(Liw), borrowed(R_d)
     posture, scratch, out = borrowed(posture), borrowed(scratch), borrowed(out)
     ctrl = open_chain(k0 - k0, CW, CI)
-    log = log_layout(iw)
-    nv = iw[I_NV]  # (posture: nq values)
-    p, R, vel = block(scratch, 0, (3,)), block(scratch, 3, (3, 3)), block(scratch, 12, (6,))
-    J6, tau = block(scratch, 18, (6, nv)), block(scratch, 18 + 6 * nv, (nv,))
-    perr = block(scratch, 18 + 7 * nv, (nv,))
-    o = 18 + 8 * nv
-    M, Minv = block(scratch, o, (nv, nv)), block(scratch, o + nv * nv, (nv, nv))
-    nle, jdv6 = block(scratch, o + 2 * nv * nv, (nv,)), block(scratch, o + 2 * nv * nv + nv, (6,))
+    log, sv = log_layout(iw), scratch_views(scratch, iw)
+    p, R, vel, J6, tau, perr = sv.p, sv.R, sv.vel, sv.J6, sv.tau, sv.perr
+    M, Minv, nle, jdv6 = sv.M, sv.Minv, sv.nle, sv.jdv6
     cond_limit = model_based_views(LW, Liw).cfg[COND_LIMIT]
     has_s = k0 < 0  # False, typed bool: the interval's own signature (the law has no surface)
     out[0], out[1], out[2] = ks - 1, DONE, 0

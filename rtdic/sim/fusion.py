@@ -9,6 +9,7 @@ import numpy as np
 from rtdic.controllers.base import Controller
 from rtdic.errors import RtdicError
 from rtdic.jit import kernel
+from rtdic.sim.buffers import FUSED_SCRATCH
 from rtdic.sim.chain import ChainModel, pack_chain
 from rtdic.sim.fused import model_based_chunk, tde_chunk
 from rtdic.sim.plant import Plant
@@ -56,8 +57,8 @@ def fusion(plant: Plant, controller: Controller, trajectory: TaskTrajectory, W: 
         return None, ""  # a pose task without a reference rotation: step() says so
     CW, CI = pack_chain(chain, np.asarray(robot.model.frames[robot.frame_id].placement.rotation))
     nv = robot.nv
-    scratch, out = np.zeros(24 + 9 * nv + 2 * nv * nv), np.zeros(3, dtype=np.int64)
-    tau = scratch[18 + 6 * nv : 18 + 7 * nv]
+    scratch, out = np.zeros(FUSED_SCRATCH.size(nv=nv)), np.zeros(3, dtype=np.int64)
+    tau = FUSED_SCRATCH.views(scratch, FUSED_SCRATCH.table(nv=nv))["tau"]
     R_d = np.ascontiguousarray(R_d, dtype=float)
     if controller.fused_law() == "tde":
         chunk = _TDE_CHUNK.dispatcher

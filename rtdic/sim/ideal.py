@@ -18,8 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from rtdic.law.impedance import target_error_acceleration
-from rtdic.sim.contact import SCENE, ContactParams, wall_force
-from rtdic.sim.interval import (
+from rtdic.sim.buffers import (
     F_EID,
     F_FE,
     F_XD,
@@ -31,6 +30,7 @@ from rtdic.sim.interval import (
     log_row,
     loop_views,
 )
+from rtdic.sim.contact import SCENE, ContactParams, wall_force
 from rtdic.views import borrowed
 
 KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source

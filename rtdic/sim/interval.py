@@ -16,21 +16,52 @@ Per control sample :func:`rtdic.sim.loop.simulate` calls ``controller.step``, th
    the controller then reads.
 
 The robot enters only through :mod:`rtdic.sim.engine` (compiled, the chain ABA; in plain
-Python, Pinocchio) and its configuration layout (``q ⊖ q0``, :mod:`rtdic.sim.chain`). Buffers:
-``W``/``iw`` (parameters, scratch: :func:`loop_views`), ``LOG`` (logged fields, rows of
-samples), ``G`` (inputs on the half-step grid), ``RF`` (reference ẋ, ẍ per sample).
+Python, Pinocchio) and its configuration layout (``q ⊖ q0``, :mod:`rtdic.sim.chain`). The
+buffers: ``W``/``iw`` (parameters and scratch, :mod:`rtdic.sim.buffers`), ``LOG``
+(every logged field, rows of samples), ``G`` (exogenous inputs on the half-step grid), ``RF``
+(reference velocity and acceleration per sample).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from rtdic.law.impedance import impedance_error
 from rtdic.law.linalg import gram_solve
 from rtdic.law.rotation import task_coordinates, task_error
+from rtdic.sim.buffers import (
+    F_DRIFT,
+    F_DX,
+    F_E,
+    F_EDOT,
+    F_ETA,
+    F_FE,
+    F_FM,
+    F_Q,
+    F_S,
+    F_T,
+    F_TAU,
+    F_V,
+    F_X,
+    F_XD,
+    F_XDD,
+    F_XE,
+    I_FRICTION,
+    I_HAS_WALL,
+    I_INTEGRATOR,
+    I_M,
+    I_NPOS,
+    I_NSAMPLES,
+    I_NSUB,
+    I_NV,
+    I_ORIENT,
+    I_REDUNDANT,
+    log_row,
+    loop_views,
+)
 from rtdic.sim.chain import joint_difference
 from rtdic.sim.contact import SCENE, ContactParams, external_wrench, wall_force
 from rtdic.sim.engine import (
@@ -45,116 +76,20 @@ from rtdic.sim.engine import (
     open_engine,
 )
 from rtdic.sim.friction import friction_torque
-from rtdic.views import block, borrowed
+from rtdic.views import borrowed
 
 KERNEL_SOURCE = True  # rtdic.jit compiles this module's functions from this one source
-
-#: Log fields the loop writes, in the order of their offsets in ``iw``.
-FIELDS = ("t", "q", "v", "tau", "x", "x_d", "x_ideal", "e", "e_dot", "e_ideal", "xddot", "eta",
-          "F_e", "F_e_measured", "d_x", "x_e", "s", "nullspace_drift")
-(F_T, F_Q, F_V, F_TAU, F_X, F_XD, F_XID, F_E, F_EDOT, F_EID, F_XDD, F_ETA, F_FE, F_FM, F_DX,
- F_XE, F_S, F_DRIFT) = range(len(FIELDS))
 
 #: Return codes of :func:`interval`.
 OK, BAD_TORQUE, NAN_STATE, FAST_JOINT = range(4)
 
 #: Inlined by the compiled backend into :func:`interval` (see rtdic.jit.compile).
-INLINE = ("loop_views", "log_layout", "log_row", "log_sample", "stage_state", "integrate_step")
+INLINE = ("log_sample", "stage_state", "integrate_step")
 
 #: Integrator codes: rtdic's own (stages evaluated here), the engine's own from :data:`NATIVE`.
 INTEGRATOR_CODES = {"rk4": 0, "semi_implicit_euler": 1, "euler": 2, "mujoco_rk4": 3,
                     "mujoco_implicitfast": 4, "mujoco_euler": 5}
 NATIVE = 3
-
-#: Scalar entries at the head of ``iw``.
-INT_FIELDS = ("nv", "nq", "m", "npos", "orientation", "kind", "damped", "unilateral",
-              "integrator", "n_sub", "n_samples", "redundant", "has_wall", "friction")
-(I_NV, I_NQ, I_M, I_NPOS, I_ORIENT, I_KIND, I_DAMPED, I_UNILATERAL, I_INTEGRATOR, I_NSUB,
- I_NSAMPLES, I_REDUNDANT, I_HAS_WALL, I_FRICTION) = range(len(INT_FIELDS))
-
-
-class LoopViews(NamedTuple):
-    """Named views of ``W`` and ``iw`` (see :func:`loop_views`)."""
-
-    contact: ContactParams
-    rows: np.ndarray  # task rows of a 6-row LOCAL_WORLD_ALIGNED vector (m,)
-    log: np.ndarray  # (2, len(FIELDS)): offset (−1 if absent) and width of each field in LOG
-    scal: np.ndarray  # T, dt, max_torque, max_velocity
-    kp: np.ndarray
-    kd: np.ndarray
-    inv_mm: np.ndarray
-    R_d: np.ndarray  # desired orientation (pose tasks) (3, 3)
-    q0: np.ndarray  # initial configuration (null-space drift)
-    s_int: np.ndarray  # ∫η dt
-    eta_prev: np.ndarray
-    e_id: np.ndarray  # ideal impedance state
-    ed_id: np.ndarray
-    q_stage: np.ndarray  # RK4 stage configurations (3, nq)
-    v_stage: np.ndarray  # RK4 stage velocities (3, nv)
-    a_stage: np.ndarray  # stage accelerations (4, nv)
-    dq: np.ndarray  # tangent-space scratch (nv,)
-    tmp: np.ndarray  # task-space scratch (8, m)
-    p: np.ndarray  # frame position (3,)
-    R: np.ndarray  # frame rotation (3, 3)
-    vel: np.ndarray  # frame velocity [v; ω] (6,)
-    acc6: np.ndarray  # frame classical acceleration (6,)
-    wrench: np.ndarray  # external wrench (6,)
-    scratch: np.ndarray  # (3, 3)
-    J6: np.ndarray  # frame Jacobian (6, nv)
-    friction: np.ndarray  # joint friction (4, nv): d, F, v_s (rtdic.sim.friction), net torque
-    dofs: np.ndarray  # the configuration layout (2, nv) (rtdic.sim.chain.joint_layout)
-
-
-def loop_sizes(nv: int, nq: int, m: int, p: int) -> tuple[int, int]:
-    """Lengths of ``W`` and ``iw``."""
-    nf = (3 * p + 5) + 4 + 3 * m + 9 + nq + 4 * m + 3 * nq + 8 * nv + 8 * m + 39 + 6 * nv + 4 * nv
-    return nf, len(INT_FIELDS) + p + m + 2 * len(FIELDS) + 2 * nv
-
-
-def loop_views(W: np.ndarray, iw: np.ndarray) -> LoopViews:
-    """Cut the packed buffers into :class:`LoopViews` (one source for packing and kernels)."""
-    nv, nq, m, p = iw[I_NV], iw[I_NQ], iw[I_M], iw[I_NPOS]
-    o = len(INT_FIELDS)
-    axes, rows = block(iw, o, (p,)), block(iw, o + p, (m,))
-    log = log_layout(iw)
-    contact = ContactParams(iw[I_KIND], axes, iw[I_ORIENT] == 1, block(W, 0, (p,)),
-                            block(W, p, (p,)), block(W, 2 * p, (p,)), iw[I_DAMPED] == 1,
-                            iw[I_UNILATERAL] == 1, block(W, 3 * p, (3,)), W[3 * p + 3],
-                            W[3 * p + 4])
-    f = 3 * p + 5
-    scal = block(W, f, (4,))
-    kp, kd, inv_mm = block(W, f + 4, (m,)), block(W, f + 4 + m, (m,)), block(W, f + 4 + 2 * m, (m,))
-    f += 4 + 3 * m
-    R_d, q0 = block(W, f, (3, 3)), block(W, f + 9, (nq,))
-    f += 9 + nq
-    s_int, eta_prev = block(W, f, (m,)), block(W, f + m, (m,))
-    e_id, ed_id = block(W, f + 2 * m, (m,)), block(W, f + 3 * m, (m,))
-    f += 4 * m
-    q_stage, v_stage = block(W, f, (3, nq)), block(W, f + 3 * nq, (3, nv))
-    a_stage, dq = block(W, f + 3 * nq + 3 * nv, (4, nv)), block(W, f + 3 * nq + 7 * nv, (nv,))
-    f += 3 * nq + 8 * nv
-    tmp = block(W, f, (8, m))
-    f += 8 * m
-    p3, R, vel = block(W, f, (3,)), block(W, f + 3, (3, 3)), block(W, f + 12, (6,))
-    acc6, wrench, scratch = block(W, f + 18, (6,)), block(W, f + 24, (6,)), block(W, f + 30, (3, 3))
-    f += 39
-    J6, friction = block(W, f, (6, nv)), block(W, f + 6 * nv, (4, nv))
-    dofs = block(iw, o + p + m + 2 * len(FIELDS), (2, nv))
-    return LoopViews(contact, rows, log, scal, kp, kd, inv_mm, R_d, q0, s_int, eta_prev, e_id,
-                     ed_id, q_stage, v_stage, a_stage, dq, tmp, p3, R, vel, acc6, wrench,
-                     scratch, J6, friction, dofs)
-
-
-def log_layout(iw: np.ndarray) -> np.ndarray:
-    """``(2, len(FIELDS))``: each log field's offset in ``LOG`` (−1 if absent) and width."""
-    return block(iw, len(INT_FIELDS) + iw[I_NPOS] + iw[I_M], (2, len(FIELDS)))
-
-
-def log_row(LOG: np.ndarray, log: np.ndarray, field: int, k: int) -> np.ndarray:
-    """Row ``k`` of a log field (a view)."""
-    o, w = log[0, field], log[1, field]
-    return LOG[o + k * w:o + (k + 1) * w]
-
 
 def measure(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: np.ndarray,
             G: np.ndarray, RF: np.ndarray) -> None:

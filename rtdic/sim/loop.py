@@ -36,22 +36,13 @@ from rtdic.errors import (
 )
 from rtdic.jit import kernel
 from rtdic.model.task_space import Reference
+from rtdic.sim.buffers import FIELDS, loop_buffers, loop_fields, loop_views
 from rtdic.sim.chunks import ChunkInputs
 from rtdic.sim.contact import SCENE
 from rtdic.sim.fused import DONE, STOPPED
 from rtdic.sim.fusion import fusion
 from rtdic.sim.ideal import ideal_chunk
-from rtdic.sim.interval import (
-    BAD_TORQUE,
-    FIELDS,
-    INT_FIELDS,
-    INTEGRATOR_CODES,
-    OK,
-    interval,
-    loop_sizes,
-    loop_views,
-    plant_steps,
-)
+from rtdic.sim.interval import BAD_TORQUE, INTEGRATOR_CODES, OK, interval, plant_steps
 from rtdic.sim.plant import Plant
 from rtdic.sim.stops import stop_reason, torque_array
 from rtdic.sim.trajectory import TaskTrajectory
@@ -203,28 +194,26 @@ def simulate(
 def _pack(plant: Plant, impedance: TargetImpedance, rotation: np.ndarray | None,
           q0: np.ndarray, T: float, n_samples: int, n_sub: int, log_off: np.ndarray,
           log_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The loop's buffers ``W``, ``iw``, filled through :func:`loop_views`."""
+    """The loop's buffers ``W``, ``iw`` (:mod:`rtdic.sim.buffers`), filled."""
     robot, task, settings, c = plant.robot, plant.robot.task, plant.settings, plant.contact
     nv, nq, m, p = robot.nv, robot.nq, task.dim, task.n_position
-    nf, ni = loop_sizes(nv, nq, m, p)
-    W, iw = np.zeros(nf), np.zeros(ni, dtype=np.int64)
-    iw[: len(INT_FIELDS)] = [
+    W, iw = loop_buffers(nv, nq, m, p)
+    fw, fi = loop_fields(W, iw)
+    fi["head"][:] = [
         nv, nq, m, p, int(task.orientation), c.kind, int(c.damped), int(c.unilateral),
         INTEGRATOR_CODES[settings.integrator], n_sub, n_samples, int(log_off[-1] >= 0),
         int(plant.environment.location is not None), int(plant.friction.modelled),
     ]
-    o = len(INT_FIELDS)
-    iw[o : o + p], iw[o + p : o + p + m] = c.axes, task.rows
-    iw[o + p + m :] = np.concatenate([log_off, log_w, plant.dofs.ravel()])
-    lv = loop_views(W, iw)
-    lv.contact.stiffness[:], lv.contact.damping[:] = c.stiffness, c.damping
-    lv.contact.direction[:], lv.contact.normal[:] = c.direction, c.normal
-    W[3 * p + 3 : 3 * p + 5] = c.plane_stiffness, c.plane_damping
-    lv.scal[:] = T, settings.dt, settings.max_torque, settings.max_velocity
-    lv.kp[:], lv.kd[:], lv.inv_mm[:] = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
-    lv.R_d[:] = np.eye(3) if rotation is None else rotation
-    lv.q0[:] = q0
-    plant.friction.pack(lv.friction)
+    fi["axes"][:], fi["rows"][:], fi["dofs"][:] = c.axes, task.rows, plant.dofs
+    fi["log"][:] = log_off, log_w
+    fw["stiffness"][:], fw["damping"][:] = c.stiffness, c.damping
+    fw["direction"][:], fw["normal"][:] = c.direction, c.normal
+    fw["plane"][:] = c.plane_stiffness, c.plane_damping
+    fw["scal"][:] = T, settings.dt, settings.max_torque, settings.max_velocity
+    fw["kp"][:], fw["kd"][:], fw["inv_mm"][:] = impedance.K_p, impedance.K_d, 1.0 / impedance.M_m
+    fw["R_d"][:] = np.eye(3) if rotation is None else rotation
+    fw["q0"][:] = q0
+    plant.friction.pack(fw["friction"])
     return W, iw
 
 
