@@ -128,8 +128,8 @@ def model_based_chunk(k0: int, ks: int, k1: int, W: np.ndarray, iw: np.ndarray,
 
     ``scratch``: as for :func:`tde_chunk` (its ``M``, ``M⁻¹``, ``nle``, ``J̇ q̇`` used). The law
     refuses a sample (``LAW_REFUSED``, the Python driver then raises as :meth:`step` does) on a
-    guard status, a condition number above the limit
-    or a nominal ``M`` that is not positive definite.
+    guard status, a condition number above the limit or a nominal ``M`` that is not positive
+    definite.
     """
     W, iw, LOG, G, RF = borrowed(W), borrowed(iw), borrowed(LOG), borrowed(G), borrowed(RF)
     LW, Liw, R_d = borrowed(LW), borrowed(Liw), borrowed(R_d)
