@@ -52,7 +52,7 @@ def _m_bar(info: dict[str, Any]) -> str:
             f"{fmt(eig.tolist())}, diagonal {fmt(np.diag(m).tolist())}")
 
 
-def _nullspace(info: dict[str, Any], exp: Experiment) -> str:
+def _nullspace(info: dict[str, Any]) -> str:
     ns = info.get("nullspace")
     if ns is None:
         return "null space: none (the task uses every joint)"
@@ -129,7 +129,7 @@ def check_lines(exp: Experiment, tde: dict[str, Any]) -> list[str]:
                     f"gamma11 {sta['gamma11']:.4g}, gamma12 {sta['gamma12']:.4g}")
             if name in tde:
                 lines.append(f"      {tde[name]['describe']}")
-        lines.append(f"      {_nullspace(info, exp)}")
+        lines.append(f"      {_nullspace(info)}")
         lines.append(f"      {_execution(exp, name)}")
         free = free_joints(exp.robot, exp.q0, exp.controllers[name].nullspace)
         if free:
