@@ -162,9 +162,17 @@ def scene_wrench(eng: Any, W: np.ndarray, iw: np.ndarray, k: int, i: int, LOG: n
 
 def nullspace_drift(J6: np.ndarray, rows: np.ndarray, dofs: np.ndarray, q: np.ndarray,
                     q0: np.ndarray, dq: np.ndarray) -> float:
-    """``‖dq − Jᵀ (J Jᵀ)⁻¹ J dq‖`` [rad], ``dq = q ⊖ q0``: the posture error the task cannot see."""
-    nv, m = dq.shape[0], rows.shape[0]
+    """:func:`nullspace_norm` of ``dq = q ⊖ q0`` [rad]: the posture error the task cannot see."""
     joint_difference(dofs, q0, q, dq)
+    return nullspace_norm(J6, rows, dq)
+
+
+def nullspace_norm(J6: np.ndarray, rows: np.ndarray, dq: np.ndarray) -> float:
+    """``‖dq − Jᵀ (J Jᵀ)⁻¹ J dq‖``: the part of the joint motion ``dq`` in the task's null space.
+
+    ``J`` is the task's ``rows`` of ``J6``; NaN where ``J Jᵀ`` is singular.
+    """
+    nv, m = dq.shape[0], rows.shape[0]
     lam = np.empty(m)
     if not gram_solve(J6, rows, dq, lam):
         return math.nan

@@ -17,6 +17,7 @@ from rtdic.controllers.nullspace import NullSpaceGains
 from rtdic.errors import ConfigError, RtdicError, shown
 from rtdic.experiments.config.reader import Section
 from rtdic.model.robot import Robot
+from rtdic.sim.interval import nullspace_norm
 
 #: A joint moves in the task's null space when ``(I − J⁺J)_ii`` exceeds this.
 FREE_THRESHOLD = 1e-3
@@ -75,11 +76,12 @@ def free_joints(robot: Robot, q0: np.ndarray, nullspace: NullSpaceGains | None
     data = robot.model.createData()
     J6 = pin.computeFrameJacobian(robot.model, data, np.asarray(q0, float), robot.frame_id,
                                   pin.LOCAL_WORLD_ALIGNED)
-    J = J6[robot.task.rows]
-    N = np.eye(robot.nv) - np.linalg.pinv(J) @ J
+    rows, unit = robot.task.rows, np.zeros(robot.nv)
     free = []
     for i, name in enumerate(robot.joint_names):
-        share = float(N[i, i])
+        unit[:] = 0.0
+        unit[i] = 1.0
+        share = nullspace_norm(J6, rows, unit) ** 2  # (I − J⁺J)_ii: N is a projector
         acts = nullspace is not None and (nullspace.stiffness[i] > 0 or nullspace.damping[i] > 0)
         if share > FREE_THRESHOLD and not acts:
             free.append((name, share))
